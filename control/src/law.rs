@@ -1,0 +1,81 @@
+//! The control-law trait every law implements, and its fixed-size inputs and outputs.
+
+use exo_rig::{LawKind, MAX_JOINTS, Rig};
+
+use crate::pid::PidLaw;
+
+/// Measured state of one joint, SI.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct JointState {
+    /// Position, rad.
+    pub q_rad: f64,
+    /// Velocity, rad/s.
+    pub dq_rad_s: f64,
+    /// Measured joint torque (0 without a sensor), N m.
+    pub torque_nm: f64,
+    /// Measured valve pressure (0 for a torque drive), Pa.
+    pub pressure_pa: f64,
+}
+
+/// Desired motion of one joint, SI.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct JointReference {
+    /// Position, rad.
+    pub q_rad: f64,
+    /// Velocity, rad/s.
+    pub dq_rad_s: f64,
+}
+
+/// What a law sees each cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LawInput {
+    /// Time since the previous step, s (the control period).
+    pub dt_s: f64,
+    /// Joints in use (the rest of the arrays is ignored).
+    pub joint_count: usize,
+    /// Measured joint states.
+    pub state: [JointState; MAX_JOINTS],
+    /// References.
+    pub reference: [JointReference; MAX_JOINTS],
+}
+
+impl LawInput {
+    /// An input for `joint_count` joints at rest, for a `dt_s` period.
+    pub fn new(joint_count: usize, dt_s: f64) -> LawInput {
+        LawInput {
+            dt_s,
+            joint_count,
+            state: [JointState::default(); MAX_JOINTS],
+            reference: [JointReference::default(); MAX_JOINTS],
+        }
+    }
+}
+
+/// What a law commands each cycle: one effort per joint, in the joint actuator's unit
+/// (Pa of valve pressure, or N m of drive torque), already inside the actuator's range.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LawOutput {
+    /// Effort per joint.
+    pub effort: [f64; MAX_JOINTS],
+}
+
+/// A control law: a pure, allocation-free state machine.
+///
+/// The daemon calls [`ControlLaw::reset`] when the law becomes active (start, mode switch,
+/// enable), with the present state and the effort the actuators have now, so the first
+/// [`ControlLaw::step`] continues from there without a jump (bumpless transfer).
+pub trait ControlLaw: Send {
+    /// Which law this is.
+    fn kind(&self) -> LawKind;
+    /// Re-initialise from the present state and the effort now applied.
+    fn reset(&mut self, input: &LawInput, effort_now: &LawOutput);
+    /// One control period. Must not allocate, lock or block.
+    fn step(&mut self, input: &LawInput, output: &mut LawOutput);
+}
+
+/// Builds the law `kind` for `rig`, allocating everything it will need.
+pub fn build_law(kind: LawKind, rig: &Rig) -> Box<dyn ControlLaw> {
+    match kind {
+        LawKind::Pid => Box::new(PidLaw::new(rig)),
+    }
+}

@@ -1,0 +1,15 @@
+//! Control laws, trajectories and estimators.
+//!
+//! Everything here is a pure state machine: no I/O, no clock, no threads, no allocation after
+//! construction. Time enters only as the `dt_s` and `t_s` arguments the caller passes, so a
+//! recording replayed offline gives the same outputs as the live loop.
+
+pub mod law;
+pub mod pid;
+pub mod trajectory;
+pub mod velocity;
+
+pub use law::{ControlLaw, JointReference, JointState, LawInput, LawOutput, build_law};
+pub use pid::{Pid, PidLaw};
+pub use trajectory::{Trajectory, TrajectorySpec, TrajectorySpecError};
+pub use velocity::VelocityFilter;

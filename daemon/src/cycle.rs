@@ -1,0 +1,458 @@
+//! One control cycle, in the order of ARCHITECTURE.md "One cycle": bus receive, devices,
+//! commands, trajectory, law, interlocks, bus send, state sample, accounting.
+//!
+//! [`Cycle`] owns everything the real-time thread touches; all of it is allocated in
+//! [`Cycle::new`], so [`Cycle::run`] allocates, locks and logs nothing.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use crossbeam_queue::ArrayQueue;
+use exo_control::{
+    ControlLaw, JointState, LawInput, LawOutput, Trajectory, VelocityFilter, build_law,
+};
+use exo_drivers::{Bus, Devices, InputImage, JointMeasurement, OutputImage};
+use exo_ipc::{JointSample, LAYOUT_VERSION, LoopStats, StateSample, StopCause, StopState};
+use exo_rig::{LawKind, MAX_JOINTS, Rig};
+
+use crate::clock::Clock;
+use crate::histogram::Histogram;
+use crate::interlock::Interlock;
+
+const _: () = assert!(exo_ipc::MAX_JOINTS == MAX_JOINTS);
+
+/// Cut-off of the encoder velocity filter, Hz: well above the 0.05-0.2 Hz motions of
+/// rehabilitation and the rig's ~2 Hz mechanics, well below the 1 kHz quantisation noise.
+const VELOCITY_CUTOFF_HZ: f64 = 20.0;
+
+/// Consecutive cycles without a fresh process image that latch a `BusStale` stop.
+const BUS_STALE_LIMIT: u32 = 3;
+
+/// An order for the control loop. Delivered through a lock-free queue, applied at step 4.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Command {
+    /// Let the active law drive the actuators (refused while a stop is latched).
+    Enable,
+    /// Zero effort, law idle.
+    Disable,
+    /// Latch a stop with cause `Command`.
+    Stop,
+    /// Release a latched stop if its cause is gone.
+    Reset,
+    /// Follow `trajectory` on joint `joint` from the next cycle on.
+    Trajectory {
+        /// Joint index.
+        joint: usize,
+        /// The trajectory, its time counted from when it is applied.
+        trajectory: Trajectory,
+    },
+}
+
+/// Tracking error statistics of one joint while enabled and following a trajectory.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TrackingStats {
+    /// Cycles counted.
+    pub samples: u64,
+    /// Sum of squared errors, rad^2.
+    pub sum_sq_rad2: f64,
+    /// Largest absolute error, rad.
+    pub max_abs_rad: f64,
+}
+
+impl TrackingStats {
+    fn add(&mut self, error_rad: f64) {
+        self.samples += 1;
+        self.sum_sq_rad2 += error_rad * error_rad;
+        self.max_abs_rad = self.max_abs_rad.max(error_rad.abs());
+    }
+
+    /// Root-mean-square error, rad (000_e3691d2c67c97e6f.txt eq. (10)); 0 with no samples.
+    pub fn rmse_rad(&self) -> f64 {
+        if self.samples == 0 {
+            0.0
+        } else {
+            (self.sum_sq_rad2 / self.samples as f64).sqrt()
+        }
+    }
+}
+
+/// Counters of the loop's timing.
+#[derive(Debug, Clone)]
+pub struct LoopAccounting {
+    /// Wake-up lateness after each deadline.
+    pub wake_latency: Histogram,
+    /// Work time from wake-up to the end of the cycle.
+    pub compute: Histogram,
+    /// Cycles that finished after the next deadline.
+    pub overruns: u64,
+    /// Deadlines skipped after a stall.
+    pub missed_deadlines: u64,
+    consecutive_overruns: u32,
+}
+
+/// How a run is to end.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunLength {
+    /// Until SIGTERM/SIGINT.
+    UntilSignal,
+    /// Exactly this many cycles; the stop behaviour is applied so that it completes in the
+    /// last cycle.
+    Cycles(u64),
+}
+
+/// Everything the real-time thread owns.
+pub struct Cycle {
+    period_ns: u64,
+    period_s: f64,
+    joint_count: usize,
+    bus: Box<dyn Bus>,
+    devices: Devices,
+    laws: Vec<Box<dyn ControlLaw>>,
+    active_law: usize,
+    velocity: [VelocityFilter; MAX_JOINTS],
+    trajectories: [Option<(Trajectory, u64)>; MAX_JOINTS],
+    hold_rad: [f64; MAX_JOINTS],
+    interlock: Interlock,
+    commands: Arc<ArrayQueue<Command>>,
+    samples: Arc<ArrayQueue<StateSample>>,
+    input: InputImage,
+    output: OutputImage,
+    measured: [JointMeasurement; MAX_JOINTS],
+    law_input: LawInput,
+    law_output: LawOutput,
+    effort: [f64; MAX_JOINTS],
+    sample: StateSample,
+    tracking: [TrackingStats; MAX_JOINTS],
+    accounting: LoopAccounting,
+    run_length: RunLength,
+    sequence: u64,
+    last_frame: Option<u32>,
+    stale_cycles: u32,
+    bus_errors: u64,
+    sample_overflows: u64,
+    next_deadline_ns: Option<u64>,
+    max_consecutive_overruns: u32,
+    exit_requested: bool,
+}
+
+impl Cycle {
+    /// Builds the loop for `rig` on `bus`, allocating everything it will ever need.
+    /// Every law of [`LawKind::ALL`] is built here so that switching later allocates nothing.
+    pub fn new(
+        rig: &Rig,
+        bus: Box<dyn Bus>,
+        law: LawKind,
+        commands: Arc<ArrayQueue<Command>>,
+        samples: Arc<ArrayQueue<StateSample>>,
+        run_length: RunLength,
+    ) -> Cycle {
+        let period_s = rig.period_ns as f64 * 1e-9;
+        let joint_count = rig.joints.len();
+        let laws: Vec<Box<dyn ControlLaw>> = LawKind::ALL
+            .iter()
+            .map(|&kind| build_law(kind, rig))
+            .collect();
+        let active_law = LawKind::ALL.iter().position(|&k| k == law).unwrap_or(0);
+        Cycle {
+            period_ns: rig.period_ns,
+            period_s,
+            joint_count,
+            bus,
+            devices: Devices::new(rig),
+            laws,
+            active_law,
+            velocity: [VelocityFilter::new(VELOCITY_CUTOFF_HZ, period_s); MAX_JOINTS],
+            trajectories: [None; MAX_JOINTS],
+            hold_rad: [0.0; MAX_JOINTS],
+            interlock: Interlock::new(rig),
+            commands,
+            samples,
+            input: InputImage::default(),
+            output: OutputImage::default(),
+            measured: [JointMeasurement::default(); MAX_JOINTS],
+            law_input: LawInput::new(joint_count, period_s),
+            law_output: LawOutput::default(),
+            effort: [0.0; MAX_JOINTS],
+            sample: StateSample {
+                joint_count: joint_count as u32,
+                ..StateSample::default()
+            },
+            tracking: [TrackingStats::default(); MAX_JOINTS],
+            accounting: LoopAccounting {
+                wake_latency: Histogram::new(),
+                compute: Histogram::new(),
+                overruns: 0,
+                missed_deadlines: 0,
+                consecutive_overruns: 0,
+            },
+            run_length,
+            sequence: 0,
+            last_frame: None,
+            stale_cycles: 0,
+            bus_errors: 0,
+            sample_overflows: 0,
+            next_deadline_ns: None,
+            max_consecutive_overruns: rig.overrun.max_consecutive,
+            exit_requested: false,
+        }
+    }
+
+    /// Runs cycles on `clock` until the run is over (stop complete after a signal or at the
+    /// end of a planned run), or `max_cycles` more cycles have run. Returns whether the run
+    /// is over. Allocation-free, lock-free, log-free.
+    pub fn run<C: Clock>(&mut self, clock: &mut C, shutdown: &AtomicBool, max_cycles: u64) -> bool {
+        for _ in 0..max_cycles {
+            if self.is_finished() {
+                return true;
+            }
+            let deadline = *self.next_deadline_ns.get_or_insert_with(|| clock.now_ns());
+            clock.sleep_until_ns(deadline);
+            let woke = clock.now_ns();
+            if shutdown.load(Ordering::Relaxed) && !self.exit_requested {
+                self.exit_requested = true;
+                self.interlock.trip(StopCause::Signal, &self.effort);
+            }
+            self.step(deadline, woke);
+            let done = clock.now_ns();
+            self.account(deadline, woke, done);
+        }
+        self.is_finished()
+    }
+
+    /// Whether the run is over: an exit was asked for and the stop behaviour is complete.
+    pub fn is_finished(&self) -> bool {
+        self.exit_requested && self.interlock.state() == StopState::Stopped
+    }
+
+    fn step(&mut self, deadline_ns: u64, woke_ns: u64) {
+        let n = self.joint_count;
+        // 2. bus receive, freshness.
+        let fresh = match self.bus.receive(&mut self.input) {
+            Ok(()) => {
+                let fresh = self
+                    .last_frame
+                    .is_none_or(|last| self.input.frame == last.wrapping_add(1));
+                self.last_frame = Some(self.input.frame);
+                fresh
+            }
+            Err(_) => {
+                self.bus_errors += 1;
+                false
+            }
+        };
+        self.stale_cycles = if fresh { 0 } else { self.stale_cycles + 1 };
+        if self.stale_cycles >= BUS_STALE_LIMIT {
+            self.interlock.trip(StopCause::BusStale, &self.effort);
+        }
+
+        // 3. devices -> SI joint state, validated.
+        if fresh {
+            match self.devices.decode(&self.input, &mut self.measured[..n]) {
+                Ok(()) => self.update_state(),
+                Err(fault) => self.interlock.trip(
+                    StopCause::SensorInvalid {
+                        joint: fault.joint as u8,
+                    },
+                    &self.effort,
+                ),
+            }
+        }
+        if self.sequence == 0 {
+            self.start_from_rest();
+        }
+
+        // 4. commands.
+        while let Some(command) = self.commands.pop() {
+            self.apply(command);
+        }
+
+        // 5. trajectory -> reference.
+        for j in 0..n {
+            self.law_input.reference[j] = match self.trajectories[j] {
+                Some((trajectory, start)) => {
+                    trajectory.sample((self.sequence - start) as f64 * self.period_s)
+                }
+                None => Trajectory::Hold {
+                    q_rad: self.hold_rad[j],
+                }
+                .sample(0.0),
+            };
+        }
+
+        // End of a planned run: start the stop so it completes in the last cycle.
+        if let RunLength::Cycles(total) = self.run_length
+            && !self.exit_requested
+            && self.sequence + self.interlock.stop_cycles() >= total
+        {
+            self.exit_requested = true;
+            self.interlock.trip(StopCause::RunComplete, &self.effort);
+        }
+
+        // 6. law (it runs while enabled; otherwise its output is replaced anyway).
+        if self.interlock.state() == StopState::Enabled {
+            self.laws[self.active_law].step(&self.law_input, &mut self.law_output);
+            self.effort[..n].copy_from_slice(&self.law_output.effort[..n]);
+        }
+
+        // 7. interlocks.
+        if let Some(cause) = self.interlock.check(&self.law_input.state[..n]) {
+            self.interlock.trip(cause, &self.effort);
+        }
+        self.interlock.filter(&mut self.effort);
+
+        // 8. devices -> raw outputs, bus send.
+        self.devices.encode(&self.effort[..n], &mut self.output);
+        if self.bus.send(&self.output).is_err() {
+            self.bus_errors += 1;
+            self.interlock.trip(StopCause::BusFault, &self.effort);
+        }
+
+        // 9. state sample.
+        self.record(deadline_ns, woke_ns);
+        self.sequence += 1;
+    }
+
+    fn update_state(&mut self) {
+        for j in 0..self.joint_count {
+            let m = self.measured[j];
+            let dq = if self.sequence == 0 {
+                self.velocity[j].reset(m.q_rad);
+                0.0
+            } else {
+                self.velocity[j].update(m.q_rad)
+            };
+            self.law_input.state[j] = JointState {
+                q_rad: m.q_rad,
+                dq_rad_s: dq,
+                torque_nm: m.torque_nm,
+                pressure_pa: m.pressure_pa,
+            };
+        }
+    }
+
+    fn start_from_rest(&mut self) {
+        for j in 0..self.joint_count {
+            self.hold_rad[j] = self.law_input.state[j].q_rad;
+        }
+    }
+
+    fn apply(&mut self, command: Command) {
+        match command {
+            Command::Enable => {
+                if self.interlock.state() != StopState::Enabled && self.interlock.enable() {
+                    self.law_output.effort = self.effort;
+                    self.laws[self.active_law].reset(&self.law_input, &self.law_output);
+                }
+            }
+            Command::Disable => self.interlock.disable(),
+            Command::Stop => self.interlock.trip(StopCause::Command, &self.effort),
+            Command::Reset => {
+                let n = self.joint_count;
+                self.interlock.reset(&self.law_input.state[..n]);
+            }
+            Command::Trajectory { joint, trajectory } => {
+                if joint < self.joint_count {
+                    self.trajectories[joint] = Some((trajectory, self.sequence));
+                }
+            }
+        }
+    }
+
+    fn record(&mut self, deadline_ns: u64, woke_ns: u64) {
+        let enabled = self.interlock.state() == StopState::Enabled;
+        for j in 0..self.joint_count {
+            let state = self.law_input.state[j];
+            let reference = self.law_input.reference[j].q_rad;
+            let error_rad = reference - state.q_rad;
+            if enabled && self.trajectories[j].is_some() {
+                self.tracking[j].add(error_rad);
+            }
+            self.sample.joints[j] = JointSample {
+                q_rad: state.q_rad,
+                dq_rad_s: state.dq_rad_s,
+                reference_rad: reference,
+                error_rad,
+                torque_nm: state.torque_nm,
+                effort_command: self.effort[j],
+                pressure_pa: state.pressure_pa,
+            };
+        }
+        self.sample.layout_version = LAYOUT_VERSION;
+        self.sample.sequence = self.sequence;
+        self.sample.monotonic_ns = deadline_ns;
+        self.sample.mode = self.active_law as u8;
+        self.sample.stop_state = self.interlock.state();
+        self.sample.stop_cause = self.interlock.cause();
+        self.sample.stats = LoopStats {
+            wake_latency_ns: woke_ns.saturating_sub(deadline_ns),
+            compute_ns: self.sample.stats.compute_ns,
+            overruns: self.accounting.overruns,
+            missed_deadlines: self.accounting.missed_deadlines,
+        };
+        if self.samples.push(self.sample).is_err() {
+            self.sample_overflows += 1;
+        }
+    }
+
+    /// 10. timing: histograms, overrun policy, next deadline (skipping, never bursting).
+    fn account(&mut self, deadline_ns: u64, woke_ns: u64, done_ns: u64) {
+        let period = self.period_ns;
+        self.accounting
+            .wake_latency
+            .record(woke_ns.saturating_sub(deadline_ns));
+        let compute_ns = done_ns.saturating_sub(woke_ns);
+        self.accounting.compute.record(compute_ns);
+        self.sample.stats.compute_ns = compute_ns;
+        let mut next = deadline_ns + period;
+        if done_ns > next {
+            self.accounting.overruns += 1;
+            self.accounting.consecutive_overruns += 1;
+            if self.accounting.consecutive_overruns >= self.max_consecutive_overruns {
+                self.interlock.trip(StopCause::Overrun, &self.effort);
+            }
+            // Resume at the first deadline still ahead: the late cycle is not followed by a
+            // burst of catch-up cycles.
+            let skipped = (done_ns - next) / period + 1;
+            next += skipped * period;
+            self.accounting.missed_deadlines += skipped;
+        } else {
+            self.accounting.consecutive_overruns = 0;
+        }
+        self.next_deadline_ns = Some(next);
+    }
+
+    /// Cycles run so far.
+    pub fn cycles(&self) -> u64 {
+        self.sequence
+    }
+
+    /// Timing counters.
+    pub fn accounting(&self) -> &LoopAccounting {
+        &self.accounting
+    }
+
+    /// Tracking statistics per joint.
+    pub fn tracking(&self) -> &[TrackingStats] {
+        &self.tracking[..self.joint_count]
+    }
+
+    /// The last sample (what the loop saw and commanded in its last cycle).
+    pub fn last_sample(&self) -> &StateSample {
+        &self.sample
+    }
+
+    /// Samples dropped because the ring was full.
+    pub fn sample_overflows(&self) -> u64 {
+        self.sample_overflows
+    }
+
+    /// Failed bus receives and sends.
+    pub fn bus_errors(&self) -> u64 {
+        self.bus_errors
+    }
+
+    /// Active control law.
+    pub fn law(&self) -> LawKind {
+        self.laws[self.active_law].kind()
+    }
+}

@@ -1,0 +1,14 @@
+//! `exod`, the real-time control daemon of an exoskeleton rig, as a library: the binary in
+//! `main.rs` only wires these pieces to the command line, threads and systemd.
+
+pub mod clock;
+pub mod cycle;
+pub mod histogram;
+pub mod interlock;
+pub mod plan;
+pub mod rt;
+pub mod signals;
+pub mod summary;
+
+pub use clock::{Clock, ManualClock, MonotonicClock};
+pub use cycle::{Command, Cycle, RunLength};

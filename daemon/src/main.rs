@@ -1,0 +1,273 @@
+//! `exod`: runs a rig's control loop.
+//!
+//! Start-up (may allocate, log, fail): load and validate the rig file, build the bus and the
+//! loop, lock memory, start the real-time thread. Then the RT thread runs the cycle alone,
+//! while this thread drains state samples, prints a status line, and pings the systemd
+//! watchdog only while samples keep coming.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use clap::Parser;
+use crossbeam_queue::ArrayQueue;
+use exo_daemon::cycle::{Command, Cycle, RunLength};
+use exo_daemon::rt::{self, RtStatus};
+use exo_daemon::summary::{Summary, stop_state_name};
+use exo_daemon::{MonotonicClock, plan, signals};
+use exo_drivers::{Bus, VirtualBus};
+use exo_ipc::{StateSample, StopCause, StopState};
+use exo_rig::{Actuator, BusConfig, LawKind, Rig};
+
+/// Exit code for a refused configuration or command line.
+const EXIT_CONFIG: u8 = 2;
+
+/// Samples the ring holds: 4 s at 1 kHz, far more than the 10 ms the reader sleeps.
+const SAMPLE_RING: usize = 4096;
+
+#[derive(Debug, Parser)]
+#[command(version, about = "Real-time control daemon of an exoskeleton rig")]
+struct Cli {
+    /// Rig file (config/rigs/*.toml).
+    #[arg(long)]
+    rig: PathBuf,
+    /// Override a rig-file value, validated like the file (repeatable): --set sim.valve.tau_ms=40
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    overrides: Vec<String>,
+    /// Control law to start with (default: the rig file's control.law).
+    #[arg(long)]
+    law: Option<String>,
+    /// Trajectory for one joint (repeatable); enables the rig at start:
+    /// sine:joint=elbow,amp_deg=12.5,offset_deg=17.5,freq_hz=0.05
+    #[arg(long = "traj", value_name = "SPEC")]
+    trajectories: Vec<String>,
+    /// Run this long (30s, 500ms, 2m), then apply the stop behaviour and exit.
+    #[arg(long = "for", value_name = "DURATION")]
+    run_for: Option<String>,
+    /// Write a JSON summary of the run here on exit.
+    #[arg(long, value_name = "FILE")]
+    summary_json: Option<PathBuf>,
+    /// No status line.
+    #[arg(long)]
+    quiet: bool,
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
+        .init();
+    let cli = Cli::parse();
+    let rig = match Rig::load(&cli.rig, &cli.overrides) {
+        Ok(rig) => rig,
+        Err(errors) => {
+            eprintln!(
+                "exod: {} rejected ({} problem{}):",
+                cli.rig.display(),
+                errors.issues.len(),
+                if errors.issues.len() == 1 { "" } else { "s" }
+            );
+            eprintln!("{errors}");
+            return ExitCode::from(EXIT_CONFIG);
+        }
+    };
+    match run(&cli, &rig) {
+        Ok(code) => code,
+        Err(error) => {
+            eprintln!("exod: {error:#}");
+            ExitCode::from(EXIT_CONFIG)
+        }
+    }
+}
+
+fn run(cli: &Cli, rig: &Rig) -> anyhow::Result<ExitCode> {
+    let law = match &cli.law {
+        None => rig.control.law,
+        Some(name) => LawKind::from_name(name).with_context(|| {
+            let valid: Vec<_> = LawKind::ALL.iter().map(|law| law.name()).collect();
+            format!(
+                "--law {name}: unknown law (expected one of: {})",
+                valid.join(", ")
+            )
+        })?,
+    };
+    let run_length = match &cli.run_for {
+        Some(text) => RunLength::Cycles(plan::cycles_for(text, rig)?),
+        None => RunLength::UntilSignal,
+    };
+    let mut start_commands = cli
+        .trajectories
+        .iter()
+        .map(|text| plan::trajectory_command(text, rig))
+        .collect::<Result<Vec<_>, _>>()?;
+    if !start_commands.is_empty() {
+        start_commands.push(Command::Enable);
+    }
+    let bus: Box<dyn Bus> = match &rig.bus {
+        BusConfig::Virtual => Box::new(
+            VirtualBus::new(rig).with_context(|| format!("{}: [sim]", rig.source.display()))?,
+        ),
+        BusConfig::EtherCat { interface } | BusConfig::SocketCan { interface } => {
+            anyhow::bail!(
+                "{}: bus on '{interface}': this build drives the virtual bus only",
+                rig.source.display()
+            )
+        }
+    };
+
+    signals::install().context("installing SIGTERM/SIGINT handlers")?;
+    let mut rt_status = RtStatus::default();
+    rt::lock_memory(&rig.rt, &mut rt_status);
+
+    let commands = Arc::new(ArrayQueue::new(64));
+    let samples = Arc::new(ArrayQueue::new(SAMPLE_RING));
+    for command in start_commands {
+        // The queue is empty and larger than the start commands.
+        let _ = commands.push(command);
+    }
+    let mut cycle = Cycle::new(
+        rig,
+        bus,
+        law,
+        Arc::clone(&commands),
+        Arc::clone(&samples),
+        run_length,
+    );
+
+    let rt_settings = rig.rt.clone();
+    let (ready_tx, ready_rx) = std::sync::mpsc::channel::<RtStatus>();
+    let rt_thread = std::thread::Builder::new()
+        .name("exod-rt".into())
+        .stack_size(1 << 20)
+        .spawn(move || {
+            let mut status = rt_status;
+            rt::make_current_thread_realtime(&rt_settings, &mut status);
+            let _ = ready_tx.send(status.clone());
+            let mut clock = MonotonicClock;
+            cycle.run(&mut clock, &signals::SHUTDOWN, u64::MAX);
+            (cycle, status)
+        })
+        .context("spawning the real-time thread")?;
+
+    let status = ready_rx
+        .recv()
+        .context("the real-time thread died during set-up")?;
+    if !status.is_rt() {
+        tracing::warn!(
+            problems = %status.problems.join("; "),
+            "running without real-time scheduling (rt: false)"
+        );
+    }
+    tracing::info!(rig = %rig.name, law = law.name(), rt = status.is_rt(), "control loop running");
+    let _ = sd_notify::notify(&[sd_notify::NotifyState::Ready]);
+
+    watch(rig, &samples, !cli.quiet, || rt_thread.is_finished());
+    let (cycle, status) = rt_thread
+        .join()
+        .map_err(|_| anyhow::anyhow!("the real-time thread panicked"))?;
+    let _ = sd_notify::notify(&[sd_notify::NotifyState::Stopping]);
+
+    let summary = Summary::new(rig, &cycle, &status);
+    if let Some(path) = &cli.summary_json {
+        let text = serde_json::to_string_pretty(&summary)?;
+        std::fs::write(path, text + "\n").with_context(|| format!("writing {}", path.display()))?;
+    }
+    tracing::info!(
+        cycles = summary.cycles,
+        overruns = summary.overruns,
+        stop = summary.stop.cause,
+        wake_p99_us = summary.wake_latency_us.p99,
+        "stopped"
+    );
+    for joint in &summary.joints {
+        if joint.tracked_cycles > 0 {
+            tracing::info!(
+                joint = %joint.name,
+                rmse_deg = format!("{:.3}", joint.rmse_deg),
+                max_error_deg = format!("{:.3}", joint.max_error_deg),
+                "tracking"
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Drains the sample ring until `finished()`; prints a status line once a second and pings
+/// the systemd watchdog while fresh samples keep arriving and no fault has stopped the rig.
+fn watch(
+    rig: &Rig,
+    samples: &ArrayQueue<StateSample>,
+    status_line: bool,
+    finished: impl Fn() -> bool,
+) {
+    let watchdog = sd_notify::watchdog_enabled().map(|period| period / 2);
+    let mut last_ping = Instant::now();
+    let mut last_status = Instant::now();
+    let mut last: Option<StateSample> = None;
+    let mut fresh = false;
+    let interactive = std::io::stderr().is_terminal();
+    while !finished() {
+        std::thread::sleep(Duration::from_millis(5));
+        while let Some(sample) = samples.pop() {
+            last = Some(sample);
+            fresh = true;
+        }
+        let Some(sample) = last else { continue };
+        if let Some(period) = watchdog
+            && last_ping.elapsed() >= period
+        {
+            let faulted = sample.stop_state == StopState::Stopped
+                && !matches!(sample.stop_cause, StopCause::None | StopCause::Command);
+            if fresh && !faulted {
+                let _ = sd_notify::notify(&[sd_notify::NotifyState::Watchdog]);
+            }
+            fresh = false;
+            last_ping = Instant::now();
+        }
+        if status_line && last_status.elapsed() >= Duration::from_secs(1) {
+            last_status = Instant::now();
+            let line = status_text(rig, &sample);
+            if interactive {
+                eprint!("\r\x1b[2K{line}");
+            } else {
+                eprintln!("{line}");
+            }
+        }
+    }
+    if status_line && interactive {
+        eprintln!();
+    }
+}
+
+fn status_text(rig: &Rig, sample: &StateSample) -> String {
+    let mut line = format!(
+        "t={:7.2}s {:8}",
+        sample.sequence as f64 * rig.period_ns as f64 * 1e-9,
+        stop_state_name(sample.stop_state)
+    );
+    for (joint, s) in rig.joints.iter().zip(sample.joints()) {
+        let effort = match joint.actuator {
+            Actuator::PamValve(_) => format!("p={:.3}MPa", s.pressure_pa * 1e-6),
+            Actuator::TorqueDrive(_) => format!("tau={:.2}Nm", s.effort_command),
+        };
+        line.push_str(&format!(
+            " | {} q={:6.2}° ref={:6.2}° err={:+5.2}° {effort}",
+            joint.name,
+            s.q_rad.to_degrees(),
+            s.reference_rad.to_degrees(),
+            s.error_rad.to_degrees(),
+        ));
+    }
+    line.push_str(&format!(
+        " | wake {}us overruns {}",
+        sample.stats.wake_latency_ns / 1000,
+        sample.stats.overruns
+    ));
+    line
+}

@@ -1,0 +1,179 @@
+//! The summary a run leaves behind (`--summary-json`): counts, timing distributions in us,
+//! the stop, and per-joint tracking in degrees (human units: this is a report).
+
+use exo_ipc::StopState;
+use exo_rig::{Actuator, Rig, StopBehaviour};
+use serde::Serialize;
+
+use crate::cycle::Cycle;
+use crate::histogram::Histogram;
+use crate::rt::RtStatus;
+
+/// Quantiles of a duration distribution, us.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Quantiles {
+    /// Median, us.
+    pub p50: f64,
+    /// 99th percentile, us.
+    pub p99: f64,
+    /// Maximum, us.
+    pub max: f64,
+}
+
+impl Quantiles {
+    fn of(histogram: &Histogram) -> Quantiles {
+        let us = |ns: u64| ns as f64 / 1_000.0;
+        Quantiles {
+            p50: us(histogram.quantile_ns(0.50)),
+            p99: us(histogram.quantile_ns(0.99)),
+            max: us(histogram.max_ns()),
+        }
+    }
+}
+
+/// What the real-time set-up achieved.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RtSummary {
+    /// mlockall succeeded or was not asked for.
+    pub memory_locked: bool,
+    /// SCHED_FIFO at the configured priority.
+    pub fifo: bool,
+    /// Pinned as configured.
+    pub pinned: bool,
+    /// What failed.
+    pub problems: Vec<String>,
+}
+
+/// How the run stopped.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StopSummary {
+    /// `disabled`, `enabled`, `stopping` or `stopped`.
+    pub state: &'static str,
+    /// Cause of the stop (`run_complete`, `signal`, `joint_limit`, ...).
+    pub cause: &'static str,
+    /// Joint the cause refers to, by name.
+    pub joint: Option<String>,
+    /// Configured stop behaviour.
+    pub behaviour: &'static str,
+}
+
+/// One joint at the end of the run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct JointSummary {
+    /// Joint name.
+    pub name: String,
+    /// Cycles in which the joint followed a trajectory while enabled.
+    pub tracked_cycles: u64,
+    /// Tracking RMSE over those cycles, deg (000_e3691d2c67c97e6f.txt eq. (10)).
+    pub rmse_deg: f64,
+    /// Largest absolute tracking error, deg.
+    pub max_error_deg: f64,
+    /// Position in the last cycle, deg.
+    pub final_q_deg: f64,
+    /// Last commanded valve pressure, MPa (valve joints only).
+    pub final_valve_setpoint_mpa: Option<f64>,
+    /// Last commanded drive torque, N m (torque-drive joints only).
+    pub final_torque_command_nm: Option<f64>,
+}
+
+/// The whole summary.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    /// Rig name.
+    pub rig: String,
+    /// Active law at the end.
+    pub law: &'static str,
+    /// Control period, us.
+    pub period_us: f64,
+    /// Cycles run.
+    pub cycles: u64,
+    /// Real-time as configured (SCHED_FIFO and locked memory).
+    pub rt: bool,
+    /// Detail of the real-time set-up.
+    pub rt_detail: RtSummary,
+    /// Cycles that finished after the next deadline.
+    pub overruns: u64,
+    /// Deadlines skipped after stalls.
+    pub missed_deadlines: u64,
+    /// State samples dropped because the ring was full.
+    pub sample_overflows: u64,
+    /// Failed bus transfers.
+    pub bus_errors: u64,
+    /// Wake-up lateness after the deadline, us.
+    pub wake_latency_us: Quantiles,
+    /// Work per cycle from wake-up to the end of the cycle, us.
+    pub compute_us: Quantiles,
+    /// How the run ended.
+    pub stop: StopSummary,
+    /// Per joint, in rig order.
+    pub joints: Vec<JointSummary>,
+}
+
+impl Summary {
+    /// The summary of a finished (or interrupted) run.
+    pub fn new(rig: &Rig, cycle: &Cycle, rt: &RtStatus) -> Summary {
+        let last = cycle.last_sample();
+        let cause = last.stop_cause;
+        let joints = rig
+            .joints
+            .iter()
+            .zip(cycle.tracking())
+            .zip(last.joints())
+            .map(|((joint, tracking), sample)| {
+                let is_valve = matches!(joint.actuator, Actuator::PamValve(_));
+                JointSummary {
+                    name: joint.name.clone(),
+                    tracked_cycles: tracking.samples,
+                    rmse_deg: tracking.rmse_rad().to_degrees(),
+                    max_error_deg: tracking.max_abs_rad.to_degrees(),
+                    final_q_deg: sample.q_rad.to_degrees(),
+                    final_valve_setpoint_mpa: is_valve.then_some(sample.effort_command * 1e-6),
+                    final_torque_command_nm: (!is_valve).then_some(sample.effort_command),
+                }
+            })
+            .collect();
+        Summary {
+            rig: rig.name.clone(),
+            law: cycle.law().name(),
+            period_us: rig.period_ns as f64 / 1_000.0,
+            cycles: cycle.cycles(),
+            rt: rt.is_rt(),
+            rt_detail: RtSummary {
+                memory_locked: rt.memory_locked,
+                fifo: rt.fifo,
+                pinned: rt.pinned,
+                problems: rt.problems.clone(),
+            },
+            overruns: cycle.accounting().overruns,
+            missed_deadlines: cycle.accounting().missed_deadlines,
+            sample_overflows: cycle.sample_overflows(),
+            bus_errors: cycle.bus_errors(),
+            wake_latency_us: Quantiles::of(&cycle.accounting().wake_latency),
+            compute_us: Quantiles::of(&cycle.accounting().compute),
+            stop: StopSummary {
+                state: stop_state_name(last.stop_state),
+                cause: cause.name(),
+                joint: cause
+                    .joint()
+                    .and_then(|j| rig.joints.get(j))
+                    .map(|joint| joint.name.clone()),
+                behaviour: match rig.stop {
+                    StopBehaviour::Vent => "vent",
+                    StopBehaviour::Hold => "hold",
+                    StopBehaviour::Ramp { .. } => "ramp",
+                },
+            },
+            joints,
+        }
+    }
+}
+
+/// Name of a stop state for reports.
+pub fn stop_state_name(state: StopState) -> &'static str {
+    match state {
+        StopState::Disabled => "disabled",
+        StopState::Enabled => "enabled",
+        StopState::Stopping => "stopping",
+        StopState::Stopped => "stopped",
+    }
+}

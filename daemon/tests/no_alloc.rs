@@ -1,0 +1,148 @@
+//! The real-time cycle allocates nothing after start-up: 10,000 cycles after warm-up under a
+//! counting global allocator, on both shipped rigs, with the sample ring and command queue
+//! in use and a stop behaviour running.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+use crossbeam_queue::ArrayQueue;
+use exo_daemon::{Command, Cycle, ManualClock, RunLength, plan};
+use exo_drivers::VirtualBus;
+use exo_rig::{LawKind, Rig};
+
+/// Counts allocations made by threads that armed it; other threads (the test harness) are
+/// not counted.
+struct CountingAllocator;
+
+static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+
+thread_local! {
+    static ARMED: Cell<bool> = const { Cell::new(false) };
+}
+
+fn note_allocation() {
+    if ARMED.try_with(Cell::get).unwrap_or(false) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
+// SAFETY: delegates every call to the system allocator unchanged; only counts.
+unsafe impl GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        note_allocation();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        note_allocation();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        note_allocation();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: CountingAllocator = CountingAllocator;
+
+/// Allocations made by `f` on this thread.
+fn allocations_during(f: impl FnOnce()) -> u64 {
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    ARMED.with(|armed| armed.set(true));
+    f();
+    ARMED.with(|armed| armed.set(false));
+    ALLOCATIONS.load(Ordering::Relaxed) - before
+}
+
+fn running_cycle(
+    rig_file: &str,
+) -> (
+    Cycle,
+    Arc<ArrayQueue<Command>>,
+    Arc<ArrayQueue<exo_ipc::StateSample>>,
+) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../config/rigs")
+        .join(rig_file);
+    let rig = Rig::load(&path, &[]).expect("shipped rig file loads");
+    let commands = Arc::new(ArrayQueue::new(64));
+    let samples = Arc::new(ArrayQueue::new(64));
+    for joint in &rig.joints {
+        let text = format!(
+            "sine:joint={},amp_deg=12.5,offset_deg=17.5,freq_hz=0.1",
+            joint.name
+        );
+        commands
+            .push(plan::trajectory_command(&text, &rig).unwrap())
+            .unwrap();
+    }
+    commands.push(Command::Enable).unwrap();
+    let bus = Box::new(VirtualBus::new(&rig).unwrap());
+    let cycle = Cycle::new(
+        &rig,
+        bus,
+        LawKind::Pid,
+        Arc::clone(&commands),
+        Arc::clone(&samples),
+        RunLength::UntilSignal,
+    );
+    (cycle, commands, samples)
+}
+
+#[test]
+fn ten_thousand_cycles_allocate_nothing() {
+    for rig_file in ["virtual-elbow.toml", "upper-limb-pam-3dof.toml"] {
+        let (mut cycle, commands, samples) = running_cycle(rig_file);
+        let mut clock = ManualClock::new(1_000_000_000);
+        clock.wake_latency_ns = 30_000;
+        clock.read_cost_ns = 5_000;
+        let shutdown = AtomicBool::new(false);
+        cycle.run(&mut clock, &shutdown, 1_000); // warm-up
+
+        let allocations = allocations_during(|| {
+            for chunk in 0..10 {
+                cycle.run(&mut clock, &shutdown, 1_000);
+                // A subscriber drains the ring meanwhile; a full ring is counted, not grown.
+                if chunk % 2 == 0 {
+                    while samples.pop().is_some() {}
+                }
+                // Commands arrive while running: a stall and a mode-preserving re-enable.
+                if chunk == 5 {
+                    commands.push(Command::Enable).unwrap();
+                    clock.advance(3_500_000);
+                }
+            }
+        });
+        assert_eq!(cycle.cycles(), 11_000, "{rig_file}");
+        assert_eq!(allocations, 0, "{rig_file}: the RT cycle allocated");
+        assert!(
+            cycle.sample_overflows() > 0,
+            "the full-ring path was exercised"
+        );
+        assert_eq!(
+            cycle.accounting().missed_deadlines,
+            2,
+            "the 3.5 ms stall skips two deadlines"
+        );
+
+        // And the stop behaviour (a 100 ms ramp after SIGTERM) allocates nothing either.
+        shutdown.store(true, Ordering::Relaxed);
+        let allocations = allocations_during(|| {
+            assert!(cycle.run(&mut clock, &shutdown, 1_000), "stop completes");
+        });
+        assert_eq!(allocations, 0, "{rig_file}: the stop path allocated");
+    }
+}

@@ -1,0 +1,192 @@
+//! The rig's devices: raw process images to SI joint measurements and SI efforts to raw
+//! outputs, with plausibility checks so that a lying sensor is caught before the law sees it.
+
+use exo_rig::{Actuator, MAX_JOINTS, Rig};
+
+use crate::bus::{InputImage, OutputImage};
+use crate::profiles::{
+    EncoderProfile, PressureFeedbackProfile, SetpointProfile, TorqueSensorProfile,
+};
+
+/// One joint's measurement in SI, before velocity estimation.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct JointMeasurement {
+    /// Joint angle, rad.
+    pub q_rad: f64,
+    /// Valve pressure (0 without a valve), Pa.
+    pub pressure_pa: f64,
+    /// Joint torque (0 without a torque sensor), N m.
+    pub torque_nm: f64,
+}
+
+/// What is wrong with a sensor reading.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum DeviceFaultKind {
+    /// The encoder moved further in one cycle than the joint physically can.
+    #[error("encoder jumped {delta_counts} counts in one cycle")]
+    EncoderJump {
+        /// Count change in one cycle.
+        delta_counts: i64,
+    },
+    /// The pressure feedback is outside its electrical range.
+    #[error("pressure feedback count {counts} outside its range")]
+    PressureOutOfRange {
+        /// The raw count.
+        counts: i16,
+    },
+    /// The torque sensor's ADC is saturated.
+    #[error("torque sensor saturated at count {counts}")]
+    TorqueSaturated {
+        /// The raw count.
+        counts: i16,
+    },
+}
+
+/// A sensor fault on a joint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("joint {joint}: {kind}")]
+pub struct DeviceFault {
+    /// Joint index.
+    pub joint: usize,
+    /// What is wrong.
+    pub kind: DeviceFaultKind,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct JointDevices {
+    encoder: EncoderProfile,
+    pressure: Option<PressureFeedbackProfile>,
+    torque: Option<TorqueSensorProfile>,
+    setpoint: SetpointProfile,
+    max_counts_per_cycle: i64,
+}
+
+/// All devices of a rig, in joint order.
+#[derive(Debug, Clone)]
+pub struct Devices {
+    joints: Vec<JointDevices>,
+    previous_counts: [Option<i32>; MAX_JOINTS],
+}
+
+/// An encoder may not move further per cycle than this many times the joint's velocity
+/// limit allows: beyond that it is a glitch (noise on the lines, a lost count reset), not motion.
+const ENCODER_JUMP_FACTOR: f64 = 10.0;
+
+impl Devices {
+    /// The devices of `rig`, for a control period of `rig.period_ns`.
+    pub fn new(rig: &Rig) -> Devices {
+        let period_s = rig.period_ns as f64 * 1e-9;
+        let joints = rig
+            .joints
+            .iter()
+            .map(|joint| {
+                let encoder = EncoderProfile::new(&joint.encoder);
+                let max_step_rad = ENCODER_JUMP_FACTOR * joint.limits.max_velocity_rad_s * period_s;
+                JointDevices {
+                    encoder,
+                    pressure: match &joint.actuator {
+                        Actuator::PamValve(valve) => Some(PressureFeedbackProfile::new(valve)),
+                        Actuator::TorqueDrive(_) => None,
+                    },
+                    torque: joint.torque_sensor.as_ref().map(TorqueSensorProfile::new),
+                    setpoint: SetpointProfile::new(&joint.actuator),
+                    max_counts_per_cycle: (max_step_rad / encoder.resolution_rad()).ceil() as i64
+                        + 1,
+                }
+            })
+            .collect();
+        Devices {
+            joints,
+            previous_counts: [None; MAX_JOINTS],
+        }
+    }
+
+    /// Number of joints.
+    pub fn joint_count(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// Converts raw inputs to SI measurements.
+    ///
+    /// # Errors
+    /// The first implausible reading, by joint order.
+    pub fn decode(
+        &mut self,
+        input: &InputImage,
+        out: &mut [JointMeasurement],
+    ) -> Result<(), DeviceFault> {
+        for (j, (dev, out)) in self.joints.iter().zip(out.iter_mut()).enumerate() {
+            let counts = input.encoder_counts[j];
+            if let Some(previous) = self.previous_counts[j] {
+                let delta_counts = i64::from(counts) - i64::from(previous);
+                if delta_counts.abs() > dev.max_counts_per_cycle {
+                    return Err(DeviceFault {
+                        joint: j,
+                        kind: DeviceFaultKind::EncoderJump { delta_counts },
+                    });
+                }
+            }
+            self.previous_counts[j] = Some(counts);
+            out.q_rad = dev.encoder.to_rad(counts);
+            out.pressure_pa = match dev.pressure {
+                Some(profile) => {
+                    let counts = input.pressure_counts[j];
+                    if !profile.plausible(counts) {
+                        return Err(DeviceFault {
+                            joint: j,
+                            kind: DeviceFaultKind::PressureOutOfRange { counts },
+                        });
+                    }
+                    profile.to_pa(counts)
+                }
+                None => 0.0,
+            };
+            out.torque_nm = match dev.torque {
+                Some(profile) => {
+                    let counts = input.torque_counts[j];
+                    if !profile.plausible(counts) {
+                        return Err(DeviceFault {
+                            joint: j,
+                            kind: DeviceFaultKind::TorqueSaturated { counts },
+                        });
+                    }
+                    profile.to_nm(counts)
+                }
+                None => 0.0,
+            };
+        }
+        Ok(())
+    }
+
+    /// Converts SI efforts (Pa or N m per joint) to raw outputs, clamped to each actuator's range.
+    pub fn encode(&self, effort: &[f64], output: &mut OutputImage) {
+        for (j, dev) in self.joints.iter().enumerate() {
+            output.command_counts[j] = dev.setpoint.to_counts(effort[j]);
+        }
+    }
+
+    /// The effort an output count applies on joint `joint` (Pa or N m).
+    pub fn effort_of(&self, joint: usize, counts: i32) -> f64 {
+        self.joints[joint].setpoint.to_effort(counts)
+    }
+
+    /// The raw inputs a real bus would deliver for these physical values (the virtual bus's
+    /// half of the round trip).
+    pub fn encode_inputs(&self, values: &[JointMeasurement], input: &mut InputImage) {
+        for (j, dev) in self.joints.iter().enumerate() {
+            input.encoder_counts[j] = dev.encoder.to_counts(values[j].q_rad);
+            input.pressure_counts[j] = dev
+                .pressure
+                .map_or(0, |profile| profile.to_counts(values[j].pressure_pa));
+            input.torque_counts[j] = dev
+                .torque
+                .map_or(0, |profile| profile.to_counts(values[j].torque_nm));
+        }
+    }
+
+    /// Forgets the last encoder counts (after a bus restart the first reading has no predecessor).
+    pub fn reset(&mut self) {
+        self.previous_counts = [None; MAX_JOINTS];
+    }
+}

@@ -1,0 +1,16 @@
+//! The bus and device layer.
+//!
+//! A [`Bus`] moves fixed-size process images: [`InputImage`] (raw encoder counts, ADC
+//! counts) in, [`OutputImage`] (DAC or drive counts) out. [`Devices`] turns raw counts into
+//! SI joint states and SI efforts into raw counts, using the device profiles of the rig file,
+//! so the same code serves the virtual bus and the real ones.
+
+mod bus;
+mod devices;
+mod profiles;
+mod virtual_bus;
+
+pub use bus::{Bus, BusError, InputImage, OutputImage};
+pub use devices::{DeviceFault, DeviceFaultKind, Devices, JointMeasurement};
+pub use profiles::{EncoderProfile, PressureFeedbackProfile, SetpointProfile, TorqueSensorProfile};
+pub use virtual_bus::VirtualBus;

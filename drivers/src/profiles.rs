@@ -1,0 +1,226 @@
+//! Device profiles: the affine maps between raw counts and SI units, one per device kind.
+//!
+//! Each decode has an exact encode so the virtual bus produces the counts a real terminal
+//! would, quantisation included.
+
+use std::f64::consts::TAU;
+
+use exo_rig::{Actuator, Encoder, TorqueSensor, ValveProfile};
+
+/// Incremental encoder: signed multi-turn count to joint angle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EncoderProfile {
+    rad_per_count: f64,
+    offset_rad: f64,
+}
+
+impl EncoderProfile {
+    /// Profile of a rig-file encoder.
+    pub fn new(encoder: &Encoder) -> EncoderProfile {
+        let sign = if encoder.inverted { -1.0 } else { 1.0 };
+        EncoderProfile {
+            rad_per_count: sign * TAU / f64::from(encoder.counts_per_rev),
+            offset_rad: encoder.offset_rad,
+        }
+    }
+
+    /// Joint angle of a count, rad.
+    pub fn to_rad(&self, counts: i32) -> f64 {
+        self.offset_rad + f64::from(counts) * self.rad_per_count
+    }
+
+    /// The count a real encoder shows at `q_rad` (rounded to the nearest count).
+    pub fn to_counts(&self, q_rad: f64) -> i32 {
+        saturate_i32(((q_rad - self.offset_rad) / self.rad_per_count).round())
+    }
+
+    /// Size of one count, rad.
+    pub fn resolution_rad(&self) -> f64 {
+        self.rad_per_count.abs()
+    }
+}
+
+/// Analog pressure feedback of a proportional valve: ADC count to gauge pressure.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PressureFeedbackProfile {
+    pa_per_count: f64,
+    full_scale_counts: i16,
+}
+
+impl PressureFeedbackProfile {
+    /// Profile of a rig-file valve's feedback channel.
+    pub fn new(valve: &ValveProfile) -> PressureFeedbackProfile {
+        PressureFeedbackProfile {
+            pa_per_count: valve.pressure_max_pa / f64::from(valve.adc_full_scale_counts),
+            full_scale_counts: valve.adc_full_scale_counts,
+        }
+    }
+
+    /// Pressure of a count, Pa.
+    pub fn to_pa(&self, counts: i16) -> f64 {
+        f64::from(counts) * self.pa_per_count
+    }
+
+    /// The count the ADC shows at `pressure_pa`.
+    pub fn to_counts(&self, pressure_pa: f64) -> i16 {
+        saturate_i16((pressure_pa / self.pa_per_count).round())
+    }
+
+    /// Whether a count can come from a working sensor: the feedback is 0 V..full scale, so a
+    /// reading more than 2 % of full scale outside it means a broken wire or a dead valve.
+    pub fn plausible(&self, counts: i16) -> bool {
+        let margin = i32::from(self.full_scale_counts) / 50;
+        (-margin..=i32::from(self.full_scale_counts) + margin).contains(&i32::from(counts))
+    }
+}
+
+/// Actuator setpoint: SI effort to output count (valve DAC or drive torque count).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SetpointProfile {
+    counts_per_effort: f64,
+    effort_min: f64,
+    effort_max: f64,
+}
+
+impl SetpointProfile {
+    /// Profile of a rig-file actuator.
+    pub fn new(actuator: &Actuator) -> SetpointProfile {
+        let (effort_min, effort_max) = actuator.effort_range();
+        let counts_per_effort = match actuator {
+            Actuator::PamValve(valve) => {
+                f64::from(valve.dac_full_scale_counts) / valve.pressure_max_pa
+            }
+            Actuator::TorqueDrive(drive) => drive.counts_per_nm,
+        };
+        SetpointProfile {
+            counts_per_effort,
+            effort_min,
+            effort_max,
+        }
+    }
+
+    /// Output count for `effort` (Pa or N m), clamped to the actuator's range; NaN gives the
+    /// count of zero effort, never motion.
+    pub fn to_counts(&self, effort: f64) -> i32 {
+        let effort = if effort.is_nan() {
+            0.0
+        } else {
+            effort.clamp(self.effort_min, self.effort_max)
+        };
+        saturate_i32((effort * self.counts_per_effort).round())
+    }
+
+    /// Effort a device applies for an output count (Pa or N m).
+    pub fn to_effort(&self, counts: i32) -> f64 {
+        f64::from(counts) / self.counts_per_effort
+    }
+}
+
+/// Joint torque sensor: ADC count to torque.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TorqueSensorProfile {
+    nm_per_count: f64,
+    offset_counts: i16,
+}
+
+impl TorqueSensorProfile {
+    /// Profile of a rig-file torque sensor.
+    pub fn new(sensor: &TorqueSensor) -> TorqueSensorProfile {
+        TorqueSensorProfile {
+            nm_per_count: sensor.nm_per_count,
+            offset_counts: sensor.offset_counts,
+        }
+    }
+
+    /// Torque of a count, N m.
+    pub fn to_nm(&self, counts: i16) -> f64 {
+        (f64::from(counts) - f64::from(self.offset_counts)) * self.nm_per_count
+    }
+
+    /// The count the ADC shows at `torque_nm`.
+    pub fn to_counts(&self, torque_nm: f64) -> i16 {
+        saturate_i16((torque_nm / self.nm_per_count + f64::from(self.offset_counts)).round())
+    }
+
+    /// A saturated ADC means the torque is unknown, not that it equals full scale.
+    pub fn plausible(&self, counts: i16) -> bool {
+        counts != i16::MAX && counts != i16::MIN
+    }
+}
+
+fn saturate_i32(value: f64) -> i32 {
+    // `as` saturates and maps NaN to 0, which is what a raw channel should carry.
+    value as i32
+}
+
+fn saturate_i16(value: f64) -> i16 {
+    value as i16
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use exo_rig::TorqueDriveProfile;
+    use proptest::prelude::*;
+
+    fn vppm() -> ValveProfile {
+        ValveProfile {
+            pressure_max_pa: 600_000.0,
+            command_max_v: 10.0,
+            dac_full_scale_counts: 32767,
+            feedback_max_v: 10.0,
+            adc_full_scale_counts: 32767,
+        }
+    }
+
+    #[test]
+    fn golden_values_of_the_vppm_and_2500_ppr_encoder() {
+        // 000_e3691d2c67c97e6f.txt: VPPM-6L 0-0.6 MPa on 0-10 V; 2500 P/R encoder x4.
+        let setpoint = SetpointProfile::new(&Actuator::PamValve(vppm()));
+        assert_eq!(setpoint.to_counts(300_000.0), 16384); // 5 V
+        assert_eq!(setpoint.to_counts(600_000.0), 32767);
+        assert_eq!(setpoint.to_counts(-5.0), 0);
+        assert_eq!(setpoint.to_counts(1e9), 32767);
+        assert_eq!(setpoint.to_counts(f64::NAN), 0);
+        let feedback = PressureFeedbackProfile::new(&vppm());
+        assert!((feedback.to_pa(16384) - 300_009.155).abs() < 1e-2);
+        assert!(
+            feedback.plausible(0) && !feedback.plausible(-1000) && !feedback.plausible(i16::MAX)
+        );
+        let encoder = EncoderProfile::new(&Encoder {
+            counts_per_rev: 10_000,
+            offset_rad: 0.0,
+            inverted: false,
+        });
+        assert_eq!(encoder.to_counts(17.5f64.to_radians()), 486); // 17.5 deg = 486.1 counts
+        assert!((encoder.to_rad(2500) - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    }
+
+    proptest! {
+        #[test]
+        fn encoder_round_trip_is_within_half_a_count(
+            q in -20.0f64..20.0, cpr in 4u32..1_000_000, offset in -3.0f64..3.0, inverted: bool,
+        ) {
+            let p = EncoderProfile::new(&Encoder { counts_per_rev: cpr, offset_rad: offset, inverted });
+            let back = p.to_rad(p.to_counts(q));
+            prop_assert!((back - q).abs() <= 0.5 * p.resolution_rad() + 1e-9);
+        }
+
+        #[test]
+        fn counts_round_trip_exactly(counts in 0i32..=32767) {
+            let valve = SetpointProfile::new(&Actuator::PamValve(vppm()));
+            prop_assert_eq!(valve.to_counts(valve.to_effort(counts)), counts);
+            let drive = SetpointProfile::new(&Actuator::TorqueDrive(TorqueDriveProfile {
+                torque_max_nm: 40.0, counts_per_nm: 100.0,
+            }));
+            let c = counts % 4001 - 2000;
+            prop_assert_eq!(drive.to_counts(drive.to_effort(c)), c);
+        }
+
+        #[test]
+        fn torque_round_trip(counts in -32767i16..32767, offset in -100i16..100) {
+            let p = TorqueSensorProfile::new(&TorqueSensor { nm_per_count: 0.001, offset_counts: offset });
+            prop_assert_eq!(p.to_counts(p.to_nm(counts)), counts);
+        }
+    }
+}

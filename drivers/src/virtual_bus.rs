@@ -1,0 +1,75 @@
+//! The loopback bus: outputs drive the simulated plant for one period, inputs are what the
+//! plant's sensors would put on a real bus, in raw counts.
+
+use exo_rig::{MAX_JOINTS, Rig};
+use exo_sim::{JointReading, Plant, SimError};
+
+use crate::bus::{Bus, BusError, InputImage, OutputImage};
+use crate::devices::{Devices, JointMeasurement};
+
+/// A bus whose devices are the simulator of `[sim]`.
+#[derive(Debug)]
+pub struct VirtualBus {
+    plant: Plant,
+    devices: Devices,
+    period_s: f64,
+    frame: u32,
+    readings: [JointReading; MAX_JOINTS],
+    measured: [JointMeasurement; MAX_JOINTS],
+    effort: [f64; MAX_JOINTS],
+}
+
+impl VirtualBus {
+    /// A virtual bus for `rig`, stepping its plant by one control period per [`Bus::send`].
+    ///
+    /// # Errors
+    /// When the rig has no `[sim]` section or the plant cannot be built from it.
+    pub fn new(rig: &Rig) -> Result<VirtualBus, SimError> {
+        Ok(VirtualBus {
+            plant: Plant::new(rig)?,
+            devices: Devices::new(rig),
+            period_s: rig.period_ns as f64 * 1e-9,
+            frame: 0,
+            readings: [JointReading::default(); MAX_JOINTS],
+            measured: [JointMeasurement::default(); MAX_JOINTS],
+            effort: [0.0; MAX_JOINTS],
+        })
+    }
+
+    /// The simulated plant, for fault injection and for reading the truth in tests.
+    pub fn plant_mut(&mut self) -> &mut Plant {
+        &mut self.plant
+    }
+
+    /// The effort the actuators apply now, decoded from the last output image (Pa or N m).
+    pub fn applied_effort(&self) -> &[f64] {
+        &self.effort[..self.devices.joint_count()]
+    }
+}
+
+impl Bus for VirtualBus {
+    fn receive(&mut self, input: &mut InputImage) -> Result<(), BusError> {
+        let n = self.devices.joint_count();
+        self.plant.read(&mut self.readings[..n]);
+        for (measured, reading) in self.measured.iter_mut().zip(&self.readings[..n]) {
+            *measured = JointMeasurement {
+                q_rad: reading.q_rad,
+                pressure_pa: reading.pressure_pa,
+                torque_nm: reading.torque_nm,
+            };
+        }
+        self.devices.encode_inputs(&self.measured[..n], input);
+        self.frame = self.frame.wrapping_add(1);
+        input.frame = self.frame;
+        Ok(())
+    }
+
+    fn send(&mut self, output: &OutputImage) -> Result<(), BusError> {
+        let n = self.devices.joint_count();
+        for j in 0..n {
+            self.effort[j] = self.devices.effort_of(j, output.command_counts[j]);
+        }
+        self.plant.step(self.period_s, &self.effort[..n]);
+        Ok(())
+    }
+}

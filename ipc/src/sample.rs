@@ -1,0 +1,85 @@
+//! The state sample the real-time thread publishes every cycle.
+
+use crate::{LAYOUT_VERSION, MAX_JOINTS, StopCause, StopState};
+
+/// One joint in a [`StateSample`]. SI units; `effort_command` is in the joint actuator's
+/// effort unit (Pa for a valve, N m for a torque drive).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct JointSample {
+    /// Measured position, rad.
+    pub q_rad: f64,
+    /// Estimated velocity, rad/s.
+    pub dq_rad_s: f64,
+    /// Reference position, rad.
+    pub reference_rad: f64,
+    /// Tracking error, reference - measured, rad.
+    pub error_rad: f64,
+    /// Measured joint torque (0 without a torque sensor), N m.
+    pub torque_nm: f64,
+    /// Effort sent to the actuator this cycle (after interlocks), Pa or N m.
+    pub effort_command: f64,
+    /// Measured valve pressure (0 for a torque drive), Pa.
+    pub pressure_pa: f64,
+}
+
+/// Loop timing of the cycle that produced a sample.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct LoopStats {
+    /// How late the thread woke after its deadline, ns.
+    pub wake_latency_ns: u64,
+    /// Time from wake-up to the end of the work of the previous cycle, ns.
+    pub compute_ns: u64,
+    /// Cycles so far that finished after their next deadline.
+    pub overruns: u64,
+    /// Deadlines skipped because the thread woke too late for them.
+    pub missed_deadlines: u64,
+}
+
+/// Everything one cycle saw and did.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StateSample {
+    /// [`LAYOUT_VERSION`] of the writer.
+    pub layout_version: u32,
+    /// Valid entries in `joints`.
+    pub joint_count: u32,
+    /// Cycle number, contiguous from 0; a gap means lost samples.
+    pub sequence: u64,
+    /// CLOCK_MONOTONIC at the cycle's deadline, ns.
+    pub monotonic_ns: u64,
+    /// Active control law, as its index in `exo_rig::LawKind::ALL`.
+    pub mode: u8,
+    /// Enable and stop state.
+    pub stop_state: StopState,
+    /// Cause of the latest stop.
+    pub stop_cause: StopCause,
+    /// Loop timing.
+    pub stats: LoopStats,
+    /// Per joint, in rig order.
+    pub joints: [JointSample; MAX_JOINTS],
+}
+
+impl Default for StateSample {
+    fn default() -> Self {
+        StateSample {
+            layout_version: LAYOUT_VERSION,
+            joint_count: 0,
+            sequence: 0,
+            monotonic_ns: 0,
+            mode: 0,
+            stop_state: StopState::Disabled,
+            stop_cause: StopCause::None,
+            stats: LoopStats::default(),
+            joints: [JointSample::default(); MAX_JOINTS],
+        }
+    }
+}
+
+impl StateSample {
+    /// The valid joints.
+    pub fn joints(&self) -> &[JointSample] {
+        &self.joints[..(self.joint_count as usize).min(MAX_JOINTS)]
+    }
+}

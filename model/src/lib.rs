@@ -1,0 +1,22 @@
+#![doc = r#"
+Physics models of the exoskeleton rig: pure functions of state and parameters, in SI units.
+
+Nothing here reads a clock or a file, starts a thread or allocates in a force or torque
+function, so the same models serve the simulator (`exo-sim`), the controllers and offline
+identification.
+
+- [`pam`]: static force of a McKibben pneumatic artificial muscle
+  ([`TonduLopezMuscle`], Tondu & Lopez, IEEE Control Systems 2000).
+- [`link`]: one rigid link about a horizontal joint axis with gravity, a return spring and
+  friction ([`RigidLink`]).
+
+Sign convention: joint angle `q` (rad) and velocity `dq` (rad/s) are positive in flexion, the
+direction a muscle pulls; every torque a function here returns is named for whether it drives
+`+q` or resists it.
+"#]
+
+pub mod link;
+pub mod pam;
+
+pub use link::RigidLink;
+pub use pam::TonduLopezMuscle;

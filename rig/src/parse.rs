@@ -1,0 +1,688 @@
+//! Rig file -> [`Rig`]: parse, apply overrides, then read and validate every key.
+//!
+//! Three steps, each in its own module: [`tree`] turns the TOML text into an owned tree whose
+//! nodes know their origin, [`overrides`] edits that tree, and the schema below reads it with
+//! a [`reader::Table`], which converts units and records every problem it meets. Nothing
+//! stops at the first problem: the caller gets all of them, sorted in file order.
+
+mod overrides;
+mod reader;
+mod tree;
+
+use std::path::Path;
+
+use reader::{IntRange, Issues, Range, Table, TableArray};
+use tree::Node;
+
+use crate::errors::{ConfigIssue, Origin, RigErrors};
+use crate::types::{
+    Actuator, BusConfig, ControlConfig, Encoder, Joint, JointLimits, LawKind, MAX_JOINTS,
+    OverrunPolicy, PidGains, Rig, RtSettings, SimConfig, SimJoint, SimPam, SimValve, StopBehaviour,
+    TorqueDriveProfile, TorqueSensor, ValveProfile,
+};
+
+impl Rig {
+    /// Reads and validates a rig file, then applies `overrides` ("key.path=value", the
+    /// daemon's `--set`).
+    ///
+    /// Overrides are applied before validation and checked exactly like the file. On error,
+    /// every problem found is returned, in file order, overrides last.
+    pub fn load(path: &Path, overrides: &[String]) -> Result<Rig, RigErrors> {
+        match std::fs::read_to_string(path) {
+            Ok(text) => Rig::parse_str(&text, path, overrides),
+            Err(err) => Err(RigErrors {
+                issues: vec![ConfigIssue {
+                    origin: Origin::File {
+                        path: path.to_path_buf(),
+                        line: 1,
+                    },
+                    key_path: String::new(),
+                    reason: format!("cannot read file: {err}"),
+                }],
+            }),
+        }
+    }
+
+    /// Same as [`Rig::load`], from text already read; `path` is used for messages and
+    /// [`Rig::source`].
+    pub fn parse_str(text: &str, path: &Path, overrides: &[String]) -> Result<Rig, RigErrors> {
+        let mut root = tree::parse_document(text, path).map_err(|issue| RigErrors {
+            issues: vec![issue],
+        })?;
+        let mut issues = Issues::new();
+        for arg in overrides {
+            overrides::apply(&mut root, arg, &mut issues);
+        }
+        let rig = read_rig(&root, path, &mut issues);
+        sort_in_file_order(&mut issues, overrides);
+        match rig {
+            Some(rig) if issues.is_empty() => Ok(rig),
+            _ => {
+                if issues.is_empty() {
+                    // Every `None` above records its reason; this only guards against a reader
+                    // bug turning into an empty error list.
+                    issues.push(ConfigIssue {
+                        origin: Origin::File {
+                            path: path.to_path_buf(),
+                            line: 1,
+                        },
+                        key_path: String::new(),
+                        reason: "internal error: rig rejected without a reason".to_string(),
+                    });
+                }
+                Err(RigErrors { issues })
+            }
+        }
+    }
+
+    /// Index of the joint named `name`.
+    pub fn joint_index(&self, name: &str) -> Option<usize> {
+        self.joints.iter().position(|joint| joint.name == name)
+    }
+}
+
+/// File issues by line (stable, so issues of one line keep the order found), then override
+/// issues in the order the overrides were given.
+fn sort_in_file_order(issues: &mut [ConfigIssue], overrides: &[String]) {
+    issues.sort_by_key(|issue| match &issue.origin {
+        Origin::File { line, .. } => (0, *line),
+        Origin::Override { arg } => (1, overrides.iter().position(|o| o == arg).unwrap_or(0)),
+    });
+}
+
+/// Reads the whole rig; `None` if anything is wrong (and then `issues` says what).
+fn read_rig(root: &Node, source: &Path, issues: &mut Issues) -> Option<Rig> {
+    let mut top = Table::root(root)?;
+    let name = read_rig_name(issues, &mut top);
+    let period_us: Option<u64> =
+        top.req_int(issues, "period_us", IntRange::new(100, 100_000), "us");
+    let rt = top.req_table(issues, "rt").and_then(|t| read_rt(issues, t));
+    let bus = top
+        .req_table(issues, "bus")
+        .and_then(|t| read_bus(issues, t));
+    let control = top
+        .req_table(issues, "control")
+        .and_then(|t| read_control(issues, t));
+    let stop = top
+        .req_table(issues, "stop")
+        .and_then(|t| read_stop(issues, t));
+    let overrun = top
+        .req_table(issues, "overrun")
+        .and_then(|t| read_overrun(issues, t));
+    let joints = top
+        .req_table_array(issues, "joints")
+        .map(|array| read_joints(issues, array))
+        .unwrap_or_default();
+    let sim = read_sim_if_any(
+        issues,
+        &mut top,
+        matches!(bus, Some(BusConfig::Virtual)),
+        &joints,
+    );
+    top.finish(issues);
+
+    Some(Rig {
+        name: name?,
+        source: source.to_path_buf(),
+        period_ns: period_us? * 1000,
+        rt: rt?,
+        bus: bus?,
+        control: control?,
+        stop: stop?,
+        overrun: overrun?,
+        joints: build_joints(&joints)?,
+        sim: sim?,
+    })
+}
+
+/// The rig name ends up in service names and paths, hence the narrow alphabet.
+fn read_rig_name(issues: &mut Issues, top: &mut Table) -> Option<String> {
+    let name = top.req_str(issues, "name")?;
+    if !is_name(name, false, 64) {
+        let reason = format!("must be 1 to 64 characters of a-z, 0-9 and - (got {name:?})");
+        top.report(issues, "name", reason);
+        return None;
+    }
+    Some(name.to_string())
+}
+
+/// `[a-z0-9-]+` (rig names) or `[a-z0-9_-]+` (joint names), at most `max_len` characters.
+fn is_name(name: &str, allow_underscore: bool, max_len: usize) -> bool {
+    let allowed = |c: char| {
+        c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-' || (allow_underscore && c == '_')
+    };
+    !name.is_empty() && name.len() <= max_len && name.chars().all(allowed)
+}
+
+fn read_rt(issues: &mut Issues, mut t: Table) -> Option<RtSettings> {
+    let priority = t.req_int(issues, "priority", IntRange::new(1, 99), "");
+    // Whether the CPU exists is checked where the thread is pinned, not in the file.
+    let cpu = t.maybe_int(issues, "cpu", IntRange::at_least(0), "");
+    let lock_memory = t.opt_bool(issues, "lock_memory", true);
+    t.finish(issues);
+    Some(RtSettings {
+        priority: priority?,
+        cpu: cpu?,
+        lock_memory: lock_memory?,
+    })
+}
+
+fn read_bus(issues: &mut Issues, mut t: Table) -> Option<BusConfig> {
+    let kind = t.req_choice(issues, "kind", &["virtual", "ethercat", "socketcan"]);
+    // `interface` is only asked for by the kinds that have one, so that it is an unknown key
+    // of a virtual bus.
+    let bus = match kind {
+        Some("virtual") => Some(BusConfig::Virtual),
+        Some("ethercat") => {
+            read_interface(issues, &mut t).map(|interface| BusConfig::EtherCat { interface })
+        }
+        Some("socketcan") => {
+            read_interface(issues, &mut t).map(|interface| BusConfig::SocketCan { interface })
+        }
+        _ => {
+            t.accept_rest();
+            None
+        }
+    };
+    t.finish(issues);
+    bus
+}
+
+fn read_interface(issues: &mut Issues, t: &mut Table) -> Option<String> {
+    let interface = t.req_str(issues, "interface")?;
+    if interface.is_empty() || interface.contains(char::is_whitespace) {
+        let reason = format!("must be a network interface name (got {interface:?})");
+        t.report(issues, "interface", reason);
+        return None;
+    }
+    Some(interface.to_string())
+}
+
+fn read_control(issues: &mut Issues, mut t: Table) -> Option<ControlConfig> {
+    let name = t.req_str(issues, "law");
+    let law = name.and_then(LawKind::from_name);
+    if let Some(name) = name
+        && law.is_none()
+    {
+        let valid: Vec<&str> = LawKind::ALL.iter().map(|law| law.name()).collect();
+        let reason = format!("unknown control law {name:?} (valid: {})", valid.join(", "));
+        t.report(issues, "law", reason);
+    }
+    t.finish(issues);
+    Some(ControlConfig { law: law? })
+}
+
+fn read_stop(issues: &mut Issues, mut t: Table) -> Option<StopBehaviour> {
+    let behaviour = t.req_choice(issues, "behaviour", &["vent", "hold", "ramp"]);
+    // `ramp_ms` is required by a ramp and allowed (still range-checked) with the others, so
+    // that `--set stop.behaviour=vent` works on a file written for a ramp.
+    let stop = match behaviour {
+        Some("ramp") => t
+            .req_f64(issues, "ramp_ms", Range::closed(1.0, 10_000.0), "ms")
+            .map(|ms| StopBehaviour::Ramp {
+                duration_s: ms / 1000.0,
+            }),
+        Some(other) => {
+            t.maybe_f64(issues, "ramp_ms", Range::closed(1.0, 10_000.0), "ms");
+            match other {
+                "vent" => Some(StopBehaviour::Vent),
+                _ => Some(StopBehaviour::Hold),
+            }
+        }
+        None => {
+            t.accept_rest();
+            None
+        }
+    };
+    t.finish(issues);
+    stop
+}
+
+fn read_overrun(issues: &mut Issues, mut t: Table) -> Option<OverrunPolicy> {
+    let max_consecutive = t.req_int(issues, "max_consecutive", IntRange::new(1, 10_000), "");
+    t.finish(issues);
+    Some(OverrunPolicy {
+        max_consecutive: max_consecutive?,
+    })
+}
+
+/// What was read of one `[[joints]]` entry: the parts are kept apart because `[sim]` checks
+/// names and limits even when another part of the joint is wrong.
+struct JointParts {
+    name: Option<String>,
+    /// `(min_deg, max_deg)`, in the file's unit, for messages about `start_deg`.
+    limits_deg: Option<(f64, f64)>,
+    limits: Option<JointLimits>,
+    encoder: Option<Encoder>,
+    actuator: Option<Actuator>,
+    torque_sensor: Option<Option<TorqueSensor>>,
+    pid: Option<PidGains>,
+}
+
+impl JointParts {
+    fn build(&self) -> Option<Joint> {
+        Some(Joint {
+            name: self.name.clone()?,
+            limits: self.limits?,
+            encoder: self.encoder?,
+            actuator: self.actuator?,
+            torque_sensor: self.torque_sensor?,
+            pid: self.pid?,
+        })
+    }
+}
+
+fn build_joints(joints: &[JointParts]) -> Option<Vec<Joint>> {
+    joints.iter().map(JointParts::build).collect()
+}
+
+fn read_joints(issues: &mut Issues, array: TableArray) -> Vec<JointParts> {
+    if !(1..=MAX_JOINTS).contains(&array.len) {
+        issues.push(ConfigIssue {
+            origin: array.origin.clone(),
+            key_path: array.path.clone(),
+            reason: format!("must have 1 to {MAX_JOINTS} entries (got {})", array.len),
+        });
+    }
+    let mut joints: Vec<JointParts> = Vec::with_capacity(array.tables.len());
+    for table in array.tables {
+        let joint = read_joint(issues, table, &joints);
+        joints.push(joint);
+    }
+    joints
+}
+
+fn read_joint(issues: &mut Issues, mut t: Table, earlier: &[JointParts]) -> JointParts {
+    let name = read_joint_name(issues, &mut t, earlier);
+    let (limits_deg, limits) = match t.req_table(issues, "limits") {
+        Some(limits) => read_limits(issues, limits),
+        None => (None, None),
+    };
+    let encoder = t
+        .req_table(issues, "encoder")
+        .and_then(|e| read_encoder(issues, e));
+    let actuator = t
+        .req_table(issues, "actuator")
+        .and_then(|a| read_actuator(issues, a));
+    let torque_sensor = match t.maybe_table(issues, "torque_sensor") {
+        Some(Some(sensor)) => read_torque_sensor(issues, sensor).map(Some),
+        Some(None) => Some(None),
+        None => None,
+    };
+    let pid = t.req_table(issues, "pid").and_then(|p| read_pid(issues, p));
+    t.finish(issues);
+    JointParts {
+        name,
+        limits_deg,
+        limits,
+        encoder,
+        actuator,
+        torque_sensor,
+        pid,
+    }
+}
+
+fn read_joint_name(issues: &mut Issues, t: &mut Table, earlier: &[JointParts]) -> Option<String> {
+    let name = t.req_str(issues, "name")?;
+    if !is_name(name, true, 64) {
+        let reason = format!("must be 1 to 64 characters of a-z, 0-9, _ and - (got {name:?})");
+        t.report(issues, "name", reason);
+        return None;
+    }
+    if let Some(first) = earlier.iter().position(|j| j.name.as_deref() == Some(name)) {
+        let reason = format!("duplicate joint name {name:?} (also joints[{first}])");
+        t.report(issues, "name", reason);
+        return None;
+    }
+    Some(name.to_string())
+}
+
+fn read_limits(issues: &mut Issues, mut t: Table) -> (Option<(f64, f64)>, Option<JointLimits>) {
+    let min = t.req_f64(issues, "min_deg", Range::FINITE, "deg");
+    let max = t.req_f64(issues, "max_deg", Range::FINITE, "deg");
+    let velocity = t.req_f64(issues, "max_velocity_deg_s", Range::above(0.0), "deg/s");
+    let ordered = match (min, max) {
+        (Some(min), Some(max)) if max <= min => {
+            let reason = format!("must be greater than min_deg (got {max} <= {min})");
+            t.report(issues, "max_deg", reason);
+            None
+        }
+        (Some(min), Some(max)) => Some((min, max)),
+        _ => None,
+    };
+    t.finish(issues);
+    let limits = match (ordered, velocity) {
+        (Some((min, max)), Some(velocity)) => Some(JointLimits {
+            min_rad: min.to_radians(),
+            max_rad: max.to_radians(),
+            max_velocity_rad_s: velocity.to_radians(),
+        }),
+        _ => None,
+    };
+    (ordered, limits)
+}
+
+fn read_encoder(issues: &mut Issues, mut t: Table) -> Option<Encoder> {
+    let counts = t.req_int(
+        issues,
+        "counts_per_rev",
+        IntRange::new(4, 1 << 30),
+        "counts",
+    );
+    let offset = t.opt_f64(issues, "offset_deg", Range::FINITE, "deg", 0.0);
+    let inverted = t.opt_bool(issues, "inverted", false);
+    t.finish(issues);
+    Some(Encoder {
+        counts_per_rev: counts?,
+        offset_rad: offset?.to_radians(),
+        inverted: inverted?,
+    })
+}
+
+fn read_actuator(issues: &mut Issues, mut t: Table) -> Option<Actuator> {
+    let kind = t.req_choice(issues, "kind", &["pam_valve", "torque_drive"]);
+    // Each kind asks only for its own keys: the other kind's keys are unknown keys.
+    let actuator = match kind {
+        Some("pam_valve") => read_valve(issues, &mut t).map(Actuator::PamValve),
+        Some("torque_drive") => read_torque_drive(issues, &mut t).map(Actuator::TorqueDrive),
+        _ => {
+            t.accept_rest();
+            None
+        }
+    };
+    t.finish(issues);
+    actuator
+}
+
+/// Analog terminal full scale: a positive 16-bit count.
+const FULL_SCALE_COUNTS: IntRange = IntRange::new(1, 32_767);
+/// Analog setpoint and feedback voltages.
+const VOLTS: Range = Range::open_closed(0.0, 10.0);
+
+fn read_valve(issues: &mut Issues, t: &mut Table) -> Option<ValveProfile> {
+    let pressure = t.req_f64(
+        issues,
+        "pressure_max_mpa",
+        Range::open_closed(0.0, 1.2),
+        "MPa",
+    );
+    let command = t.req_f64(issues, "command_max_v", VOLTS, "V");
+    let dac = t.req_int(issues, "dac_full_scale_counts", FULL_SCALE_COUNTS, "counts");
+    let feedback = t.req_f64(issues, "feedback_max_v", VOLTS, "V");
+    let adc = t.req_int(issues, "adc_full_scale_counts", FULL_SCALE_COUNTS, "counts");
+    Some(ValveProfile {
+        pressure_max_pa: pressure? * 1e6,
+        command_max_v: command?,
+        dac_full_scale_counts: dac?,
+        feedback_max_v: feedback?,
+        adc_full_scale_counts: adc?,
+    })
+}
+
+fn read_torque_drive(issues: &mut Issues, t: &mut Table) -> Option<TorqueDriveProfile> {
+    let torque = t.req_f64(
+        issues,
+        "torque_max_nm",
+        Range::open_closed(0.0, 1000.0),
+        "N m",
+    );
+    let counts = t.req_f64(issues, "counts_per_nm", Range::above(0.0), "counts/(N m)");
+    Some(TorqueDriveProfile {
+        torque_max_nm: torque?,
+        counts_per_nm: counts?,
+    })
+}
+
+fn read_torque_sensor(issues: &mut Issues, mut t: Table) -> Option<TorqueSensor> {
+    let mut scale = t.req_f64(issues, "nm_per_count", Range::FINITE, "N m");
+    if scale == Some(0.0) {
+        t.report(issues, "nm_per_count", "must be non-zero (got 0)");
+        scale = None;
+    }
+    let offset = t.opt_int(
+        issues,
+        "offset_counts",
+        IntRange::new(-32_768, 32_767),
+        "counts",
+        0,
+    );
+    t.finish(issues);
+    Some(TorqueSensor {
+        nm_per_count: scale?,
+        offset_counts: offset?,
+    })
+}
+
+/// PID gains: non-negative and below an absurd magnitude that would only be a typo.
+const GAIN: Range = Range::closed_open(0.0, 1e12);
+
+fn read_pid(issues: &mut Issues, mut t: Table) -> Option<PidGains> {
+    let kp = t.req_f64(issues, "kp", GAIN, "");
+    let ki = t.req_f64(issues, "ki", GAIN, "");
+    let kd = t.req_f64(issues, "kd", GAIN, "");
+    let cutoff = t.opt_f64(
+        issues,
+        "derivative_cutoff_hz",
+        Range::open_closed(0.0, 500.0),
+        "Hz",
+        50.0,
+    );
+    let bias = t.opt_f64(issues, "bias", Range::FINITE, "", 0.0);
+    t.finish(issues);
+    Some(PidGains {
+        kp: kp?,
+        ki: ki?,
+        kd: kd?,
+        derivative_cutoff_hz: cutoff?,
+        bias: bias?,
+    })
+}
+
+/// `[sim]`, required on the virtual bus; `Some(None)` when absent and not required.
+fn read_sim_if_any(
+    issues: &mut Issues,
+    top: &mut Table,
+    virtual_bus: bool,
+    joints: &[JointParts],
+) -> Option<Option<SimConfig>> {
+    if virtual_bus && !top.has("sim") {
+        top.report(
+            issues,
+            "sim",
+            "missing required key (required when bus.kind = \"virtual\")",
+        );
+    }
+    match top.maybe_table(issues, "sim")? {
+        Some(sim) => read_sim(issues, sim, joints).map(Some),
+        None if virtual_bus => None,
+        None => Some(None),
+    }
+}
+
+fn read_sim(issues: &mut Issues, mut t: Table, joints: &[JointParts]) -> Option<SimConfig> {
+    let seed = t.opt_int(issues, "seed", IntRange::at_least(0), "", 0);
+    let gravity = t.opt_f64(
+        issues,
+        "gravity_m_s2",
+        Range::closed(0.0, 20.0),
+        "m/s^2",
+        9.81,
+    );
+    let valve = t
+        .req_table(issues, "valve")
+        .and_then(|v| read_sim_valve(issues, v));
+    let pam = t
+        .req_table(issues, "pam")
+        .and_then(|p| read_sim_pam(issues, p));
+    let sim_joints = t
+        .req_table_array(issues, "joints")
+        .and_then(|array| read_sim_joints(issues, array, joints));
+    t.finish(issues);
+    Some(SimConfig {
+        seed: seed?,
+        gravity_m_s2: gravity?,
+        valve: valve?,
+        pam: pam?,
+        joints: sim_joints?,
+    })
+}
+
+fn read_sim_valve(issues: &mut Issues, mut t: Table) -> Option<SimValve> {
+    let tau = t.req_f64(issues, "tau_ms", Range::open_closed(0.0, 1000.0), "ms");
+    let noise = t.opt_f64(issues, "noise_kpa", Range::closed(0.0, 50.0), "kPa", 0.0);
+    t.finish(issues);
+    Some(SimValve {
+        tau_s: tau? / 1000.0,
+        noise_pa: noise? * 1000.0,
+    })
+}
+
+fn read_sim_pam(issues: &mut Issues, mut t: Table) -> Option<SimPam> {
+    let radius = t.req_f64(issues, "radius_mm", Range::open_closed(0.0, 100.0), "mm");
+    let braid = t.req_f64(issues, "braid_angle_deg", Range::open(5.0, 45.0), "deg");
+    let k = t.opt_f64(issues, "contraction_k", Range::closed(1.0, 3.0), "", 1.25);
+    t.finish(issues);
+    Some(SimPam {
+        radius_m: radius? / 1000.0,
+        braid_angle_rad: braid?.to_radians(),
+        contraction_k: k?,
+    })
+}
+
+/// `[[sim.joints]]`: one plant per joint, same names, same order.
+fn read_sim_joints(
+    issues: &mut Issues,
+    array: TableArray,
+    joints: &[JointParts],
+) -> Option<Vec<SimJoint>> {
+    // With no joints (reported at `joints`) there is no count to compare with.
+    if array.len != joints.len() && !joints.is_empty() {
+        issues.push(ConfigIssue {
+            origin: array.origin.clone(),
+            key_path: array.path.clone(),
+            reason: format!(
+                "must have one entry per joint, in the order of [[joints]] (got {} for {} joints)",
+                array.len,
+                joints.len()
+            ),
+        });
+    }
+    let read: Vec<Option<SimJoint>> = array
+        .tables
+        .into_iter()
+        .enumerate()
+        .map(|(i, t)| read_sim_joint(issues, t, i, joints.get(i)))
+        .collect();
+    read.into_iter().collect()
+}
+
+fn read_sim_joint(
+    issues: &mut Issues,
+    mut t: Table,
+    index: usize,
+    joint: Option<&JointParts>,
+) -> Option<SimJoint> {
+    let name_ok = check_sim_joint_name(issues, &mut t, index, joint);
+    let mass = t.req_f64(issues, "mass_kg", Range::open_closed(0.0, 100.0), "kg");
+    let com = t.req_f64(issues, "com_mm", Range::closed(0.0, 2000.0), "mm");
+    let inertia = t.req_f64(issues, "inertia_kg_m2", Range::closed(0.0, 10.0), "kg m^2");
+    let gravity_offset = t.opt_f64(issues, "gravity_offset_deg", Range::FINITE, "deg", 0.0);
+    let viscous = t.req_f64(
+        issues,
+        "viscous_nm_s_per_rad",
+        Range::closed(0.0, 100.0),
+        "N m s/rad",
+    );
+    let coulomb = t.req_f64(issues, "coulomb_nm", Range::closed(0.0, 100.0), "N m");
+    let pulley = t.req_f64(
+        issues,
+        "pulley_radius_mm",
+        Range::open_closed(0.0, 500.0),
+        "mm",
+    );
+    let pam_length = t.req_f64(
+        issues,
+        "pam_length_mm",
+        Range::open_closed(0.0, 5000.0),
+        "mm",
+    );
+    let precontraction = t.req_f64(issues, "pam_precontraction", Range::closed(0.0, 0.3), "");
+    let spring = t.req_f64(
+        issues,
+        "spring_nm_per_rad",
+        Range::closed(0.0, 1000.0),
+        "N m/rad",
+    );
+    let preload = t.req_f64(
+        issues,
+        "spring_preload_nm",
+        Range::closed(0.0, 100.0),
+        "N m",
+    );
+    let start = read_start(issues, &mut t, index, joint);
+    let noise = t.opt_f64(
+        issues,
+        "torque_noise_nm",
+        Range::closed(0.0, 10.0),
+        "N m",
+        0.0,
+    );
+    t.finish(issues);
+    name_ok?;
+    Some(SimJoint {
+        mass_kg: mass?,
+        com_m: com? / 1000.0,
+        inertia_kg_m2: inertia?,
+        gravity_offset_rad: gravity_offset?.to_radians(),
+        viscous_nm_s_per_rad: viscous?,
+        coulomb_nm: coulomb?,
+        pulley_radius_m: pulley? / 1000.0,
+        pam_length_m: pam_length? / 1000.0,
+        pam_precontraction: precontraction?,
+        spring_nm_per_rad: spring?,
+        spring_preload_nm: preload?,
+        start_rad: start?.to_radians(),
+        torque_noise_nm: noise?,
+    })
+}
+
+/// The name must repeat the name of the joint at the same index; `None` if it does not.
+fn check_sim_joint_name(
+    issues: &mut Issues,
+    t: &mut Table,
+    index: usize,
+    joint: Option<&JointParts>,
+) -> Option<()> {
+    let name = t.req_str(issues, "name")?;
+    // Without a joint (too many entries, reported already) or a valid joint name (reported
+    // at the joint) there is nothing to compare with.
+    let Some(expected) = joint.and_then(|j| j.name.as_deref()) else {
+        return Some(());
+    };
+    if name != expected {
+        let reason = format!("must be {expected:?}, the name of joints[{index}] (got {name:?})");
+        t.report(issues, "name", reason);
+        return None;
+    }
+    Some(())
+}
+
+/// `start_deg`, which must lie within the limits of the joint at the same index.
+fn read_start(
+    issues: &mut Issues,
+    t: &mut Table,
+    index: usize,
+    joint: Option<&JointParts>,
+) -> Option<f64> {
+    let start = t.req_f64(issues, "start_deg", Range::FINITE, "deg")?;
+    if let Some((min, max)) = joint.and_then(|j| j.limits_deg)
+        && !(min..=max).contains(&start)
+    {
+        let reason = format!(
+            "must be within the limits of joints[{index}], [{min}, {max}] deg (got {start})"
+        );
+        t.report(issues, "start_deg", reason);
+        return None;
+    }
+    Some(start)
+}

@@ -1,0 +1,287 @@
+//! Typed rig description. Every field is SI unless its name says otherwise.
+
+use std::path::PathBuf;
+
+/// Most joints a rig may declare; fixed so the real-time path can use fixed-size arrays.
+pub const MAX_JOINTS: usize = 8;
+
+/// A validated rig description.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rig {
+    /// Rig name (`name`), used for service names and logs; `[a-z0-9-]+`.
+    pub name: String,
+    /// Where this description came from (the rig file path).
+    pub source: PathBuf,
+    /// Control period (`period_us`, 100..=100000 us), in ns.
+    pub period_ns: u64,
+    /// Real-time settings (`[rt]`).
+    pub rt: RtSettings,
+    /// Which fieldbus carries the process image (`[bus]`).
+    pub bus: BusConfig,
+    /// Control-law selection (`[control]`).
+    pub control: ControlConfig,
+    /// What the rig does on a stop, a fault or SIGTERM (`[stop]`).
+    pub stop: StopBehaviour,
+    /// What the loop does about late cycles (`[overrun]`).
+    pub overrun: OverrunPolicy,
+    /// Joints in process-image order (`[[joints]]`), 1..=[`MAX_JOINTS`], unique names.
+    pub joints: Vec<Joint>,
+    /// The plant simulated behind the virtual bus (`[sim]`); required when `bus.kind = "virtual"`.
+    pub sim: Option<SimConfig>,
+}
+
+/// Real-time scheduling of the control thread.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RtSettings {
+    /// SCHED_FIFO priority (`priority`, 1..=99).
+    pub priority: u8,
+    /// CPU to pin the control thread to (`cpu`, optional).
+    pub cpu: Option<usize>,
+    /// Lock all memory with `mlockall` (`lock_memory`, default true).
+    pub lock_memory: bool,
+}
+
+/// The fieldbus behind the process image.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum BusConfig {
+    /// Loopback into the simulator (`kind = "virtual"`).
+    Virtual,
+    /// EtherCAT on a network interface (`kind = "ethercat"`, `interface = "eth0"`).
+    EtherCat {
+        /// Network interface name.
+        interface: String,
+    },
+    /// CAN through SocketCAN (`kind = "socketcan"`, `interface = "can0"`).
+    SocketCan {
+        /// CAN interface name.
+        interface: String,
+    },
+}
+
+/// Control-law selection.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ControlConfig {
+    /// Law selected at start (`law`).
+    pub law: LawKind,
+}
+
+/// The control laws a rig file may select.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LawKind {
+    /// Per-joint PID (`"pid"`), baseline of 000_e3691d2c67c97e6f.txt.
+    Pid,
+}
+
+impl LawKind {
+    /// Every law, in the order `list-modes` shows them.
+    pub const ALL: [LawKind; 1] = [LawKind::Pid];
+
+    /// The name used in rig files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            LawKind::Pid => "pid",
+        }
+    }
+
+    /// Parses a law name as written in rig files and on the command line.
+    pub fn from_name(name: &str) -> Option<LawKind> {
+        LawKind::ALL.into_iter().find(|law| law.name() == name)
+    }
+}
+
+/// What the actuators do when the rig stops (`[stop] behaviour`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum StopBehaviour {
+    /// Command zero effort at once: valves vent, drives release (`"vent"`).
+    Vent,
+    /// Keep the last commanded effort (`"hold"`).
+    Hold,
+    /// Ramp the effort linearly from its last value to zero (`"ramp"`, `ramp_ms` 1..=10000).
+    Ramp {
+        /// Ramp duration, s.
+        duration_s: f64,
+    },
+}
+
+/// What the loop does about cycles that finish after their deadline.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct OverrunPolicy {
+    /// This many consecutive overrun cycles latch a protective stop
+    /// (`max_consecutive`, 1..=10000).
+    pub max_consecutive: u32,
+}
+
+/// One joint: limits, sensors, actuator and per-law parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Joint {
+    /// Joint name (`name`), unique in the rig, `[a-z0-9_-]+`.
+    pub name: String,
+    /// Position and velocity limits (`[joints.limits]`).
+    pub limits: JointLimits,
+    /// Incremental encoder on the joint axis (`[joints.encoder]`).
+    pub encoder: Encoder,
+    /// What drives the joint (`[joints.actuator]`).
+    pub actuator: Actuator,
+    /// Joint torque sensor (`[joints.torque_sensor]`, optional).
+    pub torque_sensor: Option<TorqueSensor>,
+    /// PID gains (`[joints.pid]`).
+    pub pid: PidGains,
+}
+
+/// Joint limits, checked by the in-loop interlock.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointLimits {
+    /// Lowest allowed position (`min_deg`), rad.
+    pub min_rad: f64,
+    /// Highest allowed position (`max_deg`, > `min_deg`), rad.
+    pub max_rad: f64,
+    /// Largest allowed speed (`max_velocity_deg_s`, > 0), rad/s.
+    pub max_velocity_rad_s: f64,
+}
+
+/// Incremental encoder read as a signed multi-turn count.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Encoder {
+    /// Counts per joint revolution after quadrature decoding (`counts_per_rev`, 4..=2^30);
+    /// a 2500 P/R encoder decoded x4 gives 10000.
+    pub counts_per_rev: u32,
+    /// Joint angle when the count is zero (`offset_deg`, default 0), rad.
+    pub offset_rad: f64,
+    /// Count decreases when the joint angle increases (`inverted`, default false).
+    pub inverted: bool,
+}
+
+/// What drives a joint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Actuator {
+    /// A pneumatic artificial muscle fed by a proportional pressure regulator
+    /// (`kind = "pam_valve"`, e.g. Festo DMSP + VPPM). Effort unit: Pa (gauge).
+    PamValve(ValveProfile),
+    /// A servo drive in torque mode (`kind = "torque_drive"`). Effort unit: N m.
+    TorqueDrive(TorqueDriveProfile),
+}
+
+impl Actuator {
+    /// Lowest and highest effort the actuator accepts, in its effort unit (Pa or N m).
+    pub fn effort_range(&self) -> (f64, f64) {
+        match self {
+            Actuator::PamValve(valve) => (0.0, valve.pressure_max_pa),
+            Actuator::TorqueDrive(drive) => (-drive.torque_max_nm, drive.torque_max_nm),
+        }
+    }
+}
+
+/// Proportional pressure regulator with analog setpoint and analog pressure feedback.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ValveProfile {
+    /// Pressure at full-scale command (`pressure_max_mpa`, (0, 1.2] MPa), Pa.
+    pub pressure_max_pa: f64,
+    /// Setpoint voltage for `pressure_max` (`command_max_v`, (0, 10] V).
+    pub command_max_v: f64,
+    /// Output-terminal counts at `command_max_v` (`dac_full_scale_counts`, 1..=32767).
+    pub dac_full_scale_counts: i16,
+    /// Feedback voltage at `pressure_max` (`feedback_max_v`, (0, 10] V).
+    pub feedback_max_v: f64,
+    /// Input-terminal counts at `feedback_max_v` (`adc_full_scale_counts`, 1..=32767).
+    pub adc_full_scale_counts: i16,
+}
+
+/// Servo drive in cyclic synchronous torque mode.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TorqueDriveProfile {
+    /// Largest torque the drive may be commanded (`torque_max_nm`, > 0), N m.
+    pub torque_max_nm: f64,
+    /// Drive counts per N m of torque command (`counts_per_nm`, > 0).
+    pub counts_per_nm: f64,
+}
+
+/// Strain-gauge joint torque sensor read through an ADC.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TorqueSensor {
+    /// Torque per ADC count (`nm_per_count`, non-zero), N m.
+    pub nm_per_count: f64,
+    /// ADC count at zero torque (`offset_counts`, default 0).
+    pub offset_counts: i16,
+}
+
+/// PID gains of one joint, in effort units (Pa for a valve, N m for a torque drive).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PidGains {
+    /// Proportional gain (`kp`, >= 0), effort per rad.
+    pub kp: f64,
+    /// Integral gain (`ki`, >= 0), effort per rad s.
+    pub ki: f64,
+    /// Derivative gain (`kd`, >= 0), effort s per rad.
+    pub kd: f64,
+    /// Derivative low-pass cut-off (`derivative_cutoff_hz`, (0, 500], default 50), Hz.
+    pub derivative_cutoff_hz: f64,
+    /// Effort added to the PID output (`bias`, default 0), effort units.
+    pub bias: f64,
+}
+
+/// The simulated plant behind the virtual bus.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimConfig {
+    /// Seed of every random source in the simulator (`seed`, default 0).
+    pub seed: u64,
+    /// Gravitational acceleration (`gravity_m_s2`, [0, 20], default 9.81), m/s^2.
+    pub gravity_m_s2: f64,
+    /// Proportional valve dynamics (`[sim.valve]`), shared by all valves.
+    pub valve: SimValve,
+    /// Muscle geometry (`[sim.pam]`), shared by all muscles.
+    pub pam: SimPam,
+    /// One plant per joint (`[[sim.joints]]`), same names and count as `joints`.
+    pub joints: Vec<SimJoint>,
+}
+
+/// First-order pressure response of a proportional pressure regulator.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimValve {
+    /// Time constant (`tau_ms`, (0, 1000] ms), s.
+    pub tau_s: f64,
+    /// Pressure feedback noise, one standard deviation (`noise_kpa`, [0, 50], default 0), Pa.
+    pub noise_pa: f64,
+}
+
+/// McKibben-type muscle type (braid and tube) for the Tondu-Lopez force model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimPam {
+    /// Inner radius at rest (`radius_mm`, (0, 100] mm), m.
+    pub radius_m: f64,
+    /// Braid angle at rest (`braid_angle_deg`, (5, 45) deg), rad.
+    pub braid_angle_rad: f64,
+    /// Contraction correction factor k of Tondu-Lopez (`contraction_k`, [1, 3], default 1.25).
+    pub contraction_k: f64,
+}
+
+/// One simulated joint: a rigid link pulled by a muscle over a pulley against gravity and a
+/// return spring.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimJoint {
+    /// Link mass (`mass_kg`, (0, 100]), kg.
+    pub mass_kg: f64,
+    /// Distance joint axis to centre of mass (`com_mm`, [0, 2000] mm), m.
+    pub com_m: f64,
+    /// Inertia about the centre of mass (`inertia_kg_m2`, [0, 10]), kg m^2.
+    pub inertia_kg_m2: f64,
+    /// Link angle from the downward vertical at q = 0 (`gravity_offset_deg`, default 0), rad.
+    pub gravity_offset_rad: f64,
+    /// Viscous friction (`viscous_nm_s_per_rad`, [0, 100]), N m s/rad.
+    pub viscous_nm_s_per_rad: f64,
+    /// Coulomb friction (`coulomb_nm`, [0, 100]), N m.
+    pub coulomb_nm: f64,
+    /// Pulley radius the muscle pulls on (`pulley_radius_mm`, (0, 500] mm), m.
+    pub pulley_radius_m: f64,
+    /// Muscle active length at rest (`pam_length_mm`, (0, 5000] mm), m.
+    pub pam_length_m: f64,
+    /// Muscle contraction at q = 0 (`pam_precontraction`, [0, 0.3]), 1.
+    pub pam_precontraction: f64,
+    /// Return-spring stiffness (`spring_nm_per_rad`, [0, 1000]), N m/rad.
+    pub spring_nm_per_rad: f64,
+    /// Return-spring torque at q = 0 (`spring_preload_nm`, [0, 100]), N m.
+    pub spring_preload_nm: f64,
+    /// Joint angle at simulation start (`start_deg`, within the joint limits), rad.
+    pub start_rad: f64,
+    /// Torque-sensor noise, one standard deviation (`torque_noise_nm`, [0, 10], default 0), N m.
+    pub torque_noise_nm: f64,
+}

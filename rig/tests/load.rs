@@ -1,0 +1,219 @@
+//! The shipped rig files load, with every value converted to SI.
+
+mod common;
+
+use std::path::Path;
+
+use common::{ELBOW, THREE_DOF, edit, elbow_with, parse_ok, text_of};
+use exo_rig::{
+    Actuator, BusConfig, LawKind, Origin, Rig, StopBehaviour, TorqueDriveProfile, TorqueSensor,
+};
+
+#[test]
+fn virtual_elbow_loads_with_si_values() {
+    let rig = Rig::load(Path::new(ELBOW), &[]).expect("virtual-elbow.toml is valid");
+    assert_eq!(rig.name, "virtual-elbow");
+    assert_eq!(rig.source, Path::new(ELBOW));
+    assert_eq!(rig.period_ns, 1_000_000);
+    assert_eq!(rig.rt.priority, 80);
+    assert_eq!(rig.rt.cpu, Some(1));
+    assert!(rig.rt.lock_memory);
+    assert_eq!(rig.bus, BusConfig::Virtual);
+    assert_eq!(rig.control.law, LawKind::Pid);
+    assert_eq!(rig.stop, StopBehaviour::Ramp { duration_s: 0.1 });
+    assert_eq!(rig.overrun.max_consecutive, 20);
+
+    assert_eq!(rig.joints.len(), 1);
+    let elbow = &rig.joints[0];
+    assert_eq!(elbow.name, "elbow");
+    assert_eq!(elbow.limits.min_rad, (-5.0f64).to_radians());
+    assert_eq!(elbow.limits.max_rad, 85.0f64.to_radians());
+    assert_eq!(elbow.limits.max_velocity_rad_s, 120.0f64.to_radians());
+    assert_eq!(elbow.encoder.counts_per_rev, 10_000);
+    assert_eq!(elbow.encoder.offset_rad, 0.0);
+    assert!(!elbow.encoder.inverted);
+    let Actuator::PamValve(valve) = elbow.actuator else {
+        panic!("elbow is driven by a valve, got {:?}", elbow.actuator)
+    };
+    assert_eq!(valve.pressure_max_pa, 600_000.0);
+    assert_eq!(valve.command_max_v, 10.0);
+    assert_eq!(valve.dac_full_scale_counts, 32_767);
+    assert_eq!(valve.feedback_max_v, 10.0);
+    assert_eq!(valve.adc_full_scale_counts, 32_767);
+    assert_eq!(
+        elbow.torque_sensor,
+        Some(TorqueSensor {
+            nm_per_count: 0.001,
+            offset_counts: 0
+        })
+    );
+    assert_eq!(elbow.pid.kp, 34_377.5);
+    assert_eq!(elbow.pid.ki, 687_549.4);
+    assert_eq!(elbow.pid.kd, 0.0);
+    assert_eq!(elbow.pid.derivative_cutoff_hz, 50.0);
+
+    let sim = rig.sim.expect("the virtual bus has a [sim]");
+    assert_eq!(sim.seed, 1);
+    assert_eq!(sim.gravity_m_s2, 9.81);
+    assert_eq!(sim.valve.tau_s, 0.030);
+    assert_eq!(sim.valve.noise_pa, 500.0);
+    assert_eq!(sim.pam.radius_m, 0.010);
+    assert_eq!(sim.pam.braid_angle_rad, 25.0f64.to_radians());
+    assert_eq!(sim.pam.contraction_k, 1.45);
+    assert_eq!(sim.joints.len(), 1);
+    let plant = &sim.joints[0];
+    assert_eq!(plant.mass_kg, 1.5);
+    assert_eq!(plant.com_m, 0.150);
+    assert_eq!(plant.pulley_radius_m, 0.020);
+    assert_eq!(plant.pam_length_m, 0.200);
+    assert_eq!(plant.start_rad, 0.0);
+    assert_eq!(plant.torque_noise_nm, 0.01);
+}
+
+#[test]
+fn three_dof_rig_loads_its_joints_in_order() {
+    let rig = Rig::load(Path::new(THREE_DOF), &[]).expect("upper-limb-pam-3dof.toml is valid");
+    assert_eq!(rig.name, "upper-limb-pam-3dof");
+    let names: Vec<&str> = rig.joints.iter().map(|j| j.name.as_str()).collect();
+    assert_eq!(names, ["shoulder_abduction", "shoulder_flexion", "elbow"]);
+    assert_eq!(rig.joint_index("shoulder_flexion"), Some(1));
+    assert_eq!(rig.joint_index("elbow"), Some(2));
+    assert_eq!(rig.joint_index("knee"), None);
+    assert!(rig.joints.iter().all(|j| j.torque_sensor.is_none()));
+    let sim = rig.sim.expect("the virtual bus has a [sim]");
+    assert_eq!(sim.joints.len(), 3);
+    assert_eq!(sim.joints[0].mass_kg, 2.5);
+    assert_eq!(sim.joints[2].mass_kg, 1.5);
+    // `torque_noise_nm` is absent from this file: its default.
+    assert_eq!(sim.joints[0].torque_noise_nm, 0.0);
+}
+
+#[test]
+fn unreadable_file_is_one_issue() {
+    let err = Rig::load(Path::new("/nonexistent/rig.toml"), &[]).expect_err("no such file");
+    assert_eq!(err.issues.len(), 1);
+    assert_eq!(
+        err.issues[0].origin,
+        Origin::File {
+            path: "/nonexistent/rig.toml".into(),
+            line: 1
+        }
+    );
+    assert_eq!(
+        err.to_string(),
+        "/nonexistent/rig.toml:1: cannot read file: No such file or directory (os error 2)"
+    );
+}
+
+#[test]
+fn optional_keys_take_their_defaults() {
+    let text = elbow_with(&[
+        ("cpu = 1", ""),
+        ("lock_memory = true", ""),
+        ("offset_deg = 0.0", ""),
+        ("inverted = false", ""),
+        ("offset_counts = 0", ""),
+        ("derivative_cutoff_hz = 50.0", ""),
+        ("bias = 0.0", ""),
+        ("seed = 1", ""),
+        ("gravity_m_s2 = 9.81", ""),
+        ("noise_kpa = 0.5", ""),
+        ("contraction_k = 1.45", ""),
+        ("gravity_offset_deg = 0.0", ""),
+        ("torque_noise_nm = 0.01", ""),
+    ]);
+    let rig = parse_ok(&text, &[]);
+    assert_eq!(rig.rt.cpu, None);
+    assert!(rig.rt.lock_memory);
+    let elbow = &rig.joints[0];
+    assert_eq!(elbow.encoder.offset_rad, 0.0);
+    assert!(!elbow.encoder.inverted);
+    assert_eq!(elbow.torque_sensor.map(|s| s.offset_counts), Some(0));
+    assert_eq!(elbow.pid.derivative_cutoff_hz, 50.0);
+    assert_eq!(elbow.pid.bias, 0.0);
+    let sim = rig.sim.expect("sim");
+    assert_eq!(sim.seed, 0);
+    assert_eq!(sim.gravity_m_s2, 9.81);
+    assert_eq!(sim.valve.noise_pa, 0.0);
+    assert_eq!(sim.pam.contraction_k, 1.25);
+    assert_eq!(sim.joints[0].gravity_offset_rad, 0.0);
+    assert_eq!(sim.joints[0].torque_noise_nm, 0.0);
+}
+
+#[test]
+fn integers_are_accepted_where_numbers_are_expected() {
+    let rig = parse_ok(
+        &elbow_with(&[
+            ("min_deg = -5.0", "min_deg = -5"),
+            ("tau_ms = 30.0", "tau_ms = 30"),
+        ]),
+        &[],
+    );
+    assert_eq!(rig.joints[0].limits.min_rad, (-5.0f64).to_radians());
+    assert_eq!(rig.sim.expect("sim").valve.tau_s, 0.030);
+}
+
+#[test]
+fn torque_drive_actuator_and_ethercat_bus_load() {
+    let text = elbow_with(&[
+        (
+            "kind = \"virtual\"",
+            "kind = \"ethercat\"\ninterface = \"eth0\"",
+        ),
+        (
+            "kind = \"pam_valve\"\npressure_max_mpa = 0.6              # VPPM-6L range\n\
+             command_max_v = 10.0\n",
+            "kind = \"torque_drive\"\ntorque_max_nm = 40\ncounts_per_nm = 25.5\n",
+        ),
+        ("dac_full_scale_counts = 32767", ""),
+        ("feedback_max_v = 10.0", ""),
+        ("adc_full_scale_counts = 32767", ""),
+    ]);
+    let rig = parse_ok(&text, &[]);
+    assert_eq!(
+        rig.bus,
+        BusConfig::EtherCat {
+            interface: "eth0".into()
+        }
+    );
+    assert_eq!(
+        rig.joints[0].actuator,
+        Actuator::TorqueDrive(TorqueDriveProfile {
+            torque_max_nm: 40.0,
+            counts_per_nm: 25.5
+        })
+    );
+    assert_eq!(rig.joints[0].actuator.effort_range(), (-40.0, 40.0));
+}
+
+#[test]
+fn socketcan_bus_needs_no_sim() {
+    let text = text_of(ELBOW);
+    let without_sim = &text[..text.find("[sim]").expect("[sim] in the file")];
+    let text = edit(
+        without_sim,
+        &[(
+            "kind = \"virtual\"",
+            "kind = \"socketcan\"\ninterface = \"can0\"",
+        )],
+    );
+    let rig = parse_ok(&text, &[]);
+    assert_eq!(
+        rig.bus,
+        BusConfig::SocketCan {
+            interface: "can0".into()
+        }
+    );
+    assert_eq!(rig.sim, None);
+}
+
+#[test]
+fn vent_and_hold_need_no_ramp_time() {
+    for (word, behaviour) in [("vent", StopBehaviour::Vent), ("hold", StopBehaviour::Hold)] {
+        let text = elbow_with(&[
+            ("behaviour = \"ramp\"", &format!("behaviour = \"{word}\"")),
+            ("ramp_ms = 100", ""),
+        ]);
+        assert_eq!(parse_ok(&text, &[]).stop, behaviour);
+    }
+}

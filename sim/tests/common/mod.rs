@@ -1,0 +1,97 @@
+//! The virtual-elbow rig built by hand, for tests that must not wait for the rig parser.
+
+#![allow(dead_code)] // each test binary uses a different part
+
+use std::path::PathBuf;
+
+use exo_rig::{
+    Actuator, BusConfig, ControlConfig, Encoder, Joint, JointLimits, LawKind, OverrunPolicy,
+    PidGains, Rig, RtSettings, SimConfig, SimJoint, SimPam, SimValve, StopBehaviour, TorqueSensor,
+    ValveProfile,
+};
+
+/// config/rigs/virtual-elbow.toml, converted to SI by hand (deg -> rad, mm -> m, MPa -> Pa,
+/// ms -> s, kPa -> Pa). One elbow: Festo DMSP-20 muscle behind a Festo VPPM-6L regulator
+/// (0-0.6 MPa), the elbow axis of the rig in 000_e3691d2c67c97e6f.txt sec. II.
+pub fn virtual_elbow() -> Rig {
+    Rig {
+        name: "virtual-elbow".into(),
+        source: PathBuf::from("config/rigs/virtual-elbow.toml"),
+        period_ns: 1_000_000, // period_us = 1000
+        rt: RtSettings {
+            priority: 80,
+            cpu: Some(1),
+            lock_memory: true,
+        },
+        bus: BusConfig::Virtual,
+        control: ControlConfig { law: LawKind::Pid },
+        stop: StopBehaviour::Ramp { duration_s: 0.100 }, // ramp_ms = 100
+        overrun: OverrunPolicy {
+            max_consecutive: 20,
+        },
+        joints: vec![Joint {
+            name: "elbow".into(),
+            limits: JointLimits {
+                min_rad: (-5.0f64).to_radians(),
+                max_rad: 85.0f64.to_radians(),
+                max_velocity_rad_s: 120.0f64.to_radians(),
+            },
+            encoder: Encoder {
+                counts_per_rev: 10_000,
+                offset_rad: 0.0,
+                inverted: false,
+            },
+            actuator: Actuator::PamValve(ValveProfile {
+                pressure_max_pa: 0.6e6, // pressure_max_mpa = 0.6
+                command_max_v: 10.0,
+                dac_full_scale_counts: 32767,
+                feedback_max_v: 10.0,
+                adc_full_scale_counts: 32767,
+            }),
+            torque_sensor: Some(TorqueSensor {
+                nm_per_count: 0.001,
+                offset_counts: 0,
+            }),
+            pid: PidGains {
+                kp: 34377.5,
+                ki: 687549.4,
+                kd: 0.0,
+                derivative_cutoff_hz: 50.0,
+                bias: 0.0,
+            },
+        }],
+        sim: Some(SimConfig {
+            seed: 1,
+            gravity_m_s2: 9.81,
+            valve: SimValve {
+                tau_s: 0.030,    // tau_ms = 30
+                noise_pa: 500.0, // noise_kpa = 0.5
+            },
+            pam: SimPam {
+                radius_m: 0.010, // radius_mm = 10
+                braid_angle_rad: 25.0f64.to_radians(),
+                contraction_k: 1.45,
+            },
+            joints: vec![SimJoint {
+                mass_kg: 1.5,
+                com_m: 0.150,
+                inertia_kg_m2: 0.01,
+                gravity_offset_rad: 0.0,
+                viscous_nm_s_per_rad: 0.3,
+                coulomb_nm: 0.1,
+                pulley_radius_m: 0.020,
+                pam_length_m: 0.200,
+                pam_precontraction: 0.02,
+                spring_nm_per_rad: 5.0,
+                spring_preload_nm: 0.5,
+                start_rad: 0.0,
+                torque_noise_nm: 0.01,
+            }],
+        }),
+    }
+}
+
+/// The `[sim]` section of `rig`, mutably (tests tweak it).
+pub fn sim_mut(rig: &mut Rig) -> &mut SimConfig {
+    rig.sim.as_mut().expect("the test rig has a [sim] section")
+}
