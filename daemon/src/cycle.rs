@@ -451,6 +451,11 @@ impl Cycle {
         self.bus_errors
     }
 
+    /// The interlock (stop state, cause, the effort the stop started from).
+    pub fn interlock(&self) -> &Interlock {
+        &self.interlock
+    }
+
     /// Active control law.
     pub fn law(&self) -> LawKind {
         self.laws[self.active_law].kind()

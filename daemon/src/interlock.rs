@@ -26,6 +26,7 @@ pub struct Interlock {
     cause: StopCause,
     effort_at_trip: [f64; MAX_JOINTS],
     stopping_s: f64,
+    stopping_cycles: u64,
 }
 
 impl Interlock {
@@ -48,6 +49,7 @@ impl Interlock {
             cause: StopCause::None,
             effort_at_trip: [0.0; MAX_JOINTS],
             stopping_s: 0.0,
+            stopping_cycles: 0,
         }
     }
 
@@ -122,6 +124,7 @@ impl Interlock {
         self.cause = cause;
         self.state = StopState::Stopping;
         self.stopping_s = 0.0;
+        self.stopping_cycles = 0;
         let n = self.joint_count;
         self.effort_at_trip[..n].copy_from_slice(&effort_now[..n]);
     }
@@ -155,9 +158,20 @@ impl Interlock {
                         self.state = StopState::Stopped;
                     }
                     self.stopping_s += self.period_s;
+                    self.stopping_cycles += 1;
                 }
             }
         }
+    }
+
+    /// Effort the actuators had when the latest stop tripped (Pa or N m per joint).
+    pub fn effort_at_trip(&self) -> &[f64] {
+        &self.effort_at_trip[..self.joint_count]
+    }
+
+    /// Cycles the latest stop spent in `Stopping` (its behaviour running).
+    pub fn stopping_cycles(&self) -> u64 {
+        self.stopping_cycles
     }
 
     /// Cycles the stop behaviour takes from trip to `Stopped`.

@@ -55,6 +55,8 @@ pub struct StopSummary {
     pub joint: Option<String>,
     /// Configured stop behaviour.
     pub behaviour: &'static str,
+    /// Cycles the stop behaviour ran from the trip to `stopped`.
+    pub stopping_cycles: u64,
 }
 
 /// One joint at the end of the run.
@@ -72,8 +74,12 @@ pub struct JointSummary {
     pub final_q_deg: f64,
     /// Last commanded valve pressure, MPa (valve joints only).
     pub final_valve_setpoint_mpa: Option<f64>,
+    /// Valve pressure commanded when the stop tripped, MPa (valve joints only).
+    pub valve_setpoint_at_stop_mpa: Option<f64>,
     /// Last commanded drive torque, N m (torque-drive joints only).
     pub final_torque_command_nm: Option<f64>,
+    /// Drive torque commanded when the stop tripped, N m (torque-drive joints only).
+    pub torque_command_at_stop_nm: Option<f64>,
 }
 
 /// The whole summary.
@@ -119,7 +125,8 @@ impl Summary {
             .iter()
             .zip(cycle.tracking())
             .zip(last.joints())
-            .map(|((joint, tracking), sample)| {
+            .zip(cycle.interlock().effort_at_trip())
+            .map(|(((joint, tracking), sample), &at_stop)| {
                 let is_valve = matches!(joint.actuator, Actuator::PamValve(_));
                 JointSummary {
                     name: joint.name.clone(),
@@ -128,7 +135,9 @@ impl Summary {
                     max_error_deg: tracking.max_abs_rad.to_degrees(),
                     final_q_deg: sample.q_rad.to_degrees(),
                     final_valve_setpoint_mpa: is_valve.then_some(sample.effort_command * 1e-6),
+                    valve_setpoint_at_stop_mpa: is_valve.then_some(at_stop * 1e-6),
                     final_torque_command_nm: (!is_valve).then_some(sample.effort_command),
+                    torque_command_at_stop_nm: (!is_valve).then_some(at_stop),
                 }
             })
             .collect();
@@ -162,6 +171,7 @@ impl Summary {
                     StopBehaviour::Hold => "hold",
                     StopBehaviour::Ramp { .. } => "ramp",
                 },
+                stopping_cycles: cycle.interlock().stopping_cycles(),
             },
             joints,
         }

@@ -9,7 +9,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 use crossbeam_queue::ArrayQueue;
-use exo_daemon::{Command, Cycle, ManualClock, RunLength, plan};
+use exo_daemon::{Command, Cycle, ManualClock, MonotonicClock, RunLength, plan};
 use exo_drivers::VirtualBus;
 use exo_rig::{LawKind, Rig};
 
@@ -136,6 +136,18 @@ fn ten_thousand_cycles_allocate_nothing() {
             cycle.accounting().missed_deadlines,
             2,
             "the 3.5 ms stall skips two deadlines"
+        );
+
+        // The real clock (clock_gettime, clock_nanosleep) adds nothing: 500 cycles on it.
+        let mut monotonic = MonotonicClock;
+        let mut live = running_cycle(rig_file).0;
+        live.run(&mut monotonic, &shutdown, 100);
+        let allocations = allocations_during(|| {
+            live.run(&mut monotonic, &shutdown, 500);
+        });
+        assert_eq!(
+            allocations, 0,
+            "{rig_file}: the cycle on CLOCK_MONOTONIC allocated"
         );
 
         // And the stop behaviour (a 100 ms ramp after SIGTERM) allocates nothing either.

@@ -7,7 +7,7 @@ use exo_model::{RigidLink, TonduLopezMuscle};
 ///
 /// 5000 rather than a softer 2000: the stop must hold a joint *thrown* into it, not only one
 /// pushed slowly. The virtual elbow (J = 0.044 kg m^2) driven from rest by a 20 N m step hits
-/// the stop at about 20 rad/s; a critically damped stop then penetrates about
+/// the stop at about 25 rad/s; a critically damped stop then penetrates about
 /// `v / (e w) + tau / K`, 2.4 deg at 2000 N m/rad but 1.5 deg at 5000 (sim/tests/plant.rs),
 /// inside the 2 deg the interlock tests allow. Static penetration is 0.01 deg per N m.
 pub(crate) const END_STOP_STIFFNESS_NM_PER_RAD: f64 = 5000.0;

@@ -1,7 +1,7 @@
 //! The simulated plant: every joint of a rig, stepped together with one noise stream.
 
 use exo_model::{RigidLink, TonduLopezMuscle};
-use exo_rig::{Actuator, Rig};
+use exo_rig::{Actuator, Joint, Rig, SimConfig, SimJoint};
 
 use crate::error::SimError;
 use crate::joint::{
@@ -100,47 +100,32 @@ impl Plant {
                 sim_joints: sim.joints.len(),
             });
         }
-        check(
+        check_all(
             || "sim".into(),
-            "gravity_m_s2",
-            sim.gravity_m_s2,
-            "m/s^2",
-            NON_NEGATIVE,
+            &[("gravity_m_s2", sim.gravity_m_s2, "m/s^2", NON_NEGATIVE)],
         )?;
-        check(
+        check_all(
             || "sim.valve".into(),
-            "tau_s",
-            sim.valve.tau_s,
-            "s",
-            NON_NEGATIVE,
+            &[
+                ("tau_s", sim.valve.tau_s, "s", NON_NEGATIVE),
+                ("noise_pa", sim.valve.noise_pa, "Pa", NON_NEGATIVE),
+            ],
         )?;
-        check(
-            || "sim.valve".into(),
-            "noise_pa",
-            sim.valve.noise_pa,
-            "Pa",
-            NON_NEGATIVE,
-        )?;
-        check(
+        check_all(
             || "sim.pam".into(),
-            "radius_m",
-            sim.pam.radius_m,
-            "m",
-            POSITIVE,
-        )?;
-        check(
-            || "sim.pam".into(),
-            "contraction_k",
-            sim.pam.contraction_k,
-            "1",
-            POSITIVE,
+            &[
+                ("radius_m", sim.pam.radius_m, "m", POSITIVE),
+                ("contraction_k", sim.pam.contraction_k, "1", POSITIVE),
+            ],
         )?;
         let muscle = TonduLopezMuscle::from(&sim.pam);
-        if !(sim.pam.braid_angle_rad > 0.0 && muscle.max_contraction() > 0.0) {
+        let angle = sim.pam.braid_angle_rad;
+        if !(angle > 0.0 && angle < core::f64::consts::FRAC_PI_2 && muscle.max_contraction() > 0.0)
+        {
             return Err(SimError::BadParameter {
                 scope: "sim.pam".into(),
                 field: "braid_angle_rad",
-                value: sim.pam.braid_angle_rad,
+                value: angle,
                 unit: "rad",
                 requirement: "must be in (0, atan(sqrt 2) = 0.9553 rad), else the muscle cannot contract",
             });
@@ -148,156 +133,8 @@ impl Plant {
 
         let mut joints = Vec::with_capacity(rig.joints.len());
         for (i, (joint, sj)) in rig.joints.iter().zip(&sim.joints).enumerate() {
-            let js = || format!("sim.joints[{i}]");
-            check(js, "mass_kg", sj.mass_kg, "kg", NON_NEGATIVE)?;
-            check(js, "com_m", sj.com_m, "m", NON_NEGATIVE)?;
-            check(
-                js,
-                "inertia_kg_m2",
-                sj.inertia_kg_m2,
-                "kg m^2",
-                NON_NEGATIVE,
-            )?;
-            check(
-                js,
-                "gravity_offset_rad",
-                sj.gravity_offset_rad,
-                "rad",
-                FINITE,
-            )?;
-            check(
-                js,
-                "viscous_nm_s_per_rad",
-                sj.viscous_nm_s_per_rad,
-                "N m s/rad",
-                NON_NEGATIVE,
-            )?;
-            check(js, "coulomb_nm", sj.coulomb_nm, "N m", NON_NEGATIVE)?;
-            check(
-                js,
-                "spring_nm_per_rad",
-                sj.spring_nm_per_rad,
-                "N m/rad",
-                NON_NEGATIVE,
-            )?;
-            check(js, "spring_preload_nm", sj.spring_preload_nm, "N m", FINITE)?;
-            check(js, "start_rad", sj.start_rad, "rad", FINITE)?;
-            check(
-                js,
-                "torque_noise_nm",
-                sj.torque_noise_nm,
-                "N m",
-                NON_NEGATIVE,
-            )?;
-            let limits = || format!("joints[{i}].limits");
-            check(limits, "min_rad", joint.limits.min_rad, "rad", FINITE)?;
-            check(limits, "max_rad", joint.limits.max_rad, "rad", FINITE)?;
-            // NOTE: both limits are known finite here, so plain comparisons cannot meet a NaN.
-            if joint.limits.max_rad <= joint.limits.min_rad {
-                return Err(SimError::BadParameter {
-                    scope: limits(),
-                    field: "max_rad",
-                    value: joint.limits.max_rad,
-                    unit: "rad",
-                    requirement: "must be above min_rad",
-                });
-            }
-
-            let link = RigidLink::new(sj, sim.gravity_m_s2);
-            let inertia = link.inertia_kg_m2;
-            if inertia <= 0.0 {
-                return Err(SimError::BadParameter {
-                    scope: js(),
-                    field: "inertia_kg_m2",
-                    value: sj.inertia_kg_m2,
-                    unit: "kg m^2",
-                    requirement: "inertia about the axis (I_com + m l_c^2) must be > 0",
-                });
-            }
-            let stop_min_rad = joint.limits.min_rad - Self::END_STOP_MARGIN_RAD;
-            let stop_max_rad = joint.limits.max_rad + Self::END_STOP_MARGIN_RAD;
-
-            let actuator = || format!("joints[{i}].actuator");
-            let (drive, pressure_noise_sd_pa, actuator_stiffness) = match &joint.actuator {
-                Actuator::PamValve(valve) => {
-                    check(
-                        actuator,
-                        "pressure_max_pa",
-                        valve.pressure_max_pa,
-                        "Pa",
-                        POSITIVE,
-                    )?;
-                    check(js, "pulley_radius_m", sj.pulley_radius_m, "m", POSITIVE)?;
-                    check(js, "pam_length_m", sj.pam_length_m, "m", POSITIVE)?;
-                    check(js, "pam_precontraction", sj.pam_precontraction, "1", FINITE)?;
-                    let pam = PamDrive {
-                        muscle,
-                        pressure_max_pa: valve.pressure_max_pa,
-                        pulley_radius_m: sj.pulley_radius_m,
-                        pam_length_m: sj.pam_length_m,
-                        precontraction: sj.pam_precontraction,
-                        pressure_pa: 0.0,
-                    };
-                    // |dF/deps| <= 2 pi r0^2 p_max a k |1 - k eps|, largest at the lower stop.
-                    let eps_low = pam.contraction(stop_min_rad);
-                    let lever = (1.0 - muscle.contraction_k * eps_low).abs().max(1.0);
-                    let df = 2.0
-                        * muscle.area_m2()
-                        * valve.pressure_max_pa
-                        * muscle.a()
-                        * muscle.contraction_k
-                        * lever;
-                    let stiffness = df * sj.pulley_radius_m * sj.pulley_radius_m / sj.pam_length_m;
-                    (Drive::Pam(pam), sim.valve.noise_pa, stiffness)
-                }
-                Actuator::TorqueDrive(drive) => {
-                    check(
-                        actuator,
-                        "torque_max_nm",
-                        drive.torque_max_nm,
-                        "N m",
-                        POSITIVE,
-                    )?;
-                    let drive = Drive::Torque {
-                        torque_max_nm: drive.torque_max_nm,
-                        torque_nm: 0.0,
-                    };
-                    (drive, 0.0, 0.0)
-                }
-            };
-
-            let stiffness = END_STOP_STIFFNESS_NM_PER_RAD
-                + link.spring_nm_per_rad
-                + link.gravity_moment_nm.abs()
-                + actuator_stiffness;
-            let omega = (stiffness / inertia).sqrt();
-            if omega > Self::MAX_OMEGA_RAD_S {
-                return Err(SimError::TooStiff {
-                    joint: i,
-                    name: joint.name.clone(),
-                    stiffness_nm_per_rad: stiffness,
-                    inertia_kg_m2: inertia,
-                    omega_rad_s: omega,
-                    substep_s: Self::SUBSTEP_S,
-                    omega_max_rad_s: Self::MAX_OMEGA_RAD_S,
-                });
-            }
-
-            joints.push(JointPlant {
-                link,
-                drive,
-                stop_min_rad,
-                stop_max_rad,
-                pressure_noise_sd_pa,
-                torque_noise_sd_nm: sj.torque_noise_nm,
-                pressure_noise_pa: 0.0,
-                torque_noise_nm: 0.0,
-                q_rad: sj.start_rad,
-                dq_rad_s: 0.0,
-                external_torque_nm: 0.0,
-            });
+            joints.push(build_joint(i, joint, sj, sim, muscle)?);
         }
-
         let mut plant = Plant {
             joints,
             rng: SplitMix64::new(sim.seed),
@@ -408,6 +245,155 @@ impl Plant {
     }
 }
 
+/// One joint of the plant from its rig entry `joint` (index `i`) and simulated twin `sj`,
+/// validated.
+fn build_joint(
+    i: usize,
+    joint: &Joint,
+    sj: &SimJoint,
+    sim: &SimConfig,
+    muscle: TonduLopezMuscle,
+) -> Result<JointPlant, SimError> {
+    let js = || format!("sim.joints[{i}]");
+    check_all(
+        js,
+        &[
+            ("mass_kg", sj.mass_kg, "kg", NON_NEGATIVE),
+            ("com_m", sj.com_m, "m", NON_NEGATIVE),
+            ("inertia_kg_m2", sj.inertia_kg_m2, "kg m^2", NON_NEGATIVE),
+            ("gravity_offset_rad", sj.gravity_offset_rad, "rad", FINITE),
+            (
+                "viscous_nm_s_per_rad",
+                sj.viscous_nm_s_per_rad,
+                "N m s/rad",
+                NON_NEGATIVE,
+            ),
+            ("coulomb_nm", sj.coulomb_nm, "N m", NON_NEGATIVE),
+            (
+                "spring_nm_per_rad",
+                sj.spring_nm_per_rad,
+                "N m/rad",
+                NON_NEGATIVE,
+            ),
+            ("spring_preload_nm", sj.spring_preload_nm, "N m", FINITE),
+            ("start_rad", sj.start_rad, "rad", FINITE),
+            ("torque_noise_nm", sj.torque_noise_nm, "N m", NON_NEGATIVE),
+        ],
+    )?;
+    let limits = || format!("joints[{i}].limits");
+    check_all(
+        limits,
+        &[
+            ("min_rad", joint.limits.min_rad, "rad", FINITE),
+            ("max_rad", joint.limits.max_rad, "rad", FINITE),
+        ],
+    )?;
+    // NOTE: both limits are known finite here, so a plain comparison cannot meet a NaN.
+    if joint.limits.max_rad <= joint.limits.min_rad {
+        return Err(SimError::BadParameter {
+            scope: limits(),
+            field: "max_rad",
+            value: joint.limits.max_rad,
+            unit: "rad",
+            requirement: "must be above min_rad",
+        });
+    }
+
+    let link = RigidLink::new(sj, sim.gravity_m_s2);
+    let inertia = link.inertia_kg_m2;
+    if inertia <= 0.0 {
+        return Err(SimError::BadParameter {
+            scope: js(),
+            field: "inertia_kg_m2",
+            value: sj.inertia_kg_m2,
+            unit: "kg m^2",
+            requirement: "the inertia about the axis, I_com + m l_c^2, must be > 0",
+        });
+    }
+    let stop_min_rad = joint.limits.min_rad - Plant::END_STOP_MARGIN_RAD;
+    let stop_max_rad = joint.limits.max_rad + Plant::END_STOP_MARGIN_RAD;
+
+    let actuator = || format!("joints[{i}].actuator");
+    let (drive, pressure_noise_sd_pa, actuator_stiffness) = match &joint.actuator {
+        Actuator::PamValve(valve) => {
+            check_all(
+                actuator,
+                &[("pressure_max_pa", valve.pressure_max_pa, "Pa", POSITIVE)],
+            )?;
+            check_all(
+                js,
+                &[
+                    ("pulley_radius_m", sj.pulley_radius_m, "m", POSITIVE),
+                    ("pam_length_m", sj.pam_length_m, "m", POSITIVE),
+                    ("pam_precontraction", sj.pam_precontraction, "1", FINITE),
+                ],
+            )?;
+            let pam = PamDrive {
+                muscle,
+                pressure_max_pa: valve.pressure_max_pa,
+                pulley_radius_m: sj.pulley_radius_m,
+                pam_length_m: sj.pam_length_m,
+                precontraction: sj.pam_precontraction,
+                pressure_pa: 0.0,
+            };
+            // d tau / dq = dF/deps (r / L) r, |dF/deps| <= 2 pi r0^2 p_max a k |1 - k eps|,
+            // largest at the lower stop (least contraction).
+            let eps_low = pam.contraction(stop_min_rad);
+            let lever = (1.0 - muscle.contraction_k * eps_low).abs().max(1.0);
+            let df_deps = 2.0
+                * muscle.area_m2()
+                * valve.pressure_max_pa
+                * muscle.a()
+                * muscle.contraction_k
+                * lever;
+            let stiffness = df_deps * sj.pulley_radius_m * sj.pulley_radius_m / sj.pam_length_m;
+            (Drive::Pam(pam), sim.valve.noise_pa, stiffness)
+        }
+        Actuator::TorqueDrive(drive) => {
+            check_all(
+                actuator,
+                &[("torque_max_nm", drive.torque_max_nm, "N m", POSITIVE)],
+            )?;
+            let drive = Drive::Torque {
+                torque_max_nm: drive.torque_max_nm,
+                torque_nm: 0.0,
+            };
+            (drive, 0.0, 0.0)
+        }
+    };
+
+    let stiffness = END_STOP_STIFFNESS_NM_PER_RAD
+        + link.spring_nm_per_rad
+        + link.gravity_moment_nm.abs()
+        + actuator_stiffness;
+    let omega = (stiffness / inertia).sqrt();
+    if omega > Plant::MAX_OMEGA_RAD_S {
+        return Err(SimError::TooStiff {
+            joint: i,
+            name: joint.name.clone(),
+            stiffness_nm_per_rad: stiffness,
+            inertia_kg_m2: inertia,
+            omega_rad_s: omega,
+            substep_s: Plant::SUBSTEP_S,
+            omega_max_rad_s: Plant::MAX_OMEGA_RAD_S,
+        });
+    }
+
+    Ok(JointPlant {
+        link,
+        drive,
+        stop_min_rad,
+        stop_max_rad,
+        pressure_noise_sd_pa,
+        torque_noise_sd_nm: sj.torque_noise_nm,
+        pressure_noise_pa: 0.0,
+        torque_noise_nm: 0.0,
+        q_rad: sj.start_rad,
+        dq_rad_s: 0.0,
+        external_torque_nm: 0.0,
+    })
+}
+
 /// A predicate on a parameter and the sentence that says it.
 type Rule = (fn(f64) -> bool, &'static str);
 
@@ -415,24 +401,20 @@ const FINITE: Rule = (f64::is_finite, "must be finite");
 const NON_NEGATIVE: Rule = (|v| v.is_finite() && v >= 0.0, "must be finite and >= 0");
 const POSITIVE: Rule = (|v| v.is_finite() && v > 0.0, "must be finite and > 0");
 
-/// `Err(BadParameter)` unless `rule` holds for `value`; `scope` names where the parameter
-/// sits and is only called on failure.
-fn check(
+/// `Err(BadParameter)` for the first `(field, value, unit, rule)` whose rule fails; `scope`
+/// names where the fields sit and is only called on failure.
+fn check_all(
     scope: impl FnOnce() -> String,
-    field: &'static str,
-    value: f64,
-    unit: &'static str,
-    rule: Rule,
+    fields: &[(&'static str, f64, &'static str, Rule)],
 ) -> Result<(), SimError> {
-    if (rule.0)(value) {
-        Ok(())
-    } else {
-        Err(SimError::BadParameter {
+    match fields.iter().find(|(_, value, _, rule)| !(rule.0)(*value)) {
+        None => Ok(()),
+        Some(&(field, value, unit, (_, requirement))) => Err(SimError::BadParameter {
             scope: scope(),
             field,
             value,
             unit,
-            requirement: rule.1,
-        })
+            requirement,
+        }),
     }
 }

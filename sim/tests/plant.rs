@@ -142,9 +142,11 @@ fn valve_step_reaches_63_percent_at_tau() {
 
 #[test]
 fn zero_pressure_rests_at_gravity_spring_balance() {
-    let rig = virtual_elbow();
+    // A preloaded return spring, so the rest position is not the start position.
+    let mut rig = virtual_elbow();
+    rig.sim.as_mut().unwrap().joints[0].spring_preload_nm = 0.5;
     let (link, _) = elbow_models(&rig);
-    // preload + k q + m g l_c sin q = 0: 0.5 + 5 q + 2.207 sin q = 0 -> q about -3.97 deg.
+    // preload + k q + m g l_c sin q = 0: 0.5 + 5.4 q + 2.207 sin q = 0 -> q about -3.77 deg.
     let rest = bisect(|q| link.static_torque_nm(q), -1.0, 1.0);
     let mut plant = Plant::new(&rig).unwrap();
     assert_eq!(reading(&plant).q_rad, 0.0, "start_deg = 0");
@@ -167,10 +169,10 @@ fn zero_pressure_rests_at_gravity_spring_balance() {
         lowest.to_degrees(),
         worst_after_settling.to_degrees()
     );
-    assert!((rest.to_degrees() + 3.976).abs() < 0.001);
+    assert!((rest.to_degrees() + 3.767).abs() < 0.001);
     assert!(worst_after_settling.to_degrees() < 0.5);
     // The smoothed Coulomb law has no stiction: it creeps the last 0.1 deg (time constant
-    // (F_c / v_s) / k = 20 / 7.2 = 2.8 s) where a real joint would stick within F_c / k = 0.8 deg.
+    // (F_c / v_s) / k = 20 / 7.6 = 2.6 s) where a real joint would stick within F_c / k = 0.8 deg.
     assert!((end.q_rad - rest).abs().to_degrees() < 0.15);
     assert!(
         lowest > rig.joints[0].limits.min_rad,
@@ -276,7 +278,7 @@ fn end_stops_hold_past_the_limits() {
     let rig = virtual_elbow();
     let limits = rig.joints[0].limits;
     let margin = 12f64.to_radians(); // 10 deg to the stop + 2 deg into it
-    // +-20 N m steps from rest throw the joint into its stops (about 20 rad/s at impact);
+    // +-20 N m steps from rest throw the joint into its stops (about 25 rad/s at impact);
     // 60 N m, twice the muscle's strongest pull, pushes it from the soft limit.
     for (torque, start) in [(20.0, 0.0), (-20.0, 0.0), (60.0, limits.max_rad)] {
         let mut plant = Plant::new(&rig).unwrap();
@@ -551,4 +553,39 @@ fn bad_rigs_are_refused() {
     let err = Plant::new(&rig).unwrap_err();
     assert!(matches!(err, SimError::TooStiff { joint: 0, .. }), "{err}");
     println!("{err}");
+}
+
+#[test]
+fn joints_are_independent_and_read_fills_only_its_joints() {
+    // The elbow plus a torque-driven copy of it: the elbow's motion must not change.
+    let single = virtual_elbow();
+    let mut double = virtual_elbow();
+    let mut second = double.joints[0].clone();
+    second.name = "elbow_drive".into();
+    second.actuator = Actuator::TorqueDrive(TorqueDriveProfile {
+        torque_max_nm: 5.0,
+        counts_per_nm: 1000.0,
+    });
+    double.joints.push(second);
+    let sj = sim_mut(&mut double).joints[0];
+    sim_mut(&mut double).joints.push(sj);
+
+    let (mut a, mut b) = (Plant::new(&single).unwrap(), Plant::new(&double).unwrap());
+    assert_eq!(b.joint_count(), 2);
+    b.set_external_torque(1, -1.0);
+    let sentinel = JointReading {
+        q_rad: 123.0,
+        ..JointReading::default()
+    };
+    let mut out = [sentinel; 3];
+    for k in 0..2000 {
+        let p = if k < 1000 { 0.4e6 } else { 0.2e6 };
+        a.step(DT_S, &[p]);
+        b.step(DT_S, &[p, 3.0]);
+    }
+    b.read(&mut out);
+    assert_eq!(out[0].q_rad.to_bits(), reading(&a).q_rad.to_bits());
+    assert_ne!(out[1].q_rad, out[0].q_rad);
+    assert_eq!(out[1].pressure_pa, 0.0);
+    assert_eq!(out[2], sentinel, "entries past joint_count are left alone");
 }
