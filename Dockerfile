@@ -3,11 +3,15 @@
 #   docker build -t exod .
 #   docker run --rm --ulimit rtprio=95 --ulimit memlock=-1:-1 exod
 #
-# The daemon runs as the unprivileged user "exo": SCHED_FIFO (prio 80) and
-# mlockall then need the rtprio/memlock ulimits above (added capabilities are not
-# effective for a non-root user). Without them exod runs, but not real-time
-# ("rt": false in its summary). Raw EtherCAT on a real NIC additionally needs
-# --network host and CAP_NET_RAW, i.e. running as root; prefer the systemd unit.
+# The daemon runs as the unprivileged user exo (uid 10001). SCHED_FIFO (prio 80)
+# and mlockall then need the rtprio/memlock ulimits above; podman also passes
+# --cap-add SYS_NICE,IPC_LOCK on to a non-root user, Docker does not. On kernels
+# with CONFIG_RT_GROUP_SCHED (cgroup v1) add --cpu-rt-runtime=N as well. Without
+# them exod still runs, locks what the memlock limit allows, and reports
+# "rt": false in its summary.
+# Raw EtherCAT on a real NIC also needs --network host and CAP_NET_RAW: prefer
+# the systemd unit there.
+# exod is PID 1 in the container and handles SIGTERM itself (docker stop).
 #
 # CI without a registry substitutes local images:
 #   --build-arg BUILDER=localhost/rust-builder --build-arg BASE=localhost/debian:bookworm

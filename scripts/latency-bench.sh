@@ -108,7 +108,7 @@ echo "latency-bench: [1/2] ${CYC_CMD[*]}  (${SECONDS_RUN} s)" >&2
 read -r C50 C99 CMAX CN COVF < <(hist_stats "$DIR/cyclictest.hist")
 
 # ---------------------------------------------------------------- exod
-E50="not run" E99="not run" EMAX="not run" ERT="not run" ECYC="not run"
+E50="not run" E99="not run" EMAX="not run" ERT="not run" ECYC="not run"; ECELL="not run"
 if ! $ONLY_CYCLICTEST; then
     echo "latency-bench: [2/2] ${EXOD_CMD[*]}  (${SECONDS_RUN} s)" >&2
     # Guard against a hang: SIGTERM (exod's clean stop) 30 s after --for should have ended it.
@@ -122,6 +122,7 @@ if ! $ONLY_CYCLICTEST; then
     EMAX=$(summary wake_latency_us.max)
     ERT=$(summary rt)
     ECYC=$(summary cycles)
+    ECELL="$ECYC cycles"
     [[ $ERT == true ]] || echo "latency-bench: WARNING: exod reports rt=$ERT; its numbers are not comparable" >&2
 fi
 
@@ -135,7 +136,7 @@ Kernel $(uname -r) ($(uname -v | grep -oE 'PREEMPT[_A-Z]*' | head -n 1 || true))
 | | p50 (us) | p99 (us) | max (us) | samples |
 |---|---:|---:|---:|---:|
 | cyclictest | $C50 | $C99 | $CMAX | $CN ($COVF > ${HIST_US} us) |
-| exod wake latency (rt=$ERT) | $E50 | $E99 | $EMAX | $ECYC cycles |
+| exod wake latency (rt=$ERT) | $E50 | $E99 | $EMAX | $ECELL |
 | ratio exod / cyclictest | $(ratio "$E50" "$C50") | $(ratio "$E99" "$C99") | $(ratio "$EMAX" "$CMAX") | |
 
 cyclictest percentiles are computed here from its 1 us histogram; exod's are its own (summary JSON).

@@ -59,6 +59,10 @@ impl Histogram {
         for (bin, &n) in self.bins.iter().enumerate() {
             seen += n;
             if seen >= rank {
+                // The last bin also holds everything beyond it: only the maximum bounds it.
+                if bin == BINS - 1 {
+                    return self.max_ns;
+                }
                 return ((bin as u64 + 1) * BIN_NS).min(self.max_ns);
             }
         }

@@ -122,8 +122,6 @@ fn run(cli: &Cli, rig: &Rig) -> anyhow::Result<ExitCode> {
     };
 
     signals::install().context("installing SIGTERM/SIGINT handlers")?;
-    let mut rt_status = RtStatus::default();
-    rt::lock_memory(&rig.rt, &mut rt_status);
 
     let commands = Arc::new(ArrayQueue::new(64));
     let samples = Arc::new(ArrayQueue::new(SAMPLE_RING));
@@ -146,8 +144,11 @@ fn run(cli: &Cli, rig: &Rig) -> anyhow::Result<ExitCode> {
         .name("exod-rt".into())
         .stack_size(1 << 20)
         .spawn(move || {
-            let mut status = rt_status;
+            let mut status = RtStatus::default();
             rt::make_current_thread_realtime(&rt_settings, &mut status);
+            rt::lock_memory(&rt_settings, &mut status);
+            // Held open for the whole run; closing it lifts the request.
+            let _cpu_latency = rt::hold_cpu_latency_at_zero(&mut status);
             let _ = ready_tx.send(status.clone());
             let mut clock = MonotonicClock;
             cycle.run(&mut clock, &signals::SHUTDOWN, u64::MAX);
@@ -155,6 +156,7 @@ fn run(cli: &Cli, rig: &Rig) -> anyhow::Result<ExitCode> {
         })
         .context("spawning the real-time thread")?;
 
+    rt::keep_current_thread_off_rt_cpu(&rig.rt);
     let status = ready_rx
         .recv()
         .context("the real-time thread died during set-up")?;

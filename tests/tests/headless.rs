@@ -74,8 +74,10 @@ fn without_realtime_privileges_it_still_runs_warns_once_and_says_rt_false() {
     )
     .unwrap();
     let summary_path = dir.path().join("out.json");
-    // nobody, no capabilities: SCHED_FIFO is refused (RLIMIT_RTPRIO 0).
-    let output = Command::new("setpriv")
+    // nobody, no capabilities, the usual 8 MiB memlock limit: SCHED_FIFO is refused
+    // (RLIMIT_RTPRIO 0) and memory can only be locked in part; the daemon must still run.
+    let output = Command::new("prlimit")
+        .args(["--memlock=8388608:8388608", "--rtprio=0:0", "setpriv"])
         .args([
             "--reuid=65534",
             "--regid=65534",
@@ -96,13 +98,19 @@ fn without_realtime_privileges_it_still_runs_warns_once_and_says_rt_false() {
         ])
         .arg(&summary_path)
         .output()
-        .expect("setpriv runs");
+        .expect("prlimit and setpriv run");
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(output.status.success(), "{stderr}");
     let summary = read_json(&summary_path);
     assert_eq!(summary["rt"], false);
     assert_eq!(summary["rt_detail"]["fifo"], false);
     assert_eq!(summary["cycles"], 2000);
+    let problems = summary["rt_detail"]["problems"].to_string();
+    assert!(problems.contains("SCHED_FIFO"), "{problems}");
+    assert!(
+        problems.contains("RLIMIT_MEMLOCK is 8192 KiB"),
+        "{problems}"
+    );
     assert_eq!(
         stderr
             .matches("running without real-time scheduling")
