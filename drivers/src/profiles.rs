@@ -184,9 +184,14 @@ mod tests {
         assert_eq!(setpoint.to_counts(f64::NAN), 0);
         let feedback = PressureFeedbackProfile::new(&vppm());
         assert!((feedback.to_pa(16384) - 300_009.155).abs() < 1e-2);
-        assert!(
-            feedback.plausible(0) && !feedback.plausible(-1000) && !feedback.plausible(i16::MAX)
-        );
+        assert!(feedback.plausible(0) && feedback.plausible(i16::MAX));
+        assert!(!feedback.plausible(-1000), "a broken wire reads below 0 V");
+        // A terminal with headroom above 10 V (27648 counts = 10 V) sees an over-range reading.
+        let headroom = PressureFeedbackProfile::new(&ValveProfile {
+            adc_full_scale_counts: 27648,
+            ..vppm()
+        });
+        assert!(headroom.plausible(28000) && !headroom.plausible(30000));
         let encoder = EncoderProfile::new(&Encoder {
             counts_per_rev: 10_000,
             offset_rad: 0.0,
