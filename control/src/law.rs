@@ -59,6 +59,27 @@ pub struct LawOutput {
     pub effort: [f64; MAX_JOINTS],
 }
 
+/// A tunable parameter of a law, the same for every joint. Values are SI; `unit` is written
+/// relative to the joint's effort unit (`E`): `E/rad` is Pa/rad for a valve joint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ParamSpec {
+    /// Name, as in `pid.<joint>.<name>`.
+    pub name: &'static str,
+    /// Unit, with `E` standing for the joint's effort unit.
+    pub unit: &'static str,
+    /// Smallest allowed value.
+    pub min: f64,
+    /// Largest allowed value.
+    pub max: f64,
+}
+
+impl ParamSpec {
+    /// Whether `value` is allowed (finite and inside the range; NaN is not).
+    pub fn allows(&self, value: f64) -> bool {
+        value.is_finite() && (self.min..=self.max).contains(&value)
+    }
+}
+
 /// A control law: a pure, allocation-free state machine.
 ///
 /// The daemon calls [`ControlLaw::reset`] when the law becomes active (start, mode switch,
@@ -71,6 +92,17 @@ pub trait ControlLaw: Send {
     fn reset(&mut self, input: &LawInput, effort_now: &LawOutput);
     /// One control period. Must not allocate, lock or block.
     fn step(&mut self, input: &LawInput, output: &mut LawOutput);
+    /// Value of parameter `param` (index into [`law_params`]) of `joint`.
+    fn param(&self, joint: usize, param: usize) -> f64;
+    /// Sets parameter `param` of `joint`; the caller has checked [`ParamSpec::allows`].
+    fn set_param(&mut self, joint: usize, param: usize, value: f64);
+}
+
+/// The tunable parameters of law `kind` (the same list for every joint).
+pub fn law_params(kind: LawKind) -> &'static [ParamSpec] {
+    match kind {
+        LawKind::Pid => &crate::pid::PID_PARAMS,
+    }
 }
 
 /// Builds the law `kind` for `rig`, allocating everything it will need.

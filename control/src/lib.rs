@@ -6,10 +6,14 @@
 
 pub mod law;
 pub mod pid;
+pub mod table;
 pub mod trajectory;
 pub mod velocity;
 
-pub use law::{ControlLaw, JointReference, JointState, LawInput, LawOutput, build_law};
+pub use law::{
+    ControlLaw, JointReference, JointState, LawInput, LawOutput, ParamSpec, build_law, law_params,
+};
 pub use pid::{Pid, PidLaw};
+pub use table::{ReferenceTable, TableError};
 pub use trajectory::{Trajectory, TrajectorySpec, TrajectorySpecError};
 pub use velocity::VelocityFilter;

@@ -3,7 +3,7 @@
 
 use exo_rig::{LawKind, MAX_JOINTS, PidGains, Rig};
 
-use crate::law::{ControlLaw, LawInput, LawOutput};
+use crate::law::{ControlLaw, LawInput, LawOutput, ParamSpec};
 
 /// One PID channel with a low-pass filtered derivative, output clamping and conditional
 /// integration as anti-windup: the integrator stops while the output is saturated and the
@@ -61,7 +61,52 @@ impl Pid {
     pub fn integral(&self) -> f64 {
         self.integral
     }
+
+    /// The gains in use.
+    pub fn gains(&self) -> PidGains {
+        self.gains
+    }
+
+    /// New gains, effective from the next step. The integrator keeps its effort (not its
+    /// integral of error), so a gain change does not jump the output.
+    pub fn set_gains(&mut self, gains: PidGains) {
+        self.gains = gains;
+    }
 }
+
+/// The PID's parameters, with the ranges the rig file allows (rig/src/types.rs `PidGains`).
+pub(crate) const PID_PARAMS: [ParamSpec; 5] = [
+    ParamSpec {
+        name: "kp",
+        unit: "E/rad",
+        min: 0.0,
+        max: 1e12,
+    },
+    ParamSpec {
+        name: "ki",
+        unit: "E/(rad s)",
+        min: 0.0,
+        max: 1e12,
+    },
+    ParamSpec {
+        name: "kd",
+        unit: "E s/rad",
+        min: 0.0,
+        max: 1e12,
+    },
+    ParamSpec {
+        name: "derivative_cutoff_hz",
+        unit: "Hz",
+        min: 1e-3,
+        max: 500.0,
+    },
+    ParamSpec {
+        name: "bias",
+        unit: "E",
+        min: -1e12,
+        max: 1e12,
+    },
+];
 
 /// Independent PID per joint, gains from each joint's `[joints.pid]`.
 #[derive(Debug, Clone)]
@@ -113,6 +158,29 @@ impl ControlLaw for PidLaw {
             let error = input.reference[j].q_rad - input.state[j].q_rad;
             output.effort[j] = self.channels[j].step(error, input.dt_s);
         }
+    }
+
+    fn param(&self, joint: usize, param: usize) -> f64 {
+        let g = self.channels[joint].gains();
+        match param {
+            0 => g.kp,
+            1 => g.ki,
+            2 => g.kd,
+            3 => g.derivative_cutoff_hz,
+            _ => g.bias,
+        }
+    }
+
+    fn set_param(&mut self, joint: usize, param: usize, value: f64) {
+        let mut g = self.channels[joint].gains();
+        match param {
+            0 => g.kp = value,
+            1 => g.ki = value,
+            2 => g.kd = value,
+            3 => g.derivative_cutoff_hz = value,
+            _ => g.bias = value,
+        }
+        self.channels[joint].set_gains(g);
     }
 }
 

@@ -6,8 +6,7 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use crossbeam_queue::ArrayQueue;
-use exo_daemon::{Command, Cycle, ManualClock, RunLength, plan};
+use exo_daemon::{Command, Cycle, ManualClock, RtLink, RunLength, plan};
 use exo_drivers::VirtualBus;
 use exo_rig::{LawKind, Rig};
 
@@ -17,25 +16,25 @@ fn bench_cycle(c: &mut Criterion) {
             .join("../config/rigs")
             .join(rig_file);
         let rig = Rig::load(&path, &[]).expect("shipped rig file loads");
-        let commands = Arc::new(ArrayQueue::new(64));
-        let samples = Arc::new(ArrayQueue::new(16));
+        let link = Arc::new(RtLink::new());
         for joint in &rig.joints {
             let text = format!(
                 "sine:joint={},amp_deg=12.5,offset_deg=17.5,freq_hz=0.05",
                 joint.name
             );
-            commands
-                .push(plan::trajectory_command(&text, &rig).expect("valid trajectory"))
-                .expect("queue has room");
+            link.push(
+                0,
+                plan::trajectory_command(&text, &rig).expect("valid trajectory"),
+            )
+            .expect("queue has room");
         }
-        commands.push(Command::Enable).expect("queue has room");
+        link.push(0, Command::Enable).expect("queue has room");
         let bus = Box::new(VirtualBus::new(&rig).expect("rig has [sim]"));
         let mut cycle = Cycle::new(
             &rig,
             bus,
             LawKind::Pid,
-            commands,
-            Arc::clone(&samples),
+            Arc::clone(&link),
             RunLength::UntilSignal,
         );
         let mut clock = ManualClock::new(0);
@@ -44,7 +43,8 @@ fn bench_cycle(c: &mut Criterion) {
             b.iter(|| {
                 cycle.run(&mut clock, &shutdown, 1);
                 // Keep the ring from filling: a subscriber drains it in the daemon.
-                while samples.pop().is_some() {}
+                while link.samples.pop().is_some() {}
+                while link.replies.pop().is_some() {}
             })
         });
     }

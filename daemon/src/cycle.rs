@@ -7,9 +7,9 @@
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use crossbeam_queue::ArrayQueue;
 use exo_control::{
-    ControlLaw, JointState, LawInput, LawOutput, Trajectory, VelocityFilter, build_law,
+    ControlLaw, JointState, LawInput, LawOutput, ReferenceTable, Trajectory, VelocityFilter,
+    build_law,
 };
 use exo_drivers::{Bus, Devices, InputImage, JointMeasurement, OutputImage};
 use exo_ipc::{JointSample, LAYOUT_VERSION, LoopStats, StateSample, StopCause, StopState};
@@ -18,6 +18,7 @@ use exo_rig::{LawKind, MAX_JOINTS, Rig};
 use crate::clock::Clock;
 use crate::histogram::Histogram;
 use crate::interlock::Interlock;
+use crate::link::{Command, Outcome, Refusal, Reply, RtLink};
 
 const _: () = assert!(exo_ipc::MAX_JOINTS == MAX_JOINTS);
 
@@ -27,26 +28,6 @@ const VELOCITY_CUTOFF_HZ: f64 = 20.0;
 
 /// Consecutive cycles without a fresh process image that latch a `BusStale` stop.
 const BUS_STALE_LIMIT: u32 = 3;
-
-/// An order for the control loop. Delivered through a lock-free queue, applied at step 4.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Command {
-    /// Let the active law drive the actuators (refused while a stop is latched).
-    Enable,
-    /// Zero effort, law idle.
-    Disable,
-    /// Latch a stop with cause `Command`.
-    Stop,
-    /// Release a latched stop if its cause is gone.
-    Reset,
-    /// Follow `trajectory` on joint `joint` from the next cycle on.
-    Trajectory {
-        /// Joint index.
-        joint: usize,
-        /// The trajectory, its time counted from when it is applied.
-        trajectory: Trajectory,
-    },
-}
 
 /// Tracking error statistics of one joint while enabled and following a trajectory.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -111,10 +92,12 @@ pub struct Cycle {
     active_law: usize,
     velocity: [VelocityFilter; MAX_JOINTS],
     trajectories: [Option<(Trajectory, u64)>; MAX_JOINTS],
+    table: Option<(Box<ReferenceTable>, u64)>,
     hold_rad: [f64; MAX_JOINTS],
     interlock: Interlock,
-    commands: Arc<ArrayQueue<Command>>,
-    samples: Arc<ArrayQueue<StateSample>>,
+    link: Arc<RtLink>,
+    supervisor_required: bool,
+    supervisor_timeout_ns: u64,
     input: InputImage,
     output: OutputImage,
     measured: [JointMeasurement; MAX_JOINTS],
@@ -142,8 +125,7 @@ impl Cycle {
         rig: &Rig,
         bus: Box<dyn Bus>,
         law: LawKind,
-        commands: Arc<ArrayQueue<Command>>,
-        samples: Arc<ArrayQueue<StateSample>>,
+        link: Arc<RtLink>,
         run_length: RunLength,
     ) -> Cycle {
         let period_s = rig.period_ns as f64 * 1e-9;
@@ -163,10 +145,12 @@ impl Cycle {
             active_law,
             velocity: [VelocityFilter::new(VELOCITY_CUTOFF_HZ, period_s); MAX_JOINTS],
             trajectories: [None; MAX_JOINTS],
+            table: None,
             hold_rad: [0.0; MAX_JOINTS],
             interlock: Interlock::new(rig),
-            commands,
-            samples,
+            link,
+            supervisor_required: rig.supervisor.required,
+            supervisor_timeout_ns: (rig.supervisor.heartbeat_timeout_s * 1e9) as u64,
             input: InputImage::default(),
             output: OutputImage::default(),
             measured: [JointMeasurement::default(); MAX_JOINTS],
@@ -262,17 +246,28 @@ impl Cycle {
         }
 
         // 4. commands.
-        while let Some(command) = self.commands.pop() {
-            self.apply(command);
+        while let Some(request) = self.link.requests.pop() {
+            let outcome = self.apply(request.command, deadline_ns);
+            // A full reply queue means nobody reads replies; the command took effect anyway.
+            let _ = self.link.replies.push(Reply {
+                token: request.token,
+                outcome,
+            });
         }
 
         // 5. trajectory -> reference.
+        // The newer of a joint's trajectory and the table (if it drives the joint) wins.
         for j in 0..n {
-            self.law_input.reference[j] = match self.trajectories[j] {
-                Some((trajectory, start)) => {
-                    trajectory.sample((self.sequence - start) as f64 * self.period_s)
+            let table = self.table.as_ref().filter(|(table, _)| table.drives(j));
+            let since = |start: u64| (self.sequence - start) as f64 * self.period_s;
+            self.law_input.reference[j] = match (table, self.trajectories[j]) {
+                (Some((table, table_start)), trajectory)
+                    if trajectory.is_none_or(|(_, start)| *table_start > start) =>
+                {
+                    table.sample(j, since(*table_start))
                 }
-                None => Trajectory::Hold {
+                (_, Some((trajectory, start))) => trajectory.sample(since(start)),
+                _ => Trajectory::Hold {
                     q_rad: self.hold_rad[j],
                 }
                 .sample(0.0),
@@ -297,6 +292,10 @@ impl Cycle {
         // 7. interlocks.
         if let Some(cause) = self.interlock.check(&self.law_input.state[..n]) {
             self.interlock.trip(cause, &self.effort);
+        }
+        if self.interlock.state() == StopState::Enabled && self.supervisor_silent(deadline_ns) {
+            self.interlock
+                .trip(StopCause::SupervisorTimeout, &self.effort);
         }
         self.interlock.filter(&mut self.effort);
 
@@ -336,25 +335,121 @@ impl Cycle {
         }
     }
 
-    fn apply(&mut self, command: Command) {
+    /// Age of the newest supervisor heartbeat at `now_ns`; `u64::MAX` when none came yet.
+    fn heartbeat_age_ns(&self, now_ns: u64) -> u64 {
+        match self.link.supervisor.heartbeat_ns.load(Ordering::Relaxed) {
+            0 => u64::MAX,
+            sent => now_ns.saturating_sub(sent),
+        }
+    }
+
+    /// The supervisor is required and its heartbeat is older than the timeout.
+    fn supervisor_silent(&self, now_ns: u64) -> bool {
+        self.supervisor_required && self.heartbeat_age_ns(now_ns) > self.supervisor_timeout_ns
+    }
+
+    fn apply(&mut self, command: Command, now_ns: u64) -> Outcome {
+        let n = self.joint_count;
         match command {
+            Command::Mode(index) => {
+                if index != self.active_law && index < self.laws.len() {
+                    self.law_output.effort = self.effort;
+                    self.laws[index].reset(&self.law_input, &self.law_output);
+                    self.active_law = index;
+                }
+                Outcome::Done
+            }
             Command::Enable => {
+                if self.interlock.is_stopped() {
+                    return Outcome::Refused(Refusal::StopLatched(self.interlock.cause()));
+                }
+                if self.supervisor_required {
+                    if self.supervisor_silent(now_ns) {
+                        return Outcome::Refused(Refusal::SupervisorSilent {
+                            age_ns: self.heartbeat_age_ns(now_ns),
+                        });
+                    }
+                    if self.link.supervisor.latched.load(Ordering::Relaxed) {
+                        return Outcome::Refused(Refusal::SupervisorLatched);
+                    }
+                }
                 if self.interlock.state() != StopState::Enabled && self.interlock.enable() {
                     self.law_output.effort = self.effort;
                     self.laws[self.active_law].reset(&self.law_input, &self.law_output);
                 }
+                Outcome::Done
             }
-            Command::Disable => self.interlock.disable(),
-            Command::Stop => self.interlock.trip(StopCause::Command, &self.effort),
+            Command::Disable => {
+                self.interlock.disable();
+                Outcome::Done
+            }
+            Command::Stop(cause) => {
+                self.interlock.trip(cause, &self.effort);
+                Outcome::Done
+            }
             Command::Reset => {
-                let n = self.joint_count;
+                if !self.interlock.is_stopped() {
+                    return Outcome::Done;
+                }
+                let cause = self.interlock.cause();
+                let supervisor = &self.link.supervisor;
+                let still_present = match cause {
+                    StopCause::Supervisor { .. } => {
+                        supervisor.violation_present.load(Ordering::Relaxed)
+                            || self.supervisor_silent(now_ns)
+                    }
+                    StopCause::SupervisorTimeout => self.supervisor_silent(now_ns),
+                    _ => false,
+                };
+                if still_present {
+                    return Outcome::Refused(Refusal::CausePresent(cause));
+                }
+                if let Some(violation) = self.interlock.check(&self.law_input.state[..n]) {
+                    return Outcome::Refused(Refusal::CausePresent(violation));
+                }
                 self.interlock.reset(&self.law_input.state[..n]);
+                Outcome::Done
             }
             Command::Trajectory { joint, trajectory } => {
-                if joint < self.joint_count {
+                if joint < n {
                     self.trajectories[joint] = Some((trajectory, self.sequence));
                 }
+                Outcome::Done
             }
+            Command::Table(table) => {
+                self.retire_table();
+                self.table = Some((table, self.sequence));
+                Outcome::Done
+            }
+            Command::ParamGet { law, joint, param } => {
+                Outcome::Value(self.laws[law].param(joint, param))
+            }
+            Command::ParamSet {
+                law,
+                joint,
+                param,
+                value,
+            } => {
+                self.laws[law].set_param(joint, param, value);
+                Outcome::Done
+            }
+            Command::Inject { joint, injection } => {
+                match self.bus.inject_torque(joint, injection) {
+                    Ok(()) => Outcome::Done,
+                    Err(_) => Outcome::Refused(Refusal::NotSimulated),
+                }
+            }
+        }
+    }
+
+    /// Hands the current table back for freeing outside the loop (freeing is a heap
+    /// operation the RT thread does not do). If the return queue is full the table is kept
+    /// alive here rather than dropped.
+    fn retire_table(&mut self) {
+        if let Some((table, start)) = self.table.take()
+            && let Err(table) = self.link.retired_tables.push(table)
+        {
+            self.table = Some((table, start));
         }
     }
 
@@ -383,13 +478,16 @@ impl Cycle {
         self.sample.mode = self.active_law as u8;
         self.sample.stop_state = self.interlock.state();
         self.sample.stop_cause = self.interlock.cause();
+        self.sample.supervisor_heartbeat_ns =
+            self.link.supervisor.heartbeat_ns.load(Ordering::Relaxed);
         self.sample.stats = LoopStats {
             wake_latency_ns: woke_ns.saturating_sub(deadline_ns),
             compute_ns: self.sample.stats.compute_ns,
             overruns: self.accounting.overruns,
             missed_deadlines: self.accounting.missed_deadlines,
+            sample_overflows: self.sample_overflows,
         };
-        if self.samples.push(self.sample).is_err() {
+        if self.link.samples.push(self.sample).is_err() {
             self.sample_overflows += 1;
         }
     }

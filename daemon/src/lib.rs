@@ -5,10 +5,13 @@ pub mod clock;
 pub mod cycle;
 pub mod histogram;
 pub mod interlock;
+pub mod ipc_server;
+pub mod link;
 pub mod plan;
 pub mod rt;
 pub mod signals;
 pub mod summary;
 
 pub use clock::{Clock, ManualClock, MonotonicClock};
-pub use cycle::{Command, Cycle, RunLength};
+pub use cycle::{Cycle, RunLength};
+pub use link::{Command, RtLink};

@@ -1,9 +1,10 @@
 //! `exod`: runs a rig's control loop.
 //!
-//! Start-up (may allocate, log, fail): load and validate the rig file, build the bus and the
-//! loop, lock memory, start the real-time thread. Then the RT thread runs the cycle alone,
-//! while this thread drains state samples, prints a status line, and pings the systemd
-//! watchdog only while samples keep coming.
+//! Start-up (may allocate, log, fail): load and validate the rig file, build the bus, the
+//! loop and the IPC services, start the real-time thread (which locks memory). Then the RT
+//! thread runs the cycle alone, while this thread is the IPC side: it publishes every state
+//! sample, serves commands, passes supervisor heartbeats in, prints a status line, and pings
+//! the systemd watchdog only while samples keep coming.
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -13,8 +14,9 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use clap::Parser;
-use crossbeam_queue::ArrayQueue;
-use exo_daemon::cycle::{Command, Cycle, RunLength};
+use exo_daemon::cycle::{Cycle, RunLength};
+use exo_daemon::ipc_server::IpcServer;
+use exo_daemon::link::{Command, RtLink};
 use exo_daemon::rt::{self, RtStatus};
 use exo_daemon::summary::{Summary, stop_state_name};
 use exo_daemon::{MonotonicClock, plan, signals};
@@ -25,8 +27,8 @@ use exo_rig::{Actuator, BusConfig, LawKind, Rig};
 /// Exit code for a refused configuration or command line.
 const EXIT_CONFIG: u8 = 2;
 
-/// Samples the ring holds: 4 s at 1 kHz, far more than the 10 ms the reader sleeps.
-const SAMPLE_RING: usize = 4096;
+/// How long the IPC side sleeps between rounds; the sample ring holds 4 s.
+const IPC_POLL: Duration = Duration::from_micros(250);
 
 #[derive(Debug, Parser)]
 #[command(version, about = "Real-time control daemon of an exoskeleton rig")]
@@ -123,20 +125,16 @@ fn run(cli: &Cli, rig: &Rig) -> anyhow::Result<ExitCode> {
 
     signals::install().context("installing SIGTERM/SIGINT handlers")?;
 
-    let commands = Arc::new(ArrayQueue::new(64));
-    let samples = Arc::new(ArrayQueue::new(SAMPLE_RING));
+    let link = Arc::new(RtLink::new());
+    let mut ipc = IpcServer::new(rig, Arc::clone(&link))
+        .with_context(|| format!("opening the IPC services of rig '{}'", rig.name))?;
     for command in start_commands {
-        // The queue is empty and larger than the start commands.
-        let _ = commands.push(command);
+        // Token 0: the IPC side logs a refusal (e.g. enable with a required, absent supervisor).
+        if link.push(0, command).is_err() {
+            anyhow::bail!("too many start-up commands");
+        }
     }
-    let mut cycle = Cycle::new(
-        rig,
-        bus,
-        law,
-        Arc::clone(&commands),
-        Arc::clone(&samples),
-        run_length,
-    );
+    let mut cycle = Cycle::new(rig, bus, law, Arc::clone(&link), run_length);
 
     let rt_settings = rig.rt.clone();
     let (ready_tx, ready_rx) = std::sync::mpsc::channel::<RtStatus>();
@@ -169,7 +167,7 @@ fn run(cli: &Cli, rig: &Rig) -> anyhow::Result<ExitCode> {
     tracing::info!(rig = %rig.name, law = law.name(), rt = status.is_rt(), "control loop running");
     let _ = sd_notify::notify(&[sd_notify::NotifyState::Ready]);
 
-    watch(rig, &samples, !cli.quiet, || rt_thread.is_finished());
+    serve(rig, &mut ipc, !cli.quiet, || rt_thread.is_finished());
     let (cycle, status) = rt_thread
         .join()
         .map_err(|_| anyhow::anyhow!("the real-time thread panicked"))?;
@@ -200,36 +198,31 @@ fn run(cli: &Cli, rig: &Rig) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Drains the sample ring until `finished()`; prints a status line once a second and pings
-/// the systemd watchdog while fresh samples keep arriving and no fault has stopped the rig.
-fn watch(
-    rig: &Rig,
-    samples: &ArrayQueue<StateSample>,
-    status_line: bool,
-    finished: impl Fn() -> bool,
-) {
+/// The IPC side until `finished()`: publishes samples, serves commands, takes heartbeats;
+/// prints a status line once a second and pings the systemd watchdog while fresh samples
+/// keep arriving and no fault has stopped the rig.
+fn serve(rig: &Rig, ipc: &mut IpcServer, status_line: bool, finished: impl Fn() -> bool) {
     let watchdog = sd_notify::watchdog_enabled().map(|period| period / 2);
     let mut last_ping = Instant::now();
     let mut last_status = Instant::now();
-    let mut last: Option<StateSample> = None;
-    let mut fresh = false;
+    let mut published_at_ping = 0;
     let interactive = std::io::stderr().is_terminal();
     while !finished() {
-        std::thread::sleep(Duration::from_millis(5));
-        while let Some(sample) = samples.pop() {
-            last = Some(sample);
-            fresh = true;
-        }
-        let Some(sample) = last else { continue };
+        std::thread::sleep(IPC_POLL);
+        ipc.pump();
+        ipc.serve();
+        let Some(sample) = ipc.latest().copied() else {
+            continue;
+        };
         if let Some(period) = watchdog
             && last_ping.elapsed() >= period
         {
             let faulted = sample.stop_state == StopState::Stopped
                 && !matches!(sample.stop_cause, StopCause::None | StopCause::Command);
-            if fresh && !faulted {
+            if ipc.published() > published_at_ping && !faulted {
                 let _ = sd_notify::notify(&[sd_notify::NotifyState::Watchdog]);
             }
-            fresh = false;
+            published_at_ping = ipc.published();
             last_ping = Instant::now();
         }
         if status_line && last_status.elapsed() >= Duration::from_secs(1) {
@@ -242,6 +235,8 @@ fn watch(
             }
         }
     }
+    // Publish what the loop produced last (the end of the stop behaviour).
+    ipc.pump();
     if status_line && interactive {
         eprintln!();
     }

@@ -1,10 +1,16 @@
 //! What a run is asked to do, resolved against the rig: run length from `--for` and
 //! trajectories from `--traj`, refused with a reason before anything starts.
 
-use exo_control::TrajectorySpec;
-use exo_rig::Rig;
+use std::path::Path;
 
-use crate::cycle::Command;
+use exo_control::{ReferenceTable, TrajectorySpec};
+use exo_drivers::Injection;
+use exo_rig::{MAX_JOINTS, Rig};
+
+use crate::link::Command;
+
+/// Rows a reference table may have: one hour at 1 kHz.
+const MAX_TABLE_ROWS: usize = 3_600_000;
 
 /// Why a run plan was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -60,6 +66,22 @@ pub enum PlanError {
         min_deg: f64,
         /// Joint upper limit, deg.
         max_deg: f64,
+    },
+    /// A CSV reference file that cannot be used.
+    #[error("{path}: {reason}")]
+    BadTable {
+        /// The file.
+        path: String,
+        /// Why.
+        reason: String,
+    },
+    /// An injection text that cannot be used.
+    #[error("inject {text}: {reason}")]
+    BadInjection {
+        /// What was given.
+        text: String,
+        /// Why.
+        reason: String,
     },
 }
 
@@ -142,6 +164,152 @@ pub fn trajectory_command(text: &str, rig: &Rig) -> Result<Command, PlanError> {
     Ok(Command::Trajectory {
         joint,
         trajectory: spec.trajectory,
+    })
+}
+
+/// Reads a CSV file of references: a header row, a `t_s` column (s, strictly increasing) and
+/// one column per driven joint named `<joint>_deg`, `<joint>.ref_deg` or `<joint>.q_deg`
+/// (degrees; so a file written by `exoctl record` can be replayed). Other columns are
+/// ignored. Every position is checked against the joint limits.
+///
+/// # Errors
+/// [`PlanError::BadTable`] naming the file, and the line where one is at fault.
+pub fn table_from_csv(path: &Path, rig: &Rig) -> Result<ReferenceTable, PlanError> {
+    let bad = |reason: String| PlanError::BadTable {
+        path: path.display().to_string(),
+        reason,
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| bad(format!("cannot read: {e}")))?;
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
+    let (_, header) = lines.next().ok_or_else(|| bad("empty file".into()))?;
+    let columns: Vec<&str> = header.split(',').map(str::trim).collect();
+    let time_column = columns
+        .iter()
+        .position(|c| *c == "t_s")
+        .ok_or_else(|| bad("no t_s column in the header".into()))?;
+    let mut driven = [None; MAX_JOINTS];
+    for (j, joint) in rig.joints.iter().enumerate() {
+        for name in [
+            format!("{}_deg", joint.name),
+            format!("{}.ref_deg", joint.name),
+            format!("{}.q_deg", joint.name),
+        ] {
+            if driven[j].is_none() {
+                driven[j] = columns.iter().position(|c| *c == name);
+            }
+        }
+    }
+    if driven.iter().all(Option::is_none) {
+        let names: Vec<_> = rig
+            .joints
+            .iter()
+            .map(|j| format!("{}_deg", j.name))
+            .collect();
+        return Err(bad(format!(
+            "no joint column (expected one of: {})",
+            names.join(", ")
+        )));
+    }
+    let mut t_s = Vec::new();
+    let mut q_rad = Vec::new();
+    for (index, line) in lines {
+        if t_s.len() == MAX_TABLE_ROWS {
+            return Err(bad(format!("more than {MAX_TABLE_ROWS} rows")));
+        }
+        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        let number = |column: usize| -> Result<f64, PlanError> {
+            let field = fields.get(column).copied().unwrap_or("");
+            field
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| {
+                    bad(format!(
+                        "line {}: column '{}' is not a finite number ({field:?})",
+                        index + 1,
+                        columns[column]
+                    ))
+                })
+        };
+        t_s.push(number(time_column)?);
+        let mut row = [0.0; MAX_JOINTS];
+        for (j, column) in driven.iter().enumerate() {
+            let Some(column) = *column else { continue };
+            let q = number(column)?.to_radians();
+            let limits = rig.joints[j].limits;
+            if !(limits.min_rad..=limits.max_rad).contains(&q) {
+                return Err(bad(format!(
+                    "line {}: {} = {:.2} deg is outside the limits {:.2}..{:.2} deg of joint '{}'",
+                    index + 1,
+                    columns[column],
+                    q.to_degrees(),
+                    limits.min_rad.to_degrees(),
+                    limits.max_rad.to_degrees(),
+                    rig.joints[j].name
+                )));
+            }
+            row[j] = q;
+        }
+        q_rad.push(row);
+    }
+    let mut joints = [false; MAX_JOINTS];
+    for (j, column) in driven.iter().enumerate() {
+        joints[j] = column.is_some();
+    }
+    ReferenceTable::new(t_s, q_rad, joints).map_err(|e| bad(e.to_string()))
+}
+
+/// Parses `joint=NAME,torque_nm=X,duration_ms=T[,ramp_ms=R]` into an injection command.
+///
+/// # Errors
+/// [`PlanError::BadInjection`] for an unknown key or joint, a missing key or a bad number.
+pub fn parse_injection(text: &str, rig: &Rig) -> Result<Command, PlanError> {
+    let bad = |reason: String| PlanError::BadInjection {
+        text: text.to_string(),
+        reason,
+    };
+    let (mut joint, mut torque_nm, mut duration_ms, mut ramp_ms) = (None, None, None, 0.0);
+    for item in text.split(',').filter(|i| !i.is_empty()) {
+        let (key, value) = item
+            .split_once('=')
+            .ok_or_else(|| bad(format!("'{item}' is not key=value")))?;
+        let number = || {
+            value
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| bad(format!("{key}: not a finite number ({value:?})")))
+        };
+        match key {
+            "joint" => {
+                joint = Some(
+                    rig.joint_index(value)
+                        .ok_or_else(|| bad(format!("rig '{}' has no joint '{value}'", rig.name)))?,
+                )
+            }
+            "torque_nm" => torque_nm = Some(number()?),
+            "duration_ms" => duration_ms = Some(number()?).filter(|d| *d > 0.0),
+            "ramp_ms" => ramp_ms = number()?.max(0.0),
+            other => {
+                return Err(bad(format!(
+                    "unknown key '{other}' (expected: joint, torque_nm, duration_ms, ramp_ms)"
+                )));
+            }
+        }
+    }
+    let missing = |key: &str| bad(format!("missing or invalid {key}"));
+    let duration_ms = duration_ms.ok_or_else(|| missing("duration_ms (> 0)"))?;
+    let cycles_of = |ms: f64| ((ms * 1e6) / rig.period_ns as f64).round() as u64;
+    Ok(Command::Inject {
+        joint: joint.ok_or_else(|| missing("joint"))?,
+        injection: Injection {
+            torque_nm: torque_nm.ok_or_else(|| missing("torque_nm"))?,
+            ramp_cycles: cycles_of(ramp_ms),
+            cycles: cycles_of(duration_ms).max(1),
+        },
     })
 }
 

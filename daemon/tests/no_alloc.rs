@@ -8,8 +8,7 @@ use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
-use crossbeam_queue::ArrayQueue;
-use exo_daemon::{Command, Cycle, ManualClock, MonotonicClock, RunLength, plan};
+use exo_daemon::{Command, Cycle, ManualClock, MonotonicClock, RtLink, RunLength, plan};
 use exo_drivers::VirtualBus;
 use exo_rig::{LawKind, Rig};
 
@@ -67,45 +66,64 @@ fn allocations_during(f: impl FnOnce()) -> u64 {
     ALLOCATIONS.load(Ordering::Relaxed) - before
 }
 
-fn running_cycle(
-    rig_file: &str,
-) -> (
-    Cycle,
-    Arc<ArrayQueue<Command>>,
-    Arc<ArrayQueue<exo_ipc::StateSample>>,
-) {
+fn running_cycle(rig_file: &str) -> (Cycle, Arc<RtLink>) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../config/rigs")
         .join(rig_file);
     let rig = Rig::load(&path, &[]).expect("shipped rig file loads");
-    let commands = Arc::new(ArrayQueue::new(64));
-    let samples = Arc::new(ArrayQueue::new(64));
+    let link = Arc::new(RtLink::new());
     for joint in &rig.joints {
         let text = format!(
             "sine:joint={},amp_deg=12.5,offset_deg=17.5,freq_hz=0.1",
             joint.name
         );
-        commands
-            .push(plan::trajectory_command(&text, &rig).unwrap())
+        link.push(0, plan::trajectory_command(&text, &rig).unwrap())
             .unwrap();
     }
-    commands.push(Command::Enable).unwrap();
+    link.push(0, Command::Enable).unwrap();
     let bus = Box::new(VirtualBus::new(&rig).unwrap());
     let cycle = Cycle::new(
         &rig,
         bus,
         LawKind::Pid,
-        Arc::clone(&commands),
-        Arc::clone(&samples),
+        Arc::clone(&link),
         RunLength::UntilSignal,
     );
-    (cycle, commands, samples)
+    (cycle, link)
+}
+
+/// Every kind of command the IPC side can send while the rig runs.
+fn command_mix(chunk: usize) -> Command {
+    match chunk % 6 {
+        0 => Command::ParamSet {
+            law: 0,
+            joint: 0,
+            param: 0,
+            value: 30_000.0 + chunk as f64,
+        },
+        1 => Command::ParamGet {
+            law: 0,
+            joint: 0,
+            param: 1,
+        },
+        2 => Command::Mode(0),
+        3 => Command::Inject {
+            joint: 0,
+            injection: exo_drivers::Injection {
+                torque_nm: 0.2,
+                ramp_cycles: 20,
+                cycles: 50,
+            },
+        },
+        4 => Command::Reset,
+        _ => Command::Enable,
+    }
 }
 
 #[test]
 fn ten_thousand_cycles_allocate_nothing() {
     for rig_file in ["virtual-elbow.toml", "upper-limb-pam-3dof.toml"] {
-        let (mut cycle, commands, samples) = running_cycle(rig_file);
+        let (mut cycle, link) = running_cycle(rig_file);
         let mut clock = ManualClock::new(1_000_000_000);
         clock.wake_latency_ns = 30_000;
         clock.read_cost_ns = 5_000;
@@ -115,13 +133,15 @@ fn ten_thousand_cycles_allocate_nothing() {
         let allocations = allocations_during(|| {
             for chunk in 0..10 {
                 cycle.run(&mut clock, &shutdown, 1_000);
-                // A subscriber drains the ring meanwhile; a full ring is counted, not grown.
-                if chunk % 2 == 0 {
-                    while samples.pop().is_some() {}
+                // A subscriber drains the ring late: 8000 cycles fill the 4096-sample ring, and
+                // a full ring is counted, not grown.
+                if chunk == 8 {
+                    while link.samples.pop().is_some() {}
                 }
-                // Commands arrive while running: a stall and a mode-preserving re-enable.
+                while link.replies.pop().is_some() {}
+                // Commands arrive while running, and a 3.5 ms stall of the machine.
+                link.push(chunk as u64, command_mix(chunk)).unwrap();
                 if chunk == 5 {
-                    commands.push(Command::Enable).unwrap();
                     clock.advance(3_500_000);
                 }
             }

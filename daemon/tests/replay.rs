@@ -5,35 +5,26 @@ use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use crossbeam_queue::ArrayQueue;
-use exo_daemon::{Command, Cycle, ManualClock, RunLength, plan};
+use exo_daemon::{Command, Cycle, ManualClock, RtLink, RunLength, plan};
 use exo_drivers::VirtualBus;
 use exo_rig::{LawKind, Rig};
 
 fn elbow_sine_rmse_deg(wake_latency_ns: u64) -> f64 {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/rigs/virtual-elbow.toml");
     let rig = Rig::load(&path, &[]).unwrap();
-    let commands = Arc::new(ArrayQueue::new(8));
-    commands
-        .push(
-            plan::trajectory_command(
-                "sine:joint=elbow,amp_deg=12.5,offset_deg=17.5,freq_hz=0.05",
-                &rig,
-            )
-            .unwrap(),
+    let link = Arc::new(RtLink::new());
+    link.push(
+        0,
+        plan::trajectory_command(
+            "sine:joint=elbow,amp_deg=12.5,offset_deg=17.5,freq_hz=0.05",
+            &rig,
         )
-        .unwrap();
-    commands.push(Command::Enable).unwrap();
-    let samples = Arc::new(ArrayQueue::new(1));
+        .unwrap(),
+    )
+    .unwrap();
+    link.push(0, Command::Enable).unwrap();
     let bus = Box::new(VirtualBus::new(&rig).unwrap());
-    let mut cycle = Cycle::new(
-        &rig,
-        bus,
-        LawKind::Pid,
-        commands,
-        samples,
-        RunLength::Cycles(30_000),
-    );
+    let mut cycle = Cycle::new(&rig, bus, LawKind::Pid, link, RunLength::Cycles(30_000));
     let mut clock = ManualClock::new(0);
     clock.wake_latency_ns = wake_latency_ns;
     assert!(cycle.run(&mut clock, &AtomicBool::new(false), u64::MAX));
@@ -48,4 +39,42 @@ fn offline_replay_gives_the_live_figure_whatever_the_timing() {
     assert_eq!(on_time, late, "timing leaked into the outputs");
     // The figure the README states and tests/tests/headless.rs asserts on the live daemon.
     assert!((on_time - 1.687).abs() < 0.005, "RMSE {on_time:.4} deg");
+}
+
+#[test]
+fn consecutive_overruns_latch_a_protective_stop_and_late_cycles_are_not_caught_up() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/rigs/virtual-elbow.toml");
+    let rig = Rig::load(&path, &["overrun.max_consecutive=20".into()]).unwrap();
+    let link = Arc::new(RtLink::new());
+    link.push(0, Command::Enable).unwrap();
+    let bus = Box::new(VirtualBus::new(&rig).unwrap());
+    let mut cycle = Cycle::new(
+        &rig,
+        bus,
+        LawKind::Pid,
+        Arc::clone(&link),
+        RunLength::UntilSignal,
+    );
+    let mut clock = ManualClock::new(0);
+    let shutdown = AtomicBool::new(false);
+    cycle.run(&mut clock, &shutdown, 100);
+    assert_eq!(cycle.accounting().overruns, 0);
+
+    // Now every cycle computes for 1.1 periods (from its wake-up to its end): each one
+    // overruns, and the loop resumes at the first deadline still ahead, skipping at least
+    // one per cycle instead of bursting through catch-up cycles.
+    clock.read_cost_ns = 1_100_000;
+    cycle.run(&mut clock, &shutdown, 19);
+    assert_eq!(cycle.accounting().overruns, 19);
+    assert!(cycle.accounting().missed_deadlines >= 19);
+    assert_eq!(cycle.last_sample().stop_state, exo_ipc::StopState::Enabled);
+    cycle.run(&mut clock, &shutdown, 1);
+    let sample = *cycle.last_sample();
+    assert_eq!(cycle.accounting().overruns, 20);
+    // The 20th late cycle latches the stop; the next cycle applies it.
+    cycle.run(&mut clock, &shutdown, 1);
+    let sample_after = *cycle.last_sample();
+    assert_eq!(sample.stop_cause, exo_ipc::StopCause::None);
+    assert_eq!(sample_after.stop_cause, exo_ipc::StopCause::Overrun);
+    assert_ne!(sample_after.stop_state, exo_ipc::StopState::Enabled);
 }

@@ -54,4 +54,44 @@ pub trait Bus: Send {
     /// # Errors
     /// [`BusError`] when the image could not be delivered.
     fn send(&mut self, output: &OutputImage) -> Result<(), BusError>;
+
+    /// Simulated buses only: an external torque on `joint` (a person pushing, a disturbance)
+    /// for the next `injection.cycles` cycles. Real buses refuse.
+    ///
+    /// # Errors
+    /// [`NotSimulated`] on a bus that drives real hardware.
+    fn inject_torque(&mut self, joint: usize, injection: Injection) -> Result<(), NotSimulated> {
+        let _ = (joint, injection);
+        Err(NotSimulated)
+    }
 }
+
+/// An external torque applied to a simulated joint: built up linearly over `ramp_cycles`,
+/// then held, removed after `cycles` cycles in all.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Injection {
+    /// Torque once built up, N m (positive in the joint's positive direction).
+    pub torque_nm: f64,
+    /// Cycles over which the torque grows from 0 (0 = a step).
+    pub ramp_cycles: u64,
+    /// Cycles the injection lasts in all.
+    pub cycles: u64,
+}
+
+impl Injection {
+    /// The torque in cycle `elapsed` (0-based) of the injection, N m.
+    pub fn torque_at(&self, elapsed: u64) -> f64 {
+        if elapsed >= self.cycles {
+            0.0
+        } else if elapsed < self.ramp_cycles {
+            self.torque_nm * (elapsed + 1) as f64 / self.ramp_cycles as f64
+        } else {
+            self.torque_nm
+        }
+    }
+}
+
+/// A simulator-only request reached a bus that drives real hardware.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("this bus drives real hardware; injection is for the virtual bus only")]
+pub struct NotSimulated;

@@ -10,7 +10,7 @@ mod devices;
 mod profiles;
 mod virtual_bus;
 
-pub use bus::{Bus, BusError, InputImage, OutputImage};
+pub use bus::{Bus, BusError, Injection, InputImage, NotSimulated, OutputImage};
 pub use devices::{DeviceFault, DeviceFaultKind, Devices, JointMeasurement};
 pub use profiles::{EncoderProfile, PressureFeedbackProfile, SetpointProfile, TorqueSensorProfile};
 pub use virtual_bus::VirtualBus;

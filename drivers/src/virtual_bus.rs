@@ -4,7 +4,7 @@
 use exo_rig::{MAX_JOINTS, Rig};
 use exo_sim::{JointReading, Plant, SimError};
 
-use crate::bus::{Bus, BusError, InputImage, OutputImage};
+use crate::bus::{Bus, BusError, Injection, InputImage, NotSimulated, OutputImage};
 use crate::devices::{Devices, JointMeasurement};
 
 /// A bus whose devices are the simulator of `[sim]`.
@@ -17,6 +17,8 @@ pub struct VirtualBus {
     readings: [JointReading; MAX_JOINTS],
     measured: [JointMeasurement; MAX_JOINTS],
     effort: [f64; MAX_JOINTS],
+    /// External torque per joint and the cycles it has run.
+    injected: [(Injection, u64); MAX_JOINTS],
 }
 
 impl VirtualBus {
@@ -33,6 +35,7 @@ impl VirtualBus {
             readings: [JointReading::default(); MAX_JOINTS],
             measured: [JointMeasurement::default(); MAX_JOINTS],
             effort: [0.0; MAX_JOINTS],
+            injected: [(Injection::default(), 0); MAX_JOINTS],
         })
     }
 
@@ -68,8 +71,21 @@ impl Bus for VirtualBus {
         let n = self.devices.joint_count();
         for j in 0..n {
             self.effort[j] = self.devices.effort_of(j, output.command_counts[j]);
+            let (injection, elapsed) = &mut self.injected[j];
+            if *elapsed <= injection.cycles {
+                self.plant
+                    .set_external_torque(j, injection.torque_at(*elapsed));
+                *elapsed += 1;
+            }
         }
         self.plant.step(self.period_s, &self.effort[..n]);
+        Ok(())
+    }
+
+    fn inject_torque(&mut self, joint: usize, injection: Injection) -> Result<(), NotSimulated> {
+        if joint < self.devices.joint_count() {
+            self.injected[joint] = (injection, 0);
+        }
         Ok(())
     }
 }

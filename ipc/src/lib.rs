@@ -1,18 +1,28 @@
 //! The contract between the processes of a rig: `exod`, `exo-supervisor` and `exoctl`.
 //!
-//! Message types are `repr(C)`, `Copy` and free of pointers so they can cross shared memory
-//! as they are. Each carries [`LAYOUT_VERSION`]; a peer built with another layout refuses
-//! the sample instead of misreading it.
+//! Message types are `repr(C)`, `Copy` and free of pointers so they cross shared memory as
+//! they are (iceoryx2 zero-copy). Each carries [`LAYOUT_VERSION`] in its fields and in its
+//! iceoryx2 type name (`exo.StateSample.v1`, ...): a peer built with another layout cannot
+//! open the service, and is told so ([`IpcError::LayoutMismatch`]).
 
+mod command;
+mod heartbeat;
 mod sample;
+pub mod services;
 mod stop;
+mod text;
 
+pub use command::{CommandKind, CommandReply, CommandRequest};
+pub use heartbeat::Heartbeat;
 pub use sample::{JointSample, LoopStats, StateSample};
-pub use stop::{StopCause, StopState};
+pub use services::IpcError;
+pub use stop::{StopCause, StopState, SupervisorCheck};
+pub use text::{TEXT_CAPACITY, Text};
 
 /// Most joints a sample carries. Equal to `exo_rig::MAX_JOINTS` (checked where both meet).
 pub const MAX_JOINTS: usize = 8;
 
-/// Version of the in-memory layout of every message type in this crate. Bump it whenever a
-/// field is added, removed, reordered or changes meaning.
+/// Version of the in-memory layout of every message type in this crate. Bump it, and the
+/// `.vN` of every `type_name`, whenever a field is added, removed, reordered or changes
+/// meaning.
 pub const LAYOUT_VERSION: u32 = 1;

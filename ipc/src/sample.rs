@@ -1,11 +1,13 @@
 //! The state sample the real-time thread publishes every cycle.
 
+use iceoryx2::prelude::ZeroCopySend;
+
 use crate::{LAYOUT_VERSION, MAX_JOINTS, StopCause, StopState};
 
 /// One joint in a [`StateSample`]. SI units; `effort_command` is in the joint actuator's
 /// effort unit (Pa for a valve, N m for a torque drive).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 pub struct JointSample {
     /// Measured position, rad.
     pub q_rad: f64,
@@ -25,7 +27,7 @@ pub struct JointSample {
 
 /// Loop timing of the cycle that produced a sample.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
 pub struct LoopStats {
     /// How late the thread woke after its deadline, ns.
     pub wake_latency_ns: u64,
@@ -35,11 +37,14 @@ pub struct LoopStats {
     pub overruns: u64,
     /// Deadlines skipped because the thread woke too late for them.
     pub missed_deadlines: u64,
+    /// Samples dropped so far because the ring to the IPC thread was full.
+    pub sample_overflows: u64,
 }
 
-/// Everything one cycle saw and did.
+/// Everything one cycle saw and did. Published on `exo/<rig>/state` every cycle.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("exo.StateSample.v1")]
 pub struct StateSample {
     /// [`LAYOUT_VERSION`] of the writer.
     pub layout_version: u32,
@@ -55,6 +60,9 @@ pub struct StateSample {
     pub stop_state: StopState,
     /// Cause of the latest stop.
     pub stop_cause: StopCause,
+    /// Send time of the newest supervisor heartbeat exod has seen (CLOCK_MONOTONIC, ns);
+    /// 0 before the first.
+    pub supervisor_heartbeat_ns: u64,
     /// Loop timing.
     pub stats: LoopStats,
     /// Per joint, in rig order.
@@ -71,6 +79,7 @@ impl Default for StateSample {
             mode: 0,
             stop_state: StopState::Disabled,
             stop_cause: StopCause::None,
+            supervisor_heartbeat_ns: 0,
             stats: LoopStats::default(),
             joints: [JointSample::default(); MAX_JOINTS],
         }

@@ -1,5 +1,7 @@
 //! Why the rig stopped, as a small `Copy` value the real-time thread can record.
 
+use iceoryx2::prelude::ZeroCopySend;
+
 /// Whether the rig is moving under its control law or stopped.
 ///
 /// ```text
@@ -7,8 +9,8 @@
 ///       ^                   |                                          |
 ///       +----disable--------+                 reset (cause gone) ------+--> Disabled
 /// ```
-#[repr(u8)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
 pub enum StopState {
     /// Not enabled: actuators get zero effort.
     #[default]
@@ -22,8 +24,8 @@ pub enum StopState {
 }
 
 /// What caused the latest stop. Joint indices refer to the rig file's joint order.
-#[repr(C, u8)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
 pub enum StopCause {
     /// No stop has happened.
     #[default]
@@ -55,6 +57,48 @@ pub enum StopCause {
     BusStale,
     /// The bus reported an error.
     BusFault,
+    /// The supervisor found a violation and commanded the stop.
+    Supervisor {
+        /// Which of its checks failed.
+        check: SupervisorCheck,
+        /// Joint index, or `u8::MAX` when the check is not about one joint.
+        joint: u8,
+    },
+    /// The supervisor is required and its heartbeat stopped.
+    SupervisorTimeout,
+}
+
+/// The checks the supervisor makes on every state sample.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+pub enum SupervisorCheck {
+    /// No violation.
+    #[default]
+    None = 0,
+    /// A joint outside the supervisor's own position limits.
+    JointLimit = 1,
+    /// A joint faster than the supervisor's own velocity limit.
+    VelocityLimit = 2,
+    /// A non-finite value in the sample.
+    NotFinite = 3,
+    /// Samples missing between two sequence numbers.
+    SequenceGap = 4,
+    /// No sample for longer than the staleness limit.
+    Stale = 5,
+}
+
+impl SupervisorCheck {
+    /// A short stable name for logs, JSON and the CLI.
+    pub fn name(self) -> &'static str {
+        match self {
+            SupervisorCheck::None => "none",
+            SupervisorCheck::JointLimit => "joint_limit",
+            SupervisorCheck::VelocityLimit => "velocity_limit",
+            SupervisorCheck::NotFinite => "not_finite",
+            SupervisorCheck::SequenceGap => "sequence_gap",
+            SupervisorCheck::Stale => "stale",
+        }
+    }
 }
 
 impl StopCause {
@@ -71,6 +115,25 @@ impl StopCause {
             StopCause::Overrun => "overrun",
             StopCause::BusStale => "bus_stale",
             StopCause::BusFault => "bus_fault",
+            StopCause::Supervisor { .. } => "supervisor",
+            StopCause::SupervisorTimeout => "supervisor_timeout",
+        }
+    }
+
+    /// Which process caught the problem: `exod` (its in-loop interlock or an operator's
+    /// command) or `exo-supervisor`.
+    pub fn detected_by(self) -> &'static str {
+        match self {
+            StopCause::Supervisor { .. } => "exo-supervisor",
+            _ => "exod",
+        }
+    }
+
+    /// The supervisor check behind a supervisor stop.
+    pub fn supervisor_check(self) -> Option<SupervisorCheck> {
+        match self {
+            StopCause::Supervisor { check, .. } => Some(check),
+            _ => None,
         }
     }
 
@@ -80,6 +143,7 @@ impl StopCause {
             StopCause::JointLimit { joint }
             | StopCause::VelocityLimit { joint }
             | StopCause::SensorInvalid { joint } => Some(joint as usize),
+            StopCause::Supervisor { joint, .. } if joint != u8::MAX => Some(joint as usize),
             _ => None,
         }
     }

@@ -7,6 +7,7 @@
 
 mod overrides;
 mod reader;
+mod supervisor;
 mod tree;
 
 use std::path::Path;
@@ -113,6 +114,7 @@ fn read_rig(root: &Node, source: &Path, issues: &mut Issues) -> Option<Rig> {
         .req_table_array(issues, "joints")
         .map(|array| read_joints(issues, array))
         .unwrap_or_default();
+    let supervisor = supervisor::read_supervisor_if_any(issues, &mut top, &joints);
     let sim = read_sim_if_any(
         issues,
         &mut top,
@@ -131,6 +133,7 @@ fn read_rig(root: &Node, source: &Path, issues: &mut Issues) -> Option<Rig> {
         stop: stop?,
         overrun: overrun?,
         joints: build_joints(&joints)?,
+        supervisor: supervisor?,
         sim: sim?,
     })
 }

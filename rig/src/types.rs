@@ -26,8 +26,46 @@ pub struct Rig {
     pub overrun: OverrunPolicy,
     /// Joints in process-image order (`[[joints]]`), 1..=[`MAX_JOINTS`], unique names.
     pub joints: Vec<Joint>,
+    /// The independent safety supervisor (`[supervisor]`, optional: defaults apply).
+    pub supervisor: SupervisorConfig,
     /// The plant simulated behind the virtual bus (`[sim]`); required when `bus.kind = "virtual"`.
     pub sim: Option<SimConfig>,
+}
+
+/// Settings of `exo-supervisor`, and whether `exod` requires it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SupervisorConfig {
+    /// exod stops the rig, and refuses to enable it, without a fresh heartbeat
+    /// (`required`, default false).
+    pub required: bool,
+    /// Heartbeat period of the supervisor (`heartbeat_period_ms`, (0, 1000], default 10), s.
+    pub heartbeat_period_s: f64,
+    /// A heartbeat older than this stops the rig when required (`heartbeat_timeout_ms`,
+    /// greater than the period, at most 10000, default 50), s.
+    pub heartbeat_timeout_s: f64,
+    /// The supervisor treats a state older than this as a fault (`stale_after_ms`,
+    /// (0, 10000], default 50), s.
+    pub stale_after_s: f64,
+    /// The supervisor's own limits per joint, in joint order (`[[supervisor.joints]]`, matched
+    /// by `name`; a joint or a key not listed takes the joint's own limit).
+    pub limits: Vec<JointLimits>,
+    /// Commands run on events (`[supervisor.hooks]`).
+    pub hooks: SupervisorHooks,
+}
+
+/// Commands the supervisor runs on events, outside any real-time path. Each is an argv
+/// (program and arguments, no shell); empty = none. The event is passed in the environment
+/// (`EXO_RIG`, `EXO_EVENT`, `EXO_CAUSE`, `EXO_JOINT`, `EXO_MODE`).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SupervisorHooks {
+    /// On every stop of the rig (`on_stop`).
+    pub on_stop: Vec<String>,
+    /// On a violation the supervisor itself found (`on_fault`).
+    pub on_fault: Vec<String>,
+    /// On a change of control law (`on_mode_change`).
+    pub on_mode_change: Vec<String>,
+    /// A hook still running after this is killed (`timeout_ms`, (0, 600000], default 5000), s.
+    pub timeout_s: f64,
 }
 
 /// Real-time scheduling of the control thread.

@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{THREE_DOF, edit, elbow_with, issues, parse, parse_ok, text_of};
+use common::{THREE_DOF, edit, elbow_with, issues, line_of, parse, parse_ok, text_of};
 use exo_rig::{BusConfig, Origin, StopBehaviour};
 
 fn elbow() -> String {
@@ -81,9 +81,11 @@ fn override_may_create_a_missing_table() {
         ("tau_ms = 30.0", ""),
         ("noise_kpa = 0.5", ""),
     ]);
+    // Reported at the `[sim]` header (line 80 of the shipped file).
+    assert_eq!(line_of(&text, "[sim]"), 80);
     assert_eq!(
         issues(&text, &[]),
-        ["config/rigs/virtual-elbow.toml:62: sim.valve: missing required key"]
+        ["config/rigs/virtual-elbow.toml:80: sim.valve: missing required key"]
     );
     let sim = parse_ok(&text, &["sim.valve.tau_ms=25"]).sim.expect("sim");
     assert_eq!(sim.valve.tau_s, 0.025);

@@ -31,9 +31,16 @@ pub fn binary(name: &str) -> PathBuf {
         let release = profile_dir.file_name().is_some_and(|n| n == "release");
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
         let mut build = Command::new(cargo);
-        build
-            .current_dir(workspace_root())
-            .args(["build", "--quiet", "--bin", "exod"]);
+        build.current_dir(workspace_root()).args([
+            "build",
+            "--quiet",
+            "--bin",
+            "exod",
+            "--bin",
+            "exoctl",
+            "--bin",
+            "exo-supervisor",
+        ]);
         if release {
             build.arg("--release");
         }
@@ -68,6 +75,14 @@ impl Drop for TempDir {
     fn drop(&mut self) {
         let _ = std::fs::remove_dir_all(&self.0);
     }
+}
+
+/// A rig name no other test (or a concurrently running daemon) uses, for `--set name=...`:
+/// every rig's IPC services are named after it.
+pub fn unique_rig_name(tag: &str) -> String {
+    static COUNTER: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+    let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    format!("t-{tag}-{}-{n}", std::process::id())
 }
 
 /// Reads a JSON file.

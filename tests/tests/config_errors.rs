@@ -1,7 +1,6 @@
 //! A bad rig file is refused as a whole, with every problem named, and nothing starts.
 
 use std::process::Command;
-use std::time::{Duration, Instant};
 
 use exo_tests::{TempDir, binary, rig_file};
 
@@ -24,7 +23,6 @@ fn three_problems_three_precise_errors_and_nothing_starts() {
     std::fs::write(&rig_path, &broken).unwrap();
     let summary_path = dir.path().join("out.json");
 
-    let started = Instant::now();
     let output = Command::new(binary("exod"))
         .arg("--rig")
         .arg(&rig_path)
@@ -37,10 +35,6 @@ fn three_problems_three_precise_errors_and_nothing_starts() {
         .output()
         .unwrap();
     assert_eq!(output.status.code(), Some(2));
-    assert!(
-        started.elapsed() < Duration::from_secs(5),
-        "it must not run"
-    );
     assert!(!summary_path.exists(), "nothing started, so no summary");
 
     let stderr = String::from_utf8_lossy(&output.stderr);

@@ -3,7 +3,7 @@
 
 use std::process::Command;
 
-use exo_tests::{TempDir, binary, is_root, read_json, rig_file};
+use exo_tests::{TempDir, binary, is_root, read_json, rig_file, unique_rig_name};
 
 /// Elbow tracking RMSE of this run, deg, as stated in the README. The simulator is
 /// deterministic and steps once per cycle, so the figure does not depend on timing.
@@ -28,6 +28,7 @@ fn thirty_second_sine_run_matches_the_readme() {
             "--summary-json",
         ])
         .arg(&summary_path)
+        .args(["--set", &format!("name={}", unique_rig_name("headless"))])
         .output()
         .expect("exod runs");
     assert!(
@@ -97,6 +98,9 @@ fn without_realtime_privileges_it_still_runs_warns_once_and_says_rt_false() {
             "--summary-json",
         ])
         .arg(&summary_path)
+        .args(["--set", &format!("name={}", unique_rig_name("nort"))])
+        // An IPC directory of its own: the default one belongs to root.
+        .env("EXO_IPC_DIR", dir.path().join("ipc"))
         .output()
         .expect("prlimit and setpriv run");
     let stderr = String::from_utf8_lossy(&output.stderr);

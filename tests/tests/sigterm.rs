@@ -5,7 +5,7 @@ use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use exo_tests::{TempDir, binary, read_json, rig_file};
+use exo_tests::{TempDir, binary, read_json, rig_file, unique_rig_name};
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
 
@@ -24,6 +24,7 @@ fn terminate_while_moving(overrides: &[&str]) -> (Duration, serde_json::Value) {
         ])
         .args(["--quiet", "--summary-json"])
         .arg(&summary_path)
+        .args(["--set", &format!("name={}", unique_rig_name("sigterm"))])
         .stderr(Stdio::piped());
     for o in overrides {
         command.args(["--set", o]);

@@ -215,6 +215,11 @@ impl<'a> Table<'a> {
         }
     }
 
+    /// Key path of this table, e.g. `supervisor.joints[1]`; empty for the root.
+    pub fn path(&self) -> &str {
+        &self.path
+    }
+
     /// Key path of `key` in this table, e.g. `joints[0].limits.max_deg`.
     pub fn path_of(&self, key: &str) -> String {
         if self.path.is_empty() {
@@ -455,9 +460,18 @@ impl<'a> Table<'a> {
         issues: &mut Issues,
         key: &'static str,
     ) -> Option<TableArray<'a>> {
+        let array = self.maybe_table_array(issues, key)?;
+        self.required(issues, key, array)
+    }
+
+    /// An array of tables; `Some(None)` when absent.
+    pub fn maybe_table_array(
+        &mut self,
+        issues: &mut Issues,
+        key: &'static str,
+    ) -> Option<Option<TableArray<'a>>> {
         let Some(node) = self.take(key) else {
-            self.missing(issues, key);
-            return None;
+            return Some(None);
         };
         let Kind::Array(items) = &node.kind else {
             self.wrong_type(issues, key, node, "an array of tables");
@@ -476,12 +490,41 @@ impl<'a> Table<'a> {
                 }),
             }
         }
-        Some(TableArray {
+        Some(Some(TableArray {
             path,
             origin: &node.origin,
             len: items.len(),
             tables,
-        })
+        }))
+    }
+
+    /// An optional array of strings, `[]` when absent. Every element that is not a string
+    /// is reported, at the element.
+    pub fn opt_str_array(&mut self, issues: &mut Issues, key: &'static str) -> Option<Vec<String>> {
+        let Some(node) = self.take(key) else {
+            return Some(Vec::new());
+        };
+        let Kind::Array(items) = &node.kind else {
+            self.wrong_type(issues, key, node, "an array of strings");
+            return None;
+        };
+        let path = self.path_of(key);
+        let mut strings = Vec::with_capacity(items.len());
+        let mut ok = true;
+        for (i, item) in items.iter().enumerate() {
+            match &item.kind {
+                Kind::String(s) => strings.push(s.clone()),
+                _ => {
+                    ok = false;
+                    issues.push(ConfigIssue {
+                        origin: item.origin.clone(),
+                        key_path: format!("{path}[{i}]"),
+                        reason: format!("expected a string, got {}", item.describe()),
+                    });
+                }
+            }
+        }
+        ok.then_some(strings)
     }
 
     /// Stops reporting unknown keys: used when the schema of the table is unknown because

@@ -6,8 +6,8 @@ use std::path::PathBuf;
 
 use exo_rig::{
     Actuator, BusConfig, ControlConfig, Encoder, Joint, JointLimits, LawKind, OverrunPolicy,
-    PidGains, Rig, RtSettings, SimConfig, SimJoint, SimPam, SimValve, StopBehaviour, TorqueSensor,
-    ValveProfile,
+    PidGains, Rig, RtSettings, SimConfig, SimJoint, SimPam, SimValve, StopBehaviour,
+    SupervisorConfig, SupervisorHooks, TorqueSensor, ValveProfile,
 };
 
 /// config/rigs/virtual-elbow.toml, converted to SI by hand (deg -> rad, mm -> m, MPa -> Pa,
@@ -28,6 +28,21 @@ pub fn virtual_elbow() -> Rig {
         stop: StopBehaviour::Ramp { duration_s: 0.100 }, // ramp_ms = 100
         overrun: OverrunPolicy {
             max_consecutive: 20,
+        },
+        supervisor: SupervisorConfig {
+            required: false,
+            heartbeat_period_s: 0.010,
+            heartbeat_timeout_s: 0.050,
+            stale_after_s: 0.050,
+            limits: vec![JointLimits {
+                min_rad: (-5.0f64).to_radians(),
+                max_rad: 85.0f64.to_radians(),
+                max_velocity_rad_s: 120.0f64.to_radians(),
+            }],
+            hooks: SupervisorHooks {
+                timeout_s: 5.0,
+                ..SupervisorHooks::default()
+            },
         },
         joints: vec![Joint {
             name: "elbow".into(),

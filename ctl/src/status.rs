@@ -1,0 +1,433 @@
+//! `exoctl status`: one state sample, in operator units, as text or JSON.
+//!
+//! The JSON shape is a contract (other tools and tests parse it); the field order below is
+//! the order it is printed in. Angles are deg (joint side), pressures MPa, torques N m,
+//! times ms or µs as the key says.
+
+use std::fmt::Write as _;
+use std::time::{Duration, Instant};
+
+use exo_ipc::{StateSample, StopCause, StopState};
+use exo_rig::LawKind;
+use serde::Serialize;
+
+use crate::clock::{age_ms, monotonic_ns};
+use crate::connection::{Connection, StateSubscriber};
+use crate::describe::{ActuatorKind, Describe};
+use crate::error::{CtlError, port_error};
+
+/// How long `status` waits for a first sample.
+pub const FIRST_SAMPLE_TIMEOUT: Duration = Duration::from_millis(500);
+
+/// `exoctl status --json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StatusReport {
+    /// Rig name.
+    pub rig: String,
+    /// Cycle number of the sample.
+    pub sequence: u64,
+    /// Age of the sample (now - its cycle deadline), ms.
+    pub age_ms: f64,
+    /// Active control law (`LawKind::name`).
+    pub mode: String,
+    /// `disabled|enabled|stopping|stopped`.
+    pub state: &'static str,
+    /// `StopCause::name` of the latest stop (`none` before any).
+    pub stop_cause: &'static str,
+    /// `exod` or `exo-supervisor`; `None` when no stop happened.
+    pub stop_detected_by: Option<&'static str>,
+    /// Joint the stop cause names, if any.
+    pub stop_joint: Option<String>,
+    /// Supervisor check behind a supervisor stop.
+    pub supervisor_check: Option<&'static str>,
+    /// Supervisor liveness as exod sees it.
+    pub supervisor: SupervisorReport,
+    /// Loop timing of the sampled cycle.
+    #[serde(rename = "loop")]
+    pub loop_stats: LoopReport,
+    /// Per joint, in rig order.
+    pub joints: Vec<JointReport>,
+}
+
+/// `supervisor` in [`StatusReport`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SupervisorReport {
+    /// Whether exod requires the supervisor's heartbeat.
+    pub required: bool,
+    /// Age of the newest heartbeat exod has seen, ms; `None` before the first.
+    pub heartbeat_age_ms: Option<f64>,
+}
+
+/// `loop` in [`StatusReport`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LoopReport {
+    /// Wake-up latency of the sampled cycle, µs.
+    pub wake_latency_us: f64,
+    /// Compute time of the previous cycle, µs.
+    pub compute_us: f64,
+    /// Cycles so far that ended after their next deadline.
+    pub overruns: u64,
+    /// Deadlines skipped so far.
+    pub missed_deadlines: u64,
+    /// Samples exod dropped so far before IPC.
+    pub sample_overflows: u64,
+}
+
+/// One entry of `joints` in [`StatusReport`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct JointReport {
+    /// Joint name.
+    pub name: String,
+    /// `pam_valve` or `torque_drive`.
+    pub actuator: ActuatorKind,
+    /// Measured position, deg.
+    pub q_deg: f64,
+    /// Estimated velocity, deg/s.
+    pub dq_deg_s: f64,
+    /// Reference position, deg.
+    pub ref_deg: f64,
+    /// Tracking error, reference - measured, deg.
+    pub err_deg: f64,
+    /// Measured joint torque (0 without a sensor), N m.
+    pub torque_nm: f64,
+    /// Effort command, in `effort_unit`.
+    pub effort: f64,
+    /// `MPa` (valve) or `N m` (drive).
+    pub effort_unit: &'static str,
+    /// Measured valve pressure (0 for a drive), MPa.
+    pub pressure_mpa: f64,
+}
+
+/// The law name of a sample's `mode` index (`LawKind::ALL` order).
+pub fn mode_name(mode: u8) -> String {
+    LawKind::ALL
+        .get(mode as usize)
+        .map_or_else(|| format!("unknown({mode})"), |law| law.name().to_string())
+}
+
+/// The name of a stop state, as in the JSON.
+pub fn state_name(state: StopState) -> &'static str {
+    match state {
+        StopState::Disabled => "disabled",
+        StopState::Enabled => "enabled",
+        StopState::Stopping => "stopping",
+        StopState::Stopped => "stopped",
+    }
+}
+
+impl StatusReport {
+    /// Builds the report of `sample` at `now_ns` (CLOCK_MONOTONIC).
+    ///
+    /// # Errors
+    /// [`CtlError::JointCountMismatch`] when `describe` and the sample disagree.
+    pub fn new(
+        rig: &str,
+        describe: &Describe,
+        sample: &StateSample,
+        now_ns: u64,
+    ) -> Result<StatusReport, CtlError> {
+        describe.check_joint_count(sample.joints().len())?;
+        let cause = sample.stop_cause;
+        let stopped = cause != StopCause::None;
+        let joints = sample
+            .joints()
+            .iter()
+            .zip(&describe.joints)
+            .map(|(j, d)| JointReport {
+                name: d.name.clone(),
+                actuator: d.actuator,
+                q_deg: j.q_rad.to_degrees(),
+                dq_deg_s: j.dq_rad_s.to_degrees(),
+                ref_deg: j.reference_rad.to_degrees(),
+                err_deg: j.error_rad.to_degrees(),
+                torque_nm: j.torque_nm,
+                effort: d.actuator.effort_in_unit(j.effort_command),
+                effort_unit: d.actuator.effort_unit(),
+                pressure_mpa: j.pressure_pa / 1e6,
+            })
+            .collect();
+        let stats = &sample.stats;
+        Ok(StatusReport {
+            rig: rig.to_string(),
+            sequence: sample.sequence,
+            age_ms: age_ms(now_ns, sample.monotonic_ns),
+            mode: mode_name(sample.mode),
+            state: state_name(sample.stop_state),
+            stop_cause: cause.name(),
+            stop_detected_by: stopped.then(|| cause.detected_by()),
+            stop_joint: cause.joint().map(|i| describe.joint_name(i)),
+            supervisor_check: cause.supervisor_check().map(|c| c.name()),
+            supervisor: SupervisorReport {
+                required: describe.supervisor_required,
+                heartbeat_age_ms: (sample.supervisor_heartbeat_ns != 0)
+                    .then(|| age_ms(now_ns, sample.supervisor_heartbeat_ns)),
+            },
+            loop_stats: LoopReport {
+                wake_latency_us: stats.wake_latency_ns as f64 / 1e3,
+                compute_us: stats.compute_ns as f64 / 1e3,
+                overruns: stats.overruns,
+                missed_deadlines: stats.missed_deadlines,
+                sample_overflows: stats.sample_overflows,
+            },
+            joints,
+        })
+    }
+
+    /// The stop line: cause, who detected it, check and joint.
+    fn stop_text(&self) -> String {
+        let Some(by) = self.stop_detected_by else {
+            return "none".to_string();
+        };
+        let mut text = format!("{} (detected by {by}", self.stop_cause);
+        if let Some(check) = self.supervisor_check {
+            let _ = write!(text, ", check {check}");
+        }
+        if let Some(joint) = &self.stop_joint {
+            let _ = write!(text, ", joint {joint}");
+        }
+        text.push(')');
+        text
+    }
+
+    /// The human-readable status; `wake_p99_us` adds `watch`'s rolling percentile.
+    pub fn render(&self, wake_p99_us: Option<f64>) -> String {
+        let mut out = String::new();
+        let _ = writeln!(
+            out,
+            "rig         {}  (sample {}, {:.1} ms old)",
+            self.rig, self.sequence, self.age_ms
+        );
+        let _ = writeln!(out, "mode        {}", self.mode);
+        let _ = writeln!(out, "state       {}", self.state);
+        let _ = writeln!(out, "stop cause  {}", self.stop_text());
+        let l = &self.loop_stats;
+        let p99 = wake_p99_us.map_or_else(String::new, |p| format!(" (p99 1 s {p:.1} us)"));
+        let _ = writeln!(
+            out,
+            "loop        wake {:.1} us{p99}  compute {:.1} us  overruns {}  missed {}  \
+             sample overflows {}",
+            l.wake_latency_us, l.compute_us, l.overruns, l.missed_deadlines, l.sample_overflows
+        );
+        let required = if self.supervisor.required {
+            "required"
+        } else {
+            "not required"
+        };
+        let heartbeat = self
+            .supervisor
+            .heartbeat_age_ms
+            .map_or_else(|| "never".to_string(), |age| format!("{age:.1} ms ago"));
+        let _ = writeln!(out, "supervisor  {required}, last heartbeat {heartbeat}");
+        let _ = writeln!(
+            out,
+            "{:<12} {:>9} {:>9} {:>8} {:>10}  {:<20} effort cmd",
+            "joint", "q deg", "ref deg", "err deg", "dq deg/s", "measured"
+        );
+        for j in &self.joints {
+            let measured = match j.actuator {
+                ActuatorKind::PamValve => format!("p {:.3} MPa", j.pressure_mpa),
+                ActuatorKind::TorqueDrive => format!("torque {:.2} N m", j.torque_nm),
+            };
+            let _ = writeln!(
+                out,
+                "{:<12} {:>9.2} {:>9.2} {:>+8.2} {:>10.2}  {:<20} {:.3} {}",
+                j.name,
+                j.q_deg,
+                j.ref_deg,
+                j.err_deg,
+                j.dq_deg_s,
+                measured,
+                j.effort,
+                j.effort_unit
+            );
+        }
+        out
+    }
+}
+
+/// Waits up to `timeout` for a sample and returns the newest one there is.
+///
+/// # Errors
+/// [`exo_ipc::IpcError::NotRunning`] when none arrives, receive failures.
+pub fn newest_sample(
+    connection: &Connection,
+    subscriber: &StateSubscriber,
+    timeout: Duration,
+) -> Result<StateSample, CtlError> {
+    let service = exo_ipc::services::service_name(connection.rig(), "state");
+    let deadline = Instant::now() + timeout;
+    loop {
+        let mut newest = None;
+        while let Some(sample) = subscriber
+            .receive()
+            .map_err(|e| port_error(&service, "cannot receive", e))?
+        {
+            newest = Some(*sample);
+        }
+        if let Some(sample) = newest {
+            return Ok(sample);
+        }
+        if Instant::now() >= deadline {
+            return Err(CtlError::Ipc(exo_ipc::IpcError::NotRunning {
+                rig: connection.rig().to_string(),
+            }));
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+/// `exoctl status [--json]`: the text to print.
+///
+/// # Errors
+/// Not running, IPC failures, a Describe that does not match the samples.
+pub fn status(connection: &Connection, json: bool) -> Result<String, CtlError> {
+    // NOTE: the state first, so a rig that is not running is reported as such (exit 3)
+    // rather than as a command service that does not answer.
+    let subscriber = connection.subscribe_state()?;
+    let sample = newest_sample(connection, &subscriber, FIRST_SAMPLE_TIMEOUT)?;
+    let describe = connection.describe()?;
+    let report = StatusReport::new(connection.rig(), &describe, &sample, monotonic_ns())?;
+    if json {
+        // NOTE: serializing plain structs of numbers and strings cannot fail.
+        Ok(serde_json::to_string(&report).unwrap_or_default() + "\n")
+    } else {
+        Ok(report.render(None))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use exo_ipc::{JointSample, SupervisorCheck};
+
+    use super::*;
+
+    fn elbow_and_wrist() -> Describe {
+        Describe::parse(
+            r#"{"rig":"r","period_us":1000,"laws":["pid"],"supervisor_required":true,
+            "joints":[{"name":"elbow","actuator":"pam_valve"},{"name":"wrist","actuator":"torque_drive"}]}"#,
+        )
+        .unwrap()
+    }
+
+    fn sample() -> StateSample {
+        let mut s = StateSample {
+            joint_count: 2,
+            sequence: 41,
+            monotonic_ns: 9_000_000_000,
+            stop_state: StopState::Stopped,
+            stop_cause: StopCause::JointLimit { joint: 1 },
+            supervisor_heartbeat_ns: 8_950_000_000,
+            ..StateSample::default()
+        };
+        s.stats.wake_latency_ns = 41_500;
+        s.joints[0] = JointSample {
+            q_rad: std::f64::consts::FRAC_PI_4,
+            pressure_pa: 112_000.0,
+            effort_command: 150_000.0,
+            ..JointSample::default()
+        };
+        s.joints[1] = JointSample {
+            torque_nm: 2.0,
+            effort_command: -1.5,
+            ..JointSample::default()
+        };
+        s
+    }
+
+    #[test]
+    fn report_converts_units_and_names_the_stop() {
+        let r = StatusReport::new("r", &elbow_and_wrist(), &sample(), 9_000_500_000).unwrap();
+        assert_eq!(r.age_ms, 0.5);
+        assert_eq!(r.mode, "pid");
+        assert_eq!(r.state, "stopped");
+        assert_eq!(r.stop_cause, "joint_limit");
+        assert_eq!(r.stop_detected_by, Some("exod"));
+        assert_eq!(r.stop_joint.as_deref(), Some("wrist"));
+        assert_eq!(r.supervisor_check, None);
+        assert_eq!(r.supervisor.heartbeat_age_ms, Some(50.5));
+        assert_eq!(r.loop_stats.wake_latency_us, 41.5);
+        assert!((r.joints[0].q_deg - 45.0).abs() < 1e-12);
+        assert_eq!(r.joints[0].pressure_mpa, 0.112);
+        assert_eq!(r.joints[0].effort, 0.15);
+        assert_eq!(r.joints[0].effort_unit, "MPa");
+        assert_eq!(r.joints[1].effort, -1.5);
+        assert_eq!(r.joints[1].effort_unit, "N m");
+        let text = r.render(None);
+        assert!(
+            text.contains("joint_limit (detected by exod, joint wrist)"),
+            "{text}"
+        );
+        assert!(text.contains("torque 2.00 N m"), "{text}");
+        assert!(text.contains("p 0.112 MPa"), "{text}");
+    }
+
+    #[test]
+    fn supervisor_stop_and_no_heartbeat() {
+        let mut s = sample();
+        s.stop_cause = StopCause::Supervisor {
+            check: SupervisorCheck::SequenceGap,
+            joint: u8::MAX,
+        };
+        s.supervisor_heartbeat_ns = 0;
+        let r = StatusReport::new("r", &elbow_and_wrist(), &s, 9_000_000_000).unwrap();
+        assert_eq!(r.stop_detected_by, Some("exo-supervisor"));
+        assert_eq!(r.supervisor_check, Some("sequence_gap"));
+        assert_eq!(r.stop_joint, None);
+        assert_eq!(r.supervisor.heartbeat_age_ms, None);
+        assert!(r.render(None).contains("last heartbeat never"));
+    }
+
+    #[test]
+    fn json_shape_is_the_documented_one() {
+        let mut s = sample();
+        s.stop_cause = StopCause::None;
+        let r = StatusReport::new("r", &elbow_and_wrist(), &s, 9_000_000_000).unwrap();
+        let v = serde_json::to_value(&r).unwrap();
+        let keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
+        let mut expected = [
+            "rig",
+            "sequence",
+            "age_ms",
+            "mode",
+            "state",
+            "stop_cause",
+            "stop_detected_by",
+            "stop_joint",
+            "supervisor_check",
+            "supervisor",
+            "loop",
+            "joints",
+        ];
+        let mut sorted = keys.clone();
+        sorted.sort_unstable();
+        expected.sort_unstable();
+        assert_eq!(sorted, expected);
+        assert!(v["stop_detected_by"].is_null());
+        assert_eq!(v["joints"][0]["actuator"], "pam_valve");
+        assert_eq!(v["joints"][1]["actuator"], "torque_drive");
+        assert_eq!(
+            v["loop"].as_object().unwrap().len(),
+            5,
+            "wake_latency_us, compute_us, overruns, missed_deadlines, sample_overflows"
+        );
+    }
+
+    #[test]
+    fn joint_count_must_match() {
+        let mut s = sample();
+        s.joint_count = 1;
+        assert!(matches!(
+            StatusReport::new("r", &elbow_and_wrist(), &s, 0),
+            Err(CtlError::JointCountMismatch {
+                described: 2,
+                sampled: 1
+            })
+        ));
+    }
+
+    #[test]
+    fn unknown_mode_index_is_shown_not_hidden() {
+        assert_eq!(mode_name(0), "pid");
+        assert_eq!(mode_name(9), "unknown(9)");
+    }
+}

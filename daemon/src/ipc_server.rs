@@ -1,0 +1,409 @@
+//! The daemon's side of the IPC contract, run by the (non-real-time) main thread: publishes
+//! every state sample the RT thread queued, serves commands, and feeds supervisor
+//! heartbeats to the RT thread. Everything iceoryx2 does (it allocates per send) happens
+//! here, never in the RT thread.
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use exo_control::law_params;
+use exo_ipc::services::{self, Access, Ipc};
+use exo_ipc::{
+    CommandKind, CommandReply, CommandRequest, Heartbeat, IpcError, LAYOUT_VERSION, StateSample,
+    StopCause, SupervisorCheck,
+};
+use exo_rig::{Actuator, BusConfig, LawKind, Rig};
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::server::Server;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::Node;
+
+use crate::link::{Command, Outcome, Refusal, RtLink};
+use crate::plan;
+
+/// How long a command may wait for the RT thread's answer (it answers within a cycle).
+const RT_ANSWER_TIMEOUT: Duration = Duration::from_millis(500);
+
+/// Publisher, command server and heartbeat subscriber of one rig.
+pub struct IpcServer {
+    rig: Rig,
+    link: Arc<RtLink>,
+    describe: String,
+    next_token: u64,
+    latest: Option<StateSample>,
+    published: u64,
+    // Field order is drop order: ports before their node.
+    publisher: Publisher<Ipc, StateSample, ()>,
+    server: Server<Ipc, CommandRequest, (), CommandReply, ()>,
+    heartbeats: Subscriber<Ipc, Heartbeat, ()>,
+    _node: Node<Ipc>,
+}
+
+impl IpcServer {
+    /// Opens the rig's services (creating them if needed) and their ports.
+    ///
+    /// # Errors
+    /// [`IpcError`] when iceoryx2 refuses, e.g. another exod already publishes this rig's state.
+    pub fn new(rig: &Rig, link: Arc<RtLink>) -> Result<IpcServer, IpcError> {
+        let name = &rig.name;
+        let node = services::node(&format!("exod-{name}"), false)?;
+        let busy = |what: &str, e: &dyn std::fmt::Debug| IpcError::Other {
+            service: services::service_name(name, what),
+            detail: format!("{e:?} (is another exod running for rig '{name}'?)"),
+        };
+        let publisher = services::state_service(&node, name, Access::OpenOrCreate)?
+            .publisher_builder()
+            .create()
+            .map_err(|e| busy("state", &e))?;
+        let server = services::command_service(&node, name, Access::OpenOrCreate)?
+            .server_builder()
+            .create()
+            .map_err(|e| busy("command", &e))?;
+        let heartbeats = services::heartbeat_service(&node, name, Access::OpenOrCreate)?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| busy("supervisor", &e))?;
+        Ok(IpcServer {
+            describe: describe(rig),
+            rig: rig.clone(),
+            link,
+            next_token: 1,
+            latest: None,
+            published: 0,
+            publisher,
+            server,
+            heartbeats,
+            _node: node,
+        })
+    }
+
+    /// The newest sample the RT thread produced.
+    pub fn latest(&self) -> Option<&StateSample> {
+        self.latest.as_ref()
+    }
+
+    /// Samples published so far.
+    pub fn published(&self) -> u64 {
+        self.published
+    }
+
+    /// Publishes every queued sample, takes in heartbeats, frees retired tables. Call often:
+    /// the sample ring holds 4 s.
+    pub fn pump(&mut self) {
+        self.publish_queued_samples();
+        while let Ok(Some(heartbeat)) = self.heartbeats.receive() {
+            if heartbeat.layout_version == LAYOUT_VERSION {
+                self.link.note_heartbeat(
+                    heartbeat.monotonic_ns,
+                    heartbeat.latched != SupervisorCheck::None,
+                    heartbeat.violation_present,
+                );
+            }
+        }
+        while self.link.retired_tables.pop().is_some() {}
+        // Replies nobody waits for: the start-up commands (token 0).
+        while let Some(reply) = self.link.replies.pop() {
+            if let Outcome::Refused(refusal) = reply.outcome {
+                tracing::warn!("start-up command refused: {}", self.refusal_text(refusal));
+            }
+        }
+    }
+
+    /// Answers every pending command request.
+    pub fn serve(&mut self) {
+        while let Ok(Some(active)) = self.server.receive() {
+            let request = *active;
+            let reply = if request.layout_version == LAYOUT_VERSION {
+                self.handle(&request)
+            } else {
+                CommandReply::refused(&format!(
+                    "message layout v{} refused: this exod speaks v{LAYOUT_VERSION}",
+                    request.layout_version
+                ))
+            };
+            if let Err(e) = active.send_copy(reply) {
+                tracing::warn!("could not answer a command: {e:?}");
+            }
+        }
+    }
+
+    fn handle(&mut self, request: &CommandRequest) -> CommandReply {
+        let text = request.text.as_str();
+        let result = match request.kind {
+            CommandKind::Mode => self.mode(text),
+            CommandKind::Enable => self.ask(Command::Enable).map(|_| "enabled".into()),
+            CommandKind::Disable => self.ask(Command::Disable).map(|_| "disabled".into()),
+            CommandKind::Stop => self.stop(request.stop_cause),
+            CommandKind::Reset => self.ask(Command::Reset).map(|_| "reset".into()),
+            CommandKind::Trajectory => self.trajectory(text),
+            CommandKind::ParamGet => match self.param_get(text) {
+                Ok((value, unit)) => {
+                    let mut reply = CommandReply::accepted(&format!("{value} {unit}"));
+                    reply.value = value;
+                    return reply;
+                }
+                Err(refused) => Err(refused),
+            },
+            CommandKind::ParamSet => self.param_set(text, request.value),
+            CommandKind::ListModes => Ok(LawKind::ALL.map(LawKind::name).join(",")),
+            CommandKind::ListParams => self.list_params(),
+            CommandKind::Describe => Ok(self.describe.clone()),
+            CommandKind::Inject => self.inject(text),
+        };
+        match result {
+            Ok(text) => CommandReply::accepted(&text),
+            Err(Refused(reason)) => CommandReply::refused(&reason),
+        }
+    }
+
+    /// Hands `command` to the RT thread and waits for its outcome, publishing meanwhile.
+    fn ask(&mut self, command: Command) -> Result<f64, Refused> {
+        let token = self.next_token;
+        self.next_token += 1;
+        if self.link.push(token, command).is_err() {
+            return Err(Refused("the control loop's command queue is full".into()));
+        }
+        let started = Instant::now();
+        while started.elapsed() < RT_ANSWER_TIMEOUT {
+            self.publish_queued_samples();
+            while let Some(reply) = self.link.replies.pop() {
+                if reply.token != token {
+                    continue;
+                }
+                return match reply.outcome {
+                    Outcome::Done => Ok(0.0),
+                    Outcome::Value(value) => Ok(value),
+                    Outcome::Refused(refusal) => Err(Refused(self.refusal_text(refusal))),
+                };
+            }
+            std::thread::sleep(Duration::from_micros(100));
+        }
+        Err(Refused(
+            "the control loop did not answer (is it shutting down?)".into(),
+        ))
+    }
+
+    fn publish_queued_samples(&mut self) {
+        while let Some(sample) = self.link.samples.pop() {
+            if self.publisher.send_copy(sample).is_ok() {
+                self.published += 1;
+            }
+            self.latest = Some(sample);
+        }
+    }
+
+    fn mode(&mut self, name: &str) -> Result<String, Refused> {
+        let Some(index) = LawKind::ALL.iter().position(|law| law.name() == name) else {
+            return Err(Refused(format!(
+                "unknown mode '{name}' (valid: {})",
+                LawKind::ALL.map(LawKind::name).join(", ")
+            )));
+        };
+        self.ask(Command::Mode(index))?;
+        Ok(format!("mode {name}"))
+    }
+
+    fn stop(&mut self, cause: StopCause) -> Result<String, Refused> {
+        match cause {
+            StopCause::Command | StopCause::Supervisor { .. } => {
+                self.ask(Command::Stop(cause))?;
+                Ok("stopping".into())
+            }
+            other => Err(Refused(format!(
+                "a stop with cause '{}' cannot be requested",
+                other.name()
+            ))),
+        }
+    }
+
+    fn trajectory(&mut self, text: &str) -> Result<String, Refused> {
+        let command = if let Some(path) = text.strip_prefix("csv:file=") {
+            let table = plan::table_from_csv(std::path::Path::new(path), &self.rig)
+                .map_err(|e| Refused(e.to_string()))?;
+            Command::Table(Box::new(table))
+        } else {
+            plan::trajectory_command(text, &self.rig).map_err(|e| Refused(e.to_string()))?
+        };
+        self.ask(command)?;
+        Ok(format!("following {text}"))
+    }
+
+    /// `law.joint.param` -> indices and the joint's unit for it.
+    fn resolve_param(&self, name: &str) -> Result<(usize, usize, usize, String), Refused> {
+        let parts: Vec<&str> = name.split('.').collect();
+        let unknown = || {
+            let mut valid = Vec::new();
+            for law in LawKind::ALL {
+                for joint in &self.rig.joints {
+                    for spec in law_params(law) {
+                        valid.push(format!("{}.{}.{}", law.name(), joint.name, spec.name));
+                    }
+                }
+            }
+            Refused(format!(
+                "unknown parameter '{name}' (valid: {})",
+                valid.join(", ")
+            ))
+        };
+        let [law, joint, param] = parts[..] else {
+            return Err(unknown());
+        };
+        let law_index = LawKind::ALL
+            .iter()
+            .position(|kind| kind.name() == law)
+            .ok_or_else(unknown)?;
+        let joint_index = self.rig.joint_index(joint).ok_or_else(unknown)?;
+        let specs = law_params(LawKind::ALL[law_index]);
+        let param_index = specs
+            .iter()
+            .position(|spec| spec.name == param)
+            .ok_or_else(unknown)?;
+        let unit = self.unit(joint_index, specs[param_index].unit);
+        Ok((law_index, joint_index, param_index, unit))
+    }
+
+    fn unit(&self, joint: usize, unit: &str) -> String {
+        let effort = match self.rig.joints[joint].actuator {
+            Actuator::PamValve(_) => "Pa",
+            Actuator::TorqueDrive(_) => "N m",
+        };
+        unit.replace('E', effort)
+    }
+
+    fn param_get(&mut self, name: &str) -> Result<(f64, String), Refused> {
+        let (law, joint, param, unit) = self.resolve_param(name)?;
+        let value = self.ask(Command::ParamGet { law, joint, param })?;
+        Ok((value, unit))
+    }
+
+    fn param_set(&mut self, name: &str, value: f64) -> Result<String, Refused> {
+        let (law, joint, param, unit) = self.resolve_param(name)?;
+        let spec = law_params(LawKind::ALL[law])[param];
+        if !spec.allows(value) {
+            return Err(Refused(format!(
+                "{name}: must be in [{}, {}] {unit} (got {value})",
+                spec.min, spec.max
+            )));
+        }
+        self.ask(Command::ParamSet {
+            law,
+            joint,
+            param,
+            value,
+        })?;
+        Ok(format!("{name} = {value} {unit}"))
+    }
+
+    fn list_params(&mut self) -> Result<String, Refused> {
+        let mut lines = Vec::new();
+        for (law, kind) in LawKind::ALL.iter().enumerate() {
+            let joint_names: Vec<String> = self.rig.joints.iter().map(|j| j.name.clone()).collect();
+            for (joint, joint_name) in joint_names.iter().enumerate() {
+                for (param, spec) in law_params(*kind).iter().enumerate() {
+                    let value = self.ask(Command::ParamGet { law, joint, param })?;
+                    let unit = self.unit(joint, spec.unit);
+                    lines.push(format!(
+                        "{}.{}.{} = {value} {unit} [{}, {}]",
+                        kind.name(),
+                        joint_name,
+                        spec.name,
+                        spec.min,
+                        spec.max
+                    ));
+                }
+            }
+        }
+        Ok(lines.join("\n"))
+    }
+
+    fn inject(&mut self, text: &str) -> Result<String, Refused> {
+        if self.rig.bus != BusConfig::Virtual {
+            return Err(Refused(self.refusal_text(Refusal::NotSimulated)));
+        }
+        let injection =
+            plan::parse_injection(text, &self.rig).map_err(|e| Refused(e.to_string()))?;
+        self.ask(injection)?;
+        Ok(format!("injecting {text}"))
+    }
+
+    /// A refusal in words, naming joints and values.
+    pub fn refusal_text(&self, refusal: Refusal) -> String {
+        match refusal {
+            Refusal::StopLatched(cause) => format!(
+                "a stop is latched ({}); reset it first",
+                self.cause_text(cause)
+            ),
+            Refusal::SupervisorSilent { age_ns } => {
+                if age_ns == u64::MAX {
+                    "the supervisor is required and has not been heard from".into()
+                } else {
+                    format!(
+                        "the supervisor is required and silent (last heartbeat {:.0} ms ago)",
+                        age_ns as f64 / 1e6
+                    )
+                }
+            }
+            Refusal::SupervisorLatched => {
+                "the supervisor holds a latched violation; reset the rig once it is gone".into()
+            }
+            Refusal::CausePresent(cause) => {
+                format!("the cause is still present ({})", self.cause_text(cause))
+            }
+            Refusal::NotSimulated => format!(
+                "rig '{}' runs on a real bus: injection is for the virtual bus only",
+                self.rig.name
+            ),
+        }
+    }
+
+    fn cause_text(&self, cause: StopCause) -> String {
+        let mut text = match cause.supervisor_check() {
+            Some(check) => format!("supervisor: {}", check.name()),
+            None => cause.name().to_string(),
+        };
+        if let Some(joint) = cause.joint().and_then(|j| self.rig.joints.get(j)) {
+            text.push_str(&format!(" on {}", joint.name));
+            if let Some(sample) = &self.latest {
+                let j = cause.joint().unwrap_or(0);
+                text.push_str(&format!(
+                    " at {:.2} deg, limits {:.2}..{:.2} deg",
+                    sample.joints[j].q_rad.to_degrees(),
+                    joint.limits.min_rad.to_degrees(),
+                    joint.limits.max_rad.to_degrees()
+                ));
+            }
+        }
+        text.push_str(&format!(", detected by {}", cause.detected_by()));
+        text
+    }
+}
+
+/// A refused command's reason.
+struct Refused(String);
+
+/// The JSON answer to `Describe`.
+fn describe(rig: &Rig) -> String {
+    let joints: Vec<_> = rig
+        .joints
+        .iter()
+        .map(|joint| {
+            serde_json::json!({
+                "name": joint.name,
+                "actuator": match joint.actuator {
+                    Actuator::PamValve(_) => "pam_valve",
+                    Actuator::TorqueDrive(_) => "torque_drive",
+                },
+                "min_deg": joint.limits.min_rad.to_degrees(),
+                "max_deg": joint.limits.max_rad.to_degrees(),
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "rig": rig.name,
+        "period_us": rig.period_ns as f64 / 1000.0,
+        "laws": LawKind::ALL.map(LawKind::name),
+        "joints": joints,
+        "supervisor_required": rig.supervisor.required,
+    })
+    .to_string()
+}

@@ -1,0 +1,441 @@
+//! The three-process system: `exod` and `exo-supervisor` on the virtual rig as child
+//! processes, driven only through `exoctl`.
+
+use std::path::Path;
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use exo_tests::{TempDir, binary, rig_file, unique_rig_name};
+use nix::sys::signal::{Signal, kill};
+use nix::unistd::Pid;
+use serde_json::Value;
+
+/// Heartbeat timeout of the test rigs, ms (the shipped file says 50; see `System::start`).
+const HEARTBEAT_TIMEOUT_MS: f64 = 200.0;
+
+/// exod and (optionally) the supervisor of one uniquely named virtual rig.
+struct System {
+    name: String,
+    overrides: Vec<String>,
+    exod: Child,
+    supervisor: Option<Child>,
+}
+
+impl System {
+    /// Starts exod (disabled, no trajectory) and waits until `exoctl status` answers.
+    fn start(tag: &str, overrides: &[&str]) -> System {
+        let name = unique_rig_name(tag);
+        // Parallel tests share two cores, and a process can be starved for tens of ms: the
+        // timing watchdogs get room so that they only fire where a test means them to.
+        let mut all = vec![
+            format!("name={name}"),
+            "overrun.max_consecutive=10000".into(),
+            "supervisor.stale_after_ms=2000".into(),
+            format!("supervisor.heartbeat_timeout_ms={HEARTBEAT_TIMEOUT_MS}"),
+        ];
+        all.extend(overrides.iter().map(|o| o.to_string()));
+        let mut exod = Command::new(binary("exod"));
+        exod.arg("--rig")
+            .arg(rig_file("virtual-elbow.toml"))
+            .arg("--quiet");
+        for o in &all {
+            exod.args(["--set", o]);
+        }
+        let exod = exod.stderr(Stdio::null()).spawn().expect("exod starts");
+        let system = System {
+            name,
+            overrides: all,
+            exod,
+            supervisor: None,
+        };
+        system.wait_for(Duration::from_secs(20), "exod answers", |s| {
+            s.exoctl(&["status", "--json"]).status.success()
+        });
+        system
+    }
+
+    /// Starts the supervisor with the rig's overrides plus `extra` (its own limits).
+    fn start_supervisor(&mut self, extra: &[&str]) {
+        let mut supervisor = Command::new(binary("exo-supervisor"));
+        supervisor.arg("--rig").arg(rig_file("virtual-elbow.toml"));
+        for o in self
+            .overrides
+            .iter()
+            .map(String::as_str)
+            .chain(extra.iter().copied())
+        {
+            supervisor.args(["--set", o]);
+        }
+        self.supervisor = Some(
+            supervisor
+                .stderr(Stdio::null())
+                .spawn()
+                .expect("supervisor starts"),
+        );
+        self.wait_for(Duration::from_secs(20), "supervisor heartbeat", |s| {
+            s.status()["supervisor"]["heartbeat_age_ms"]
+                .as_f64()
+                .is_some_and(|age| age < 100.0)
+        });
+    }
+
+    fn exoctl(&self, args: &[&str]) -> Output {
+        Command::new(binary("exoctl"))
+            .args(["--rig", &self.name])
+            .args(args)
+            .output()
+            .expect("exoctl runs")
+    }
+
+    /// `exoctl ARGS` must succeed.
+    fn ok(&self, args: &[&str]) -> String {
+        let out = self.exoctl(args);
+        assert!(
+            out.status.success(),
+            "exoctl {args:?} failed ({}): {}",
+            out.status,
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    }
+
+    /// `exoctl ARGS` must be refused (exit 1) with `reason` in its message.
+    fn refused(&self, args: &[&str], reason: &str) {
+        let out = self.exoctl(args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "exoctl {args:?}: {stderr}");
+        assert!(
+            stderr.contains(reason),
+            "exoctl {args:?}: {stderr:?} lacks {reason:?}"
+        );
+    }
+
+    fn status(&self) -> Value {
+        serde_json::from_str(&self.ok(&["status", "--json"])).expect("status --json is JSON")
+    }
+
+    fn wait_for(&self, timeout: Duration, what: &str, mut done: impl FnMut(&System) -> bool) {
+        let started = Instant::now();
+        while !done(self) {
+            assert!(started.elapsed() < timeout, "timed out waiting for {what}");
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+}
+
+impl Drop for System {
+    fn drop(&mut self) {
+        for child in self
+            .supervisor
+            .iter_mut()
+            .chain(std::iter::once(&mut self.exod))
+        {
+            let _ = kill(Pid::from_raw(child.id() as i32), Signal::SIGTERM);
+            let _ = child.wait();
+        }
+    }
+}
+
+/// Rows of an `exoctl record` CSV, as maps from column name to text.
+fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(path).expect("recording exists");
+    let mut lines = text.lines();
+    let header: Vec<String> = lines
+        .next()
+        .expect("header")
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    let rows = lines
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
+    (header, rows)
+}
+
+fn column(header: &[String], name: &str) -> usize {
+    header
+        .iter()
+        .position(|c| c == name)
+        .unwrap_or_else(|| panic!("no column {name} in {header:?}"))
+}
+
+fn assert_contiguous(header: &[String], rows: &[Vec<String>]) {
+    let seq = column(header, "sequence");
+    for pair in rows.windows(2) {
+        let a: u64 = pair[0][seq].parse().unwrap();
+        let b: u64 = pair[1][seq].parse().unwrap();
+        assert_eq!(b, a + 1, "gap in the recording");
+    }
+}
+
+#[test]
+fn exoctl_drives_the_rig_and_every_refusal_says_why() {
+    let rig = System::start("drive", &[]);
+    let status = rig.status();
+    assert_eq!(status["state"], "disabled");
+    assert_eq!(status["mode"], "pid");
+
+    rig.refused(
+        &["mode", "nonsense"],
+        "unknown mode 'nonsense' (valid: pid)",
+    );
+    rig.ok(&["mode", "pid"]);
+    assert!(rig.ok(&["list-modes"]).contains("pid"));
+    rig.refused(
+        &[
+            "traj",
+            "sine:joint=elbow,amp_deg=50,offset_deg=50,freq_hz=0.05",
+        ],
+        "outside the limits -5.00..85.00 deg of joint 'elbow'",
+    );
+    rig.refused(
+        &[
+            "traj",
+            "sine:joint=knee,amp_deg=5,offset_deg=10,freq_hz=0.05",
+        ],
+        "no joint 'knee'",
+    );
+    rig.ok(&[
+        "traj",
+        "sine:joint=elbow,amp_deg=12.5,offset_deg=17.5,freq_hz=0.05",
+    ]);
+    rig.ok(&["enable"]);
+    assert_eq!(rig.status()["state"], "enabled");
+    rig.wait_for(Duration::from_secs(10), "the elbow lifts", |s| {
+        s.status()["joints"][0]["q_deg"].as_f64().unwrap() > 15.0
+    });
+    let moving = rig.status();
+    assert!(moving["joints"][0]["ref_deg"].as_f64().unwrap() > 17.5);
+    assert!(moving["joints"][0]["pressure_mpa"].as_f64().unwrap() > 0.02);
+
+    rig.refused(
+        &["param", "set", "pid.elbow.kp", "-1"],
+        "pid.elbow.kp: must be in [0,",
+    );
+    rig.refused(
+        &["param", "get", "pid.knee.kp"],
+        "unknown parameter 'pid.knee.kp'",
+    );
+    assert!(
+        rig.ok(&["param", "get", "pid.elbow.kp"])
+            .contains("34377.5")
+    );
+    rig.ok(&["param", "set", "pid.elbow.kp", "40000"]);
+    assert!(rig.ok(&["param", "get", "pid.elbow.kp"]).contains("40000"));
+
+    rig.ok(&["stop"]);
+    let stopped = rig.status();
+    assert!(["stopping", "stopped"].contains(&stopped["state"].as_str().unwrap()));
+    assert_eq!(stopped["stop_cause"], "command");
+    rig.refused(
+        &["enable"],
+        "a stop is latched (command, detected by exod); reset it first",
+    );
+    rig.ok(&["reset"]);
+    assert_eq!(rig.status()["state"], "disabled");
+    rig.ok(&["enable"]);
+    assert_eq!(rig.status()["state"], "enabled");
+}
+
+#[test]
+fn record_has_every_sample_while_another_client_watches() {
+    let rig = System::start("record", &[]);
+    rig.ok(&[
+        "traj",
+        "sine:joint=elbow,amp_deg=12.5,offset_deg=17.5,freq_hz=0.05",
+    ]);
+    rig.ok(&["enable"]);
+    let mut watch = Command::new(binary("exoctl"))
+        .args(["--rig", &rig.name, "watch"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let dir = TempDir::new("record");
+    let out = dir.path().join("rec.csv");
+    rig.ok(&["record", "--out", out.to_str().unwrap(), "--for", "10s"]);
+    assert!(watch.try_wait().unwrap().is_none(), "watch still runs");
+    let _ = kill(Pid::from_raw(watch.id() as i32), Signal::SIGINT);
+    let _ = watch.wait();
+
+    let (header, rows) = read_csv(&out);
+    assert!(rows.len().abs_diff(10_000) <= 2, "{} rows", rows.len());
+    assert_contiguous(&header, &rows);
+    for name in [
+        "sequence",
+        "t_s",
+        "elbow.q_deg",
+        "elbow.ref_deg",
+        "elbow.pressure_mpa",
+    ] {
+        column(&header, name);
+    }
+}
+
+#[test]
+fn killing_a_recorder_leaves_the_daemon_and_the_other_clients_alone() {
+    let rig = System::start("killrec", &[]);
+    rig.ok(&[
+        "traj",
+        "sine:joint=elbow,amp_deg=12.5,offset_deg=17.5,freq_hz=0.05",
+    ]);
+    rig.ok(&["enable"]);
+    let dir = TempDir::new("killrec");
+    let kept = dir.path().join("kept.csv");
+    let mut keeper = Command::new(binary("exoctl"))
+        .args([
+            "--rig",
+            &rig.name,
+            "record",
+            "--out",
+            kept.to_str().unwrap(),
+            "--for",
+            "4s",
+        ])
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut victim = Command::new(binary("exoctl"))
+        .args(["--rig", &rig.name, "record", "--out"])
+        .arg(dir.path().join("victim.csv"))
+        .args(["--for", "60s"])
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    victim.kill().unwrap(); // SIGKILL
+    victim.wait().unwrap();
+
+    assert!(
+        keeper.wait().unwrap().success(),
+        "the other recorder finished"
+    );
+    let (header, rows) = read_csv(&kept);
+    assert!(rows.len().abs_diff(4_000) <= 2, "{} rows", rows.len());
+    assert_contiguous(&header, &rows);
+    let before = rig.status()["sequence"].as_u64().unwrap();
+    std::thread::sleep(Duration::from_millis(200));
+    let after = rig.status();
+    assert!(
+        after["sequence"].as_u64().unwrap() > before + 100,
+        "exod keeps running"
+    );
+    assert_eq!(after["state"], "enabled", "{after}");
+}
+
+#[test]
+fn a_dead_supervisor_stops_the_rig_within_its_timeout_and_enable_waits_for_reset() {
+    let mut rig = System::start("supkill", &["supervisor.required=true"]);
+    rig.refused(
+        &["enable"],
+        "the supervisor is required and has not been heard from",
+    );
+    rig.start_supervisor(&[]);
+    rig.ok(&[
+        "traj",
+        "sine:joint=elbow,amp_deg=12.5,offset_deg=17.5,freq_hz=0.05",
+    ]);
+    rig.ok(&["enable"]);
+    let dir = TempDir::new("supkill");
+    let out = dir.path().join("rec.csv");
+    let mut recorder = Command::new(binary("exoctl"))
+        .args([
+            "--rig",
+            &rig.name,
+            "record",
+            "--out",
+            out.to_str().unwrap(),
+            "--for",
+            "3s",
+        ])
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    let mut supervisor = rig.supervisor.take().unwrap();
+    supervisor.kill().unwrap(); // SIGKILL
+    supervisor.wait().unwrap();
+    assert!(recorder.wait().unwrap().success());
+
+    // From the recorded state: the first cycle out of `enabled` is a supervisor_timeout stop,
+    // at most timeout + 5 cycles after the last heartbeat exod saw. A stall of the machine
+    // between two cycles (these VMs pause for milliseconds) shows as a gap in t_s and is
+    // added to the allowance: the loop cannot act while it does not run.
+    let (header, rows) = read_csv(&out);
+    let state = column(&header, "state");
+    let cause = column(&header, "stop_cause");
+    let age = column(&header, "supervisor_heartbeat_age_ms");
+    let t = column(&header, "t_s");
+    let stop = rows
+        .iter()
+        .position(|r| r[state] != "enabled")
+        .expect("the rig stopped during the recording");
+    assert_eq!(rows[stop][cause], "supervisor_timeout");
+    let ms = |row: usize, col: usize| rows[row][col].parse::<f64>().unwrap();
+    let age_at_stop = ms(stop, age);
+    let stall_ms = (ms(stop, t) - ms(stop - 1, t)) * 1e3 - 1.0;
+    assert!(
+        ms(stop - 1, age) <= HEARTBEAT_TIMEOUT_MS,
+        "it stopped in the first cycle past the timeout"
+    );
+    assert!(
+        age_at_stop > HEARTBEAT_TIMEOUT_MS && age_at_stop <= HEARTBEAT_TIMEOUT_MS + 5.0 + stall_ms,
+        "heartbeat age at the stop {age_at_stop} ms (stall before it {stall_ms} ms)"
+    );
+
+    rig.refused(&["enable"], "a stop is latched (supervisor_timeout");
+    rig.refused(&["reset"], "the cause is still present (supervisor_timeout");
+    rig.start_supervisor(&[]);
+    rig.refused(&["enable"], "a stop is latched");
+    rig.ok(&["reset"]);
+    rig.ok(&["enable"]);
+    assert_eq!(rig.status()["state"], "enabled");
+}
+
+/// Pushes the elbow like a person would, building up to 20 N m over 3 s (past its 85 deg
+/// limit, slower than its 120 deg/s velocity limit), and returns the stop status.
+fn push_past_the_limit(rig: &System) -> Value {
+    rig.ok(&["traj", "hold:joint=elbow,q_deg=20"]);
+    rig.ok(&["enable"]);
+    rig.wait_for(Duration::from_secs(10), "the elbow holds 20 deg", |s| {
+        (s.status()["joints"][0]["q_deg"].as_f64().unwrap() - 20.0).abs() < 2.0
+    });
+    rig.ok(&[
+        "inject",
+        "--joint",
+        "elbow",
+        "--torque-nm",
+        "20",
+        "--duration-ms",
+        "5000",
+        "--ramp-ms",
+        "3000",
+    ]);
+    rig.wait_for(Duration::from_secs(10), "a stop", |s| {
+        s.status()["state"] != "enabled"
+    });
+    rig.status()
+}
+
+#[test]
+fn the_in_loop_interlock_catches_a_limit_violation() {
+    let mut rig = System::start("interlock", &[]);
+    rig.start_supervisor(&[]);
+    let status = push_past_the_limit(&rig);
+    assert_eq!(status["stop_cause"], "joint_limit", "{status}");
+    assert_eq!(status["stop_detected_by"], "exod");
+    assert_eq!(status["stop_joint"], "elbow");
+}
+
+#[test]
+fn a_tighter_supervisor_limit_catches_it_first_and_the_cause_says_so() {
+    let mut rig = System::start("tighter", &[]);
+    rig.start_supervisor(&["supervisor.joints[0].max_deg=60"]);
+    let status = push_past_the_limit(&rig);
+    assert_eq!(status["stop_cause"], "supervisor", "{status}");
+    assert_eq!(status["supervisor_check"], "joint_limit");
+    assert_eq!(status["stop_detected_by"], "exo-supervisor");
+    assert_eq!(status["stop_joint"], "elbow");
+    // It stopped near the supervisor's 60 deg, well before the interlock's 85 deg.
+    assert!(status["joints"][0]["q_deg"].as_f64().unwrap() < 85.0);
+}
