@@ -98,6 +98,8 @@ pub struct Cycle {
     link: Arc<RtLink>,
     supervisor_required: bool,
     supervisor_timeout_ns: u64,
+    /// Heartbeats are judged from this time on: the end of this thread's latest stall.
+    heartbeat_grace_from_ns: u64,
     input: InputImage,
     output: OutputImage,
     measured: [JointMeasurement; MAX_JOINTS],
@@ -151,6 +153,7 @@ impl Cycle {
             link,
             supervisor_required: rig.supervisor.required,
             supervisor_timeout_ns: (rig.supervisor.heartbeat_timeout_s * 1e9) as u64,
+            heartbeat_grace_from_ns: 0,
             input: InputImage::default(),
             output: OutputImage::default(),
             measured: [JointMeasurement::default(); MAX_JOINTS],
@@ -210,6 +213,12 @@ impl Cycle {
 
     fn step(&mut self, deadline_ns: u64, woke_ns: u64) {
         let n = self.joint_count;
+        // A wake-up this late means this thread did not run (a starved CPU, a paused VM): it
+        // could not have received heartbeats either, so the supervisor gets a full timeout
+        // from now before its silence counts.
+        if woke_ns.saturating_sub(deadline_ns) > self.supervisor_timeout_ns / 2 {
+            self.heartbeat_grace_from_ns = woke_ns;
+        }
         // 2. bus receive, freshness.
         let fresh = match self.bus.receive(&mut self.input) {
             Ok(()) => {
@@ -335,11 +344,12 @@ impl Cycle {
         }
     }
 
-    /// Age of the newest supervisor heartbeat at `now_ns`; `u64::MAX` when none came yet.
+    /// Age of the newest supervisor heartbeat at `now_ns`, counted from the end of this
+    /// thread's latest stall at the earliest; `u64::MAX` when none came yet.
     fn heartbeat_age_ns(&self, now_ns: u64) -> u64 {
         match self.link.supervisor.heartbeat_ns.load(Ordering::Relaxed) {
             0 => u64::MAX,
-            sent => now_ns.saturating_sub(sent),
+            sent => now_ns.saturating_sub(sent.max(self.heartbeat_grace_from_ns)),
         }
     }
 

@@ -78,3 +78,51 @@ fn consecutive_overruns_latch_a_protective_stop_and_late_cycles_are_not_caught_u
     assert_eq!(sample_after.stop_cause, exo_ipc::StopCause::Overrun);
     assert_ne!(sample_after.stop_state, exo_ipc::StopState::Enabled);
 }
+
+#[test]
+fn a_silent_supervisor_stops_the_rig_but_a_stall_of_exod_itself_is_not_its_silence() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/rigs/virtual-elbow.toml");
+    let rig = Rig::load(&path, &["supervisor.required=true".into()]).unwrap();
+    let link = Arc::new(RtLink::new());
+    let bus = Box::new(VirtualBus::new(&rig).unwrap());
+    let mut cycle = Cycle::new(
+        &rig,
+        bus,
+        LawKind::Pid,
+        Arc::clone(&link),
+        RunLength::UntilSignal,
+    );
+    let mut clock = ManualClock::new(1_000_000_000);
+    let shutdown = AtomicBool::new(false);
+    let state = |cycle: &Cycle| {
+        (
+            cycle.last_sample().stop_state,
+            cycle.last_sample().stop_cause,
+        )
+    };
+    use exo_daemon::Clock;
+    use exo_ipc::{StopCause, StopState};
+
+    // Heartbeats every 10 ms (the supervisor's period).
+    link.note_heartbeat(clock.now_ns(), false, false);
+    link.push(0, Command::Enable).unwrap();
+    for _ in 0..20 {
+        cycle.run(&mut clock, &shutdown, 10);
+        link.note_heartbeat(clock.now_ns(), false, false);
+    }
+    assert_eq!(state(&cycle), (StopState::Enabled, StopCause::None));
+
+    // exod's own thread does not run for 300 ms (the machine stalls): on waking, the
+    // heartbeat is 300 ms old, but the supervisor gets a full 50 ms timeout from now.
+    clock.advance(300_000_000);
+    cycle.run(&mut clock, &shutdown, 40);
+    assert_eq!(state(&cycle), (StopState::Enabled, StopCause::None));
+
+    // The supervisor stays silent: the stop comes in the first cycle past 50 ms (the 52nd
+    // after the stall, whose first cycle counts from 0).
+    cycle.run(&mut clock, &shutdown, 11);
+    assert_eq!(state(&cycle), (StopState::Enabled, StopCause::None));
+    cycle.run(&mut clock, &shutdown, 1);
+    assert_eq!(state(&cycle).1, StopCause::SupervisorTimeout);
+    assert_ne!(state(&cycle).0, StopState::Enabled);
+}

@@ -171,6 +171,7 @@ pub struct Checker {
     limits: Vec<JointLimits>,
     stale_after_ns: u64,
     last: Option<LastSeen>,
+    last_tick_ns: Option<u64>,
 }
 
 impl Checker {
@@ -181,6 +182,7 @@ impl Checker {
             limits: limits[..limits.len().min(MAX_JOINTS)].to_vec(),
             stale_after_ns: (stale_after_s * 1e9) as u64,
             last: None,
+            last_tick_ns: None,
         }
     }
 
@@ -271,11 +273,24 @@ impl Checker {
         None
     }
 
-    /// Whether the stream went silent, at `now_ns`.
-    pub fn staleness(&self, now_ns: u64) -> Staleness {
-        let Some(last) = self.last else {
+    /// Whether the stream went silent, at `now_ns`. Call on every turn of the loop.
+    ///
+    /// Silence only counts while the supervisor itself was running: if this call comes more
+    /// than half the staleness limit after the previous one, the supervisor was paused (a
+    /// starved process, a stopped VM), could not have seen samples either, and starts the
+    /// silence clock again instead of blaming exod for its own pause.
+    pub fn staleness(&mut self, now_ns: u64) -> Staleness {
+        let paused = self
+            .last_tick_ns
+            .replace(now_ns)
+            .is_some_and(|previous| now_ns.saturating_sub(previous) > self.stale_after_ns / 2);
+        let Some(last) = self.last.as_mut() else {
             return Staleness::Fresh;
         };
+        if paused {
+            last.received_ns = last.received_ns.max(now_ns);
+        }
+        let last = *last;
         let age_ns = now_ns.saturating_sub(last.received_ns);
         if age_ns < self.stale_after_ns {
             return Staleness::Fresh;
@@ -509,6 +524,26 @@ mod tests {
                 (SupervisorCheck::Stale, u8::MAX)
             );
         }
+    }
+
+    #[test]
+    fn a_pause_of_the_supervisor_itself_restarts_the_silence_clock() {
+        let mut checker = checker();
+        checker.check(&healthy(0), 1000 * MS);
+        for ms in 1001..=1030 {
+            assert_eq!(checker.staleness(ms * MS), Staleness::Fresh);
+        }
+        // The supervisor did not run for 70 ms (more than half the 50 ms limit): it could not
+        // have received samples either, so this is not exod's silence.
+        assert_eq!(checker.staleness(1100 * MS), Staleness::Fresh);
+        for ms in 1101..1150 {
+            assert_eq!(checker.staleness(ms * MS), Staleness::Fresh);
+        }
+        // 50 ms of silence while the supervisor was running is a fault again.
+        assert_eq!(
+            checker.staleness(1150 * MS),
+            Staleness::Stale(Finding::Stale { age_ns: 50 * MS })
+        );
     }
 
     #[test]

@@ -358,9 +358,10 @@ fn a_dead_supervisor_stops_the_rig_within_its_timeout_and_enable_waits_for_reset
     assert!(recorder.wait().unwrap().success());
 
     // From the recorded state: the first cycle out of `enabled` is a supervisor_timeout stop,
-    // at most timeout + 5 cycles after the last heartbeat exod saw. A stall of the machine
-    // between two cycles (these VMs pause for milliseconds) shows as a gap in t_s and is
-    // added to the allowance: the loop cannot act while it does not run.
+    // at most timeout + 5 cycles after the last heartbeat exod saw. These VMs pause for
+    // milliseconds: a stall of the loop (a gap in t_s) is added to the allowance, and after a
+    // stall longer than half the timeout exod deliberately gives the supervisor a full timeout
+    // again (it could not have heard it while stalled), so the time counts from there.
     let (header, rows) = read_csv(&out);
     let state = column(&header, "state");
     let cause = column(&header, "stop_cause");
@@ -371,16 +372,29 @@ fn a_dead_supervisor_stops_the_rig_within_its_timeout_and_enable_waits_for_reset
         .position(|r| r[state] != "enabled")
         .expect("the rig stopped during the recording");
     assert_eq!(rows[stop][cause], "supervisor_timeout");
-    let ms = |row: usize, col: usize| rows[row][col].parse::<f64>().unwrap();
-    let age_at_stop = ms(stop, age);
-    let stall_ms = (ms(stop, t) - ms(stop - 1, t)) * 1e3 - 1.0;
+    let ms = |row: usize, col: usize| {
+        rows[row][col].parse::<f64>().unwrap() * if col == t { 1e3 } else { 1.0 }
+    };
+    let heard_at = ms(stop, t) - ms(stop, age);
+    let first_silent = (1..=stop)
+        .find(|&row| ms(row, t) > heard_at)
+        .expect("rows after the last heartbeat");
+    let mut counted_from = heard_at;
+    let mut stalls = 0.0;
+    for row in first_silent..=stop {
+        let gap = ms(row, t) - ms(row - 1, t) - 1.0;
+        if gap > HEARTBEAT_TIMEOUT_MS / 2.0 {
+            counted_from = ms(row, t);
+            stalls = 0.0;
+        } else if gap > 0.0 {
+            stalls += gap;
+        }
+    }
+    let silent_for = ms(stop, t) - counted_from;
     assert!(
-        ms(stop - 1, age) <= HEARTBEAT_TIMEOUT_MS,
-        "it stopped in the first cycle past the timeout"
-    );
-    assert!(
-        age_at_stop > HEARTBEAT_TIMEOUT_MS && age_at_stop <= HEARTBEAT_TIMEOUT_MS + 5.0 + stall_ms,
-        "heartbeat age at the stop {age_at_stop} ms (stall before it {stall_ms} ms)"
+        silent_for > HEARTBEAT_TIMEOUT_MS - 1.0
+            && silent_for <= HEARTBEAT_TIMEOUT_MS + 5.0 + stalls,
+        "stopped {silent_for} ms into the supervisor's silence (stalls {stalls} ms)"
     );
 
     rig.refused(&["enable"], "a stop is latched (supervisor_timeout");
