@@ -32,5 +32,11 @@ done
 "$bin/exoctl" --rig virtual-elbow watch || true
 wait "${pids[0]}" 2>/dev/null || true
 if [[ -s $log/summary.json ]]; then
-    python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); j=d["joints"][0]; print(f"{d["cycles"]} cycles, rt: {d["rt"]}, wake p99 {d["wake_latency_us"]["p99"]} us, elbow RMSE {j["rmse_deg"]:.3f} deg")' "$log/summary.json" 2>/dev/null || cat "$log/summary.json"
+    python3 - "$log/summary.json" <<'PY' || cat "$log/summary.json"
+import json, sys
+d = json.load(open(sys.argv[1]))
+elbow = d["joints"][0]
+print(f"{d['cycles']} cycles, rt: {d['rt']}, wake p99 {d['wake_latency_us']['p99']} us, "
+      f"stop: {d['stop']['cause']}, elbow RMSE {elbow['rmse_deg']:.3f} deg")
+PY
 fi

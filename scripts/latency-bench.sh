@@ -23,6 +23,7 @@ RIG=config/rigs/virtual-elbow.toml
 TRAJ=sine:joint=elbow,amp_deg=12.5,offset_deg=17.5,freq_hz=0.05
 SECONDS_RUN=${BENCH_SECONDS:-60}
 EXOD_BIN=${EXOD_BIN:-target/release/exod}
+EXOCTL_BIN=${EXOCTL_BIN:-target/release/exoctl}
 HIST_US=${HIST_US:-20000}
 ONLY_CYCLICTEST=false
 case ${1:-} in
@@ -99,18 +100,22 @@ mkdir -p "$DIR"
 
 CYC_CMD=(cyclictest -m -p 80 -i 1000 -D "$SECONDS_RUN" -q ${CPU:+-a "$CPU"}
     --histogram="$HIST_US" --histfile="$DIR/cyclictest.hist")
+BENCH_RIG=latency-bench-$$
 EXOD_CMD=("$EXOD_BIN" --rig "$RIG" --law pid --traj "$TRAJ"
     --for "${SECONDS_RUN}s" --summary-json "$DIR/exod-summary.json")
+IPC_SECONDS=$((SECONDS_RUN / 2 > 5 ? SECONDS_RUN / 2 : 5))
+LAT_CMD=("$EXOCTL_BIN" --rig "$BENCH_RIG" latency --for "${IPC_SECONDS}s" --requests 500 --json)
+STATUS_RUNS=50
 
 # ---------------------------------------------------------------- cyclictest
-echo "latency-bench: [1/2] ${CYC_CMD[*]}  (${SECONDS_RUN} s)" >&2
+echo "latency-bench: [1/3] ${CYC_CMD[*]}  (${SECONDS_RUN} s)" >&2
 "${CYC_CMD[@]}" >"$DIR/cyclictest.log" 2>&1 || { cat "$DIR/cyclictest.log" >&2; die "cyclictest failed"; }
 read -r C50 C99 CMAX CN COVF < <(hist_stats "$DIR/cyclictest.hist")
 
 # ---------------------------------------------------------------- exod
 E50="not run" E99="not run" EMAX="not run" ERT="not run" ECYC="not run"; ECELL="not run"
 if ! $ONLY_CYCLICTEST; then
-    echo "latency-bench: [2/2] ${EXOD_CMD[*]}  (${SECONDS_RUN} s)" >&2
+    echo "latency-bench: [2/3] ${EXOD_CMD[*]}  (${SECONDS_RUN} s)" >&2
     # Guard against a hang: SIGTERM (exod's clean stop) 30 s after --for should have ended it.
     if ! timeout --kill-after=5 $((SECONDS_RUN + 30)) "${EXOD_CMD[@]}" >"$DIR/exod.log" 2>&1; then
         tail -n 30 "$DIR/exod.log" >&2
@@ -125,6 +130,33 @@ if ! $ONLY_CYCLICTEST; then
     ECELL="$ECYC cycles"
     [[ $ERT == true ]] || echo "latency-bench: WARNING: exod reports rt=$ERT; its numbers are not comparable" >&2
 fi
+
+# ---------------------------------------------------------------- IPC
+# A third run: exod again, now with clients. State latency and command round trips seen by a
+# subscriber, then the wall time of whole `exoctl status` invocations (process start included).
+IPC_CMD=("$EXOD_BIN" --rig "$RIG" --law pid --traj "$TRAJ" --set "name=$BENCH_RIG"
+    --for "$((IPC_SECONDS + 8))s" --summary-json "$DIR/exod-ipc-summary.json")
+if ! $ONLY_CYCLICTEST && [[ -x $EXOCTL_BIN ]]; then
+    echo "latency-bench: [3/3] ${IPC_CMD[*]} with ${LAT_CMD[*]}" >&2
+    "${IPC_CMD[@]}" >"$DIR/exod-ipc.log" 2>&1 &
+    exod_pid=$!
+    sleep 2
+    "${LAT_CMD[@]}" >"$DIR/ipc-latency.json" 2>"$DIR/ipc-latency.log" || true
+    : >"$DIR/status-ms.txt"
+    for _ in $(seq "$STATUS_RUNS"); do
+        start=$(date +%s%N)
+        "$EXOCTL_BIN" --rig "$BENCH_RIG" status >/dev/null 2>&1 || break
+        echo $((($(date +%s%N) - start) / 1000)) >>"$DIR/status-ms.txt"
+    done
+    wait "$exod_pid" || echo "latency-bench: WARNING: the IPC run of exod failed ($DIR/exod-ipc.log)" >&2
+fi
+
+# IPC figures, if exoctl ran.
+ipc_field() { json_get "$DIR/ipc-latency.json" "$1" 2>/dev/null || echo "n/a"; }
+status_quantile() { # $1 = 0.5 | 0.99 | 1: whole `exoctl status` wall time, us
+    sort -n "$DIR/status-ms.txt" 2>/dev/null | awk -v q="$1" '{ v[NR] = $1 } END {
+        if (NR == 0) { print "n/a"; exit } r = int(q * NR + 0.999999); if (r < 1) r = 1; print v[r] }'
+}
 
 # ---------------------------------------------------------------- report
 cat <<EOF
@@ -141,10 +173,21 @@ Kernel $(uname -r) ($(uname -v | grep -oE 'PREEMPT[_A-Z]*' | head -n 1 || true))
 
 cyclictest percentiles are computed here from its 1 us histogram; exod's are its own (summary JSON).
 
+IPC, measured in a third run of exod (${IPC_SECONDS} s of subscriber, then the status runs):
+
+| | p50 (us) | p99 (us) | max (us) |
+|---|---:|---:|---:|
+| state sample, cycle deadline -> exoctl subscriber | $(ipc_field state.p50_us) | $(ipc_field state.p99_us) | $(ipc_field state.max_us) |
+| command round trip in one exoctl process (Describe) | $(ipc_field command_round_trip.p50_us) | $(ipc_field command_round_trip.p99_us) | $(ipc_field command_round_trip.max_us) |
+| whole \`exoctl status\` invocation, ${STATUS_RUNS} runs | $(status_quantile 0.5) | $(status_quantile 0.99) | $(status_quantile 1) |
+
 Commands:
 
     ${CYC_CMD[*]}
     ${EXOD_CMD[*]}
+    ${IPC_CMD[*]}
+    ${LAT_CMD[*]}
+    ${EXOCTL_BIN} --rig ${BENCH_RIG} status    (x ${STATUS_RUNS}, wall time each)
 
 Raw data: $DIR
 EOF

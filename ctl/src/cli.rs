@@ -113,6 +113,20 @@ pub enum Command {
         #[arg(long = "for", value_name = "DURATION", value_parser = parse_duration_ns)]
         duration_ns: Option<u64>,
     },
+    /// Measure how late state samples arrive here (from each cycle's deadline) and how long
+    /// a command round trip takes.
+    Latency {
+        /// How long to receive samples.
+        #[arg(long = "for", value_name = "DURATION", value_parser = parse_duration_ns,
+              default_value = "10s")]
+        duration_ns: u64,
+        /// Command round trips to time afterwards.
+        #[arg(long, default_value_t = 200)]
+        requests: usize,
+        /// Print one JSON object instead of text.
+        #[arg(long)]
+        json: bool,
+    },
     /// Print a shell completion script (for example: exoctl completions bash >
     /// /etc/bash_completion.d/exoctl).
     Completions {

@@ -14,7 +14,7 @@ use crate::error::{CtlError, port_error};
 pub const REPLY_TIMEOUT: Duration = Duration::from_secs(2);
 /// How often the reply is polled for. A command is one request, so a short poll costs little
 /// and keeps `exoctl enable` snappy.
-const REPLY_POLL: Duration = Duration::from_millis(1);
+const REPLY_POLL: Duration = Duration::from_micros(100);
 
 /// A subscriber of `exo/<rig>/state`.
 pub type StateSubscriber = Subscriber<Ipc, StateSample, ()>;

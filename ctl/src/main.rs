@@ -10,12 +10,14 @@ mod clock;
 mod connection;
 mod describe;
 mod error;
+mod latency;
 mod record;
 mod status;
 mod watch;
 
 use std::io::Write;
 use std::process::ExitCode;
+use std::time::Duration;
 
 use clap::{CommandFactory, Parser};
 use exo_ipc::{CommandKind, CommandRequest, TEXT_CAPACITY};
@@ -95,6 +97,20 @@ fn run(cli: Cli) -> Result<(), CtlError> {
         Command::Watch { hz } => {
             let connection = Connection::open(rig, true)?;
             return watch::watch(&connection, hz);
+        }
+        Command::Latency {
+            duration_ns,
+            requests,
+            json,
+        } => {
+            let connection = Connection::open(rig, true)?;
+            let measured =
+                latency::measure(&connection, Duration::from_nanos(duration_ns), requests)?;
+            return print(&if json {
+                serde_json::to_string(&measured).unwrap_or_default() + "\n"
+            } else {
+                latency::text(&measured)
+            });
         }
         Command::Record { out, duration_ns } => {
             let connection = Connection::open(rig, true)?;
