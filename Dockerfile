@@ -22,7 +22,7 @@ FROM ${BUILDER} AS build
 WORKDIR /src
 # A workspace makes the "copy manifests first" caching trick fragile; copy it all.
 COPY . .
-RUN cargo build --release --locked --bin exod
+RUN cargo build --release --locked --bin exod --bin exo-supervisor --bin exoctl
 
 FROM ${BASE}
 # Fixed numeric IDs: a numeric USER lets runtimes check "not root" without the
@@ -31,7 +31,8 @@ RUN groupadd --gid 10001 exo \
     && useradd --no-log-init --uid 10001 --gid exo --no-create-home \
         --home-dir /var/lib/exo --shell /usr/sbin/nologin exo \
     && install -d -o exo -g exo -m 0750 /var/lib/exo
-COPY --from=build /src/target/release/exod /usr/local/bin/exod
+COPY --from=build /src/target/release/exod /src/target/release/exo-supervisor \
+     /src/target/release/exoctl /usr/local/bin/
 COPY config/rigs/ /etc/exo/rigs/
 USER 10001:10001
 WORKDIR /var/lib/exo

@@ -10,26 +10,8 @@ use crate::error::CtlError;
 /// # Errors
 /// A message for clap (this is a `value_parser`).
 pub fn parse_duration_ns(text: &str) -> Result<u64, String> {
-    let bad = || format!("expected a duration like 10s, 500ms or 2m (got '{text}')");
-    let (number, scale_ns) = if let Some(n) = text.strip_suffix("ms") {
-        (n, 1e6)
-    } else if let Some(n) = text.strip_suffix("us") {
-        (n, 1e3)
-    } else if let Some(n) = text.strip_suffix('s') {
-        (n, 1e9)
-    } else if let Some(n) = text.strip_suffix('m') {
-        (n, 60e9)
-    } else if let Some(n) = text.strip_suffix('h') {
-        (n, 3600e9)
-    } else {
-        return Err(bad());
-    };
-    let value: f64 = number.parse().map_err(|_| bad())?;
-    // NOTE: "inside the range", so that NaN and inf fail too.
-    if !(value.is_finite() && value > 0.0) {
-        return Err(bad());
-    }
-    Ok((value * scale_ns).round() as u64)
+    exo_rig::parse_duration_ns(text)
+        .ok_or_else(|| format!("expected a duration like 10s, 500ms or 2m (got '{text}')"))
 }
 
 /// Parses `watch --hz`: 0.1..=100.

@@ -69,13 +69,7 @@ fn main() -> ExitCode {
     let rig = match Rig::load(&cli.rig, &cli.overrides) {
         Ok(rig) => rig,
         Err(errors) => {
-            eprintln!(
-                "exod: {} rejected ({} problem{}):",
-                cli.rig.display(),
-                errors.issues.len(),
-                if errors.issues.len() == 1 { "" } else { "s" }
-            );
-            eprintln!("{errors}");
+            eprintln!("{}", errors.report("exod", &cli.rig));
             return ExitCode::from(EXIT_CONFIG);
         }
     };

@@ -85,40 +85,15 @@ pub enum PlanError {
     },
 }
 
-/// Parses `30s`, `500ms`, `2m`, `1.5s` into ns.
-///
-/// # Errors
-/// [`PlanError::BadDuration`] for anything else.
-pub fn parse_duration_ns(text: &str) -> Result<u64, PlanError> {
-    let bad = || PlanError::BadDuration {
-        text: text.to_string(),
-    };
-    let (number, scale_ns) = if let Some(n) = text.strip_suffix("ms") {
-        (n, 1e6)
-    } else if let Some(n) = text.strip_suffix("us") {
-        (n, 1e3)
-    } else if let Some(n) = text.strip_suffix('s') {
-        (n, 1e9)
-    } else if let Some(n) = text.strip_suffix('m') {
-        (n, 60e9)
-    } else if let Some(n) = text.strip_suffix('h') {
-        (n, 3600e9)
-    } else {
-        return Err(bad());
-    };
-    let value: f64 = number.parse().map_err(|_| bad())?;
-    if !(value.is_finite() && value >= 0.0) {
-        return Err(bad());
-    }
-    Ok((value * scale_ns).round() as u64)
-}
-
 /// Number of cycles `--for text` means on `rig`.
 ///
 /// # Errors
 /// A bad or too short duration.
 pub fn cycles_for(text: &str, rig: &Rig) -> Result<u64, PlanError> {
-    let cycles = (parse_duration_ns(text)? as f64 / rig.period_ns as f64).round() as u64;
+    let duration_ns = exo_rig::parse_duration_ns(text).ok_or_else(|| PlanError::BadDuration {
+        text: text.to_string(),
+    })?;
+    let cycles = (duration_ns as f64 / rig.period_ns as f64).round() as u64;
     if cycles == 0 {
         return Err(PlanError::TooShort {
             text: text.to_string(),
@@ -317,14 +292,69 @@ pub fn parse_injection(text: &str, rig: &Rig) -> Result<Command, PlanError> {
 mod tests {
     use super::*;
 
+    fn elbow() -> Rig {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/rigs/virtual-elbow.toml");
+        Rig::load(&path, &[]).unwrap()
+    }
+
     #[test]
-    fn durations() {
-        assert_eq!(parse_duration_ns("30s").unwrap(), 30_000_000_000);
-        assert_eq!(parse_duration_ns("500ms").unwrap(), 500_000_000);
-        assert_eq!(parse_duration_ns("1.5s").unwrap(), 1_500_000_000);
-        assert_eq!(parse_duration_ns("2m").unwrap(), 120_000_000_000);
-        assert!(parse_duration_ns("30").is_err());
-        assert!(parse_duration_ns("-1s").is_err());
-        assert!(parse_duration_ns("nans").is_err());
+    fn run_length_counts_cycles() {
+        assert_eq!(cycles_for("30s", &elbow()), Ok(30_000));
+        assert_eq!(cycles_for("2.5ms", &elbow()), Ok(3));
+        assert!(matches!(
+            cycles_for("30", &elbow()),
+            Err(PlanError::BadDuration { .. })
+        ));
+    }
+
+    #[test]
+    fn csv_references_are_read_in_degrees_and_checked_against_the_limits() {
+        let dir = std::env::temp_dir().join(format!("exo-plan-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let good = dir.join("good.csv");
+        // The columns exoctl record writes: the reference column is used.
+        std::fs::write(
+            &good,
+            "sequence,t_s,elbow.q_deg,elbow.ref_deg\n0,0,1,10\n1,1,2,20\n",
+        )
+        .unwrap();
+        let table = table_from_csv(&good, &elbow()).unwrap();
+        assert!((table.sample(0, 0.5).q_rad.to_degrees() - 15.0).abs() < 1e-9);
+        let beyond = dir.join("beyond.csv");
+        std::fs::write(&beyond, "t_s,elbow_deg\n0,10\n1,90\n").unwrap();
+        let err = table_from_csv(&beyond, &elbow()).unwrap_err().to_string();
+        assert!(err.ends_with("line 3: elbow_deg = 90.00 deg is outside the limits -5.00..85.00 deg of joint 'elbow'"), "{err}");
+        let nocol = dir.join("nocol.csv");
+        std::fs::write(&nocol, "t_s,knee_deg\n0,10\n1,20\n").unwrap();
+        let err = table_from_csv(&nocol, &elbow()).unwrap_err().to_string();
+        assert!(
+            err.ends_with("no joint column (expected one of: elbow_deg)"),
+            "{err}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn injections_ramp_and_last_whole_cycles() {
+        let Command::Inject { joint, injection } = parse_injection(
+            "joint=elbow,torque_nm=20,duration_ms=500,ramp_ms=100",
+            &elbow(),
+        )
+        .unwrap() else {
+            panic!("an injection")
+        };
+        assert_eq!(
+            (joint, injection.ramp_cycles, injection.cycles),
+            (0, 100, 500)
+        );
+        assert_eq!(injection.torque_at(49), 10.0);
+        assert_eq!(injection.torque_at(499), 20.0);
+        assert_eq!(injection.torque_at(500), 0.0);
+        let err = parse_injection("joint=knee,torque_nm=1,duration_ms=5", &elbow()).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "inject joint=knee,torque_nm=1,duration_ms=5: rig 'virtual-elbow' has no joint 'knee'"
+        );
+        assert!(parse_injection("joint=elbow,torque_nm=1", &elbow()).is_err());
     }
 }

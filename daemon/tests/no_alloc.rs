@@ -2,69 +2,17 @@
 //! counting global allocator, on both shipped rigs, with the sample ring and command queue
 //! in use and a stop behaviour running.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::path::Path;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use exo_daemon::{Command, Cycle, ManualClock, MonotonicClock, RtLink, RunLength, plan};
 use exo_drivers::VirtualBus;
 use exo_rig::{LawKind, Rig};
-
-/// Counts allocations made by threads that armed it; other threads (the test harness) are
-/// not counted.
-struct CountingAllocator;
-
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
-thread_local! {
-    static ARMED: Cell<bool> = const { Cell::new(false) };
-}
-
-fn note_allocation() {
-    if ARMED.try_with(Cell::get).unwrap_or(false) {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-    }
-}
-
-// SAFETY: delegates every call to the system allocator unchanged; only counts.
-unsafe impl GlobalAlloc for CountingAllocator {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note_allocation();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note_allocation();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note_allocation();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
+use exo_tests::alloc::{CountingAllocator, allocations_during, counter_works};
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
-
-/// Allocations made by `f` on this thread.
-fn allocations_during(f: impl FnOnce()) -> u64 {
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
-    ARMED.with(|armed| armed.set(true));
-    f();
-    ARMED.with(|armed| armed.set(false));
-    ALLOCATIONS.load(Ordering::Relaxed) - before
-}
 
 fn running_cycle(rig_file: &str) -> (Cycle, Arc<RtLink>) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -122,6 +70,7 @@ fn command_mix(chunk: usize) -> Command {
 
 #[test]
 fn ten_thousand_cycles_allocate_nothing() {
+    assert!(counter_works(), "the counting allocator is installed");
     for rig_file in ["virtual-elbow.toml", "upper-limb-pam-3dof.toml"] {
         let (mut cycle, link) = running_cycle(rig_file);
         let mut clock = ManualClock::new(1_000_000_000);
@@ -177,4 +126,56 @@ fn ten_thousand_cycles_allocate_nothing() {
         });
         assert_eq!(allocations, 0, "{rig_file}: the stop path allocated");
     }
+}
+
+#[test]
+fn with_the_ipc_side_publishing_alongside_the_cycle_still_allocates_nothing() {
+    assert!(counter_works(), "the counting allocator is installed");
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/rigs/virtual-elbow.toml");
+    let name = format!("name=noalloc-{}", std::process::id());
+    let rig = Rig::load(&path, &[name]).expect("shipped rig file loads");
+    let link = Arc::new(RtLink::new());
+    let sine = "sine:joint=elbow,amp_deg=12.5,offset_deg=17.5,freq_hz=0.1";
+    link.push(0, plan::trajectory_command(sine, &rig).unwrap())
+        .unwrap();
+    link.push(0, Command::Enable).unwrap();
+    let bus = Box::new(VirtualBus::new(&rig).unwrap());
+    let mut cycle = Cycle::new(
+        &rig,
+        bus,
+        LawKind::Pid,
+        Arc::clone(&link),
+        RunLength::UntilSignal,
+    );
+
+    // The IPC side as in exod: publishes every sample on iceoryx2 (which allocates per send,
+    // on its own thread), serves commands, takes heartbeats.
+    let done = Arc::new(AtomicBool::new(false));
+    let ipc = {
+        let (rig, link, done) = (rig.clone(), Arc::clone(&link), Arc::clone(&done));
+        std::thread::spawn(move || {
+            let mut server = exo_daemon::ipc_server::IpcServer::new(&rig, link).expect("IPC opens");
+            while !done.load(Ordering::Relaxed) {
+                server.pump();
+                server.serve();
+                std::thread::sleep(std::time::Duration::from_micros(250));
+            }
+            server.pump();
+            server.published()
+        })
+    };
+    let mut clock = MonotonicClock;
+    let shutdown = AtomicBool::new(false);
+    cycle.run(&mut clock, &shutdown, 200);
+    let allocations = allocations_during(|| {
+        cycle.run(&mut clock, &shutdown, 2_000);
+    });
+    done.store(true, Ordering::Relaxed);
+    let published = ipc.join().expect("IPC thread");
+    assert_eq!(
+        allocations, 0,
+        "the RT cycle allocated while the IPC side published"
+    );
+    assert_eq!(cycle.sample_overflows(), 0, "the IPC side kept up");
+    assert_eq!(published, 2_200, "every sample was published");
 }

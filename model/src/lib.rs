@@ -15,8 +15,13 @@ direction a muscle pulls; every torque a function here returns is named for whet
 `+q` or resists it.
 "#]
 
+pub mod chain;
+pub mod friction;
+pub mod integrate;
 pub mod link;
+pub mod mdh;
 pub mod pam;
+pub mod rigs;
 
 pub use link::RigidLink;
 pub use pam::TonduLopezMuscle;

@@ -52,6 +52,19 @@ pub struct RigErrors {
     pub issues: Vec<ConfigIssue>,
 }
 
+impl RigErrors {
+    /// What a program prints when it refuses a rig file: a headline naming the file and the
+    /// number of problems, then one line per problem.
+    pub fn report(&self, program: &str, path: &std::path::Path) -> String {
+        let n = self.issues.len();
+        let plural = if n == 1 { "" } else { "s" };
+        format!(
+            "{program}: {} rejected ({n} problem{plural}):\n{self}",
+            path.display()
+        )
+    }
+}
+
 impl fmt::Display for RigErrors {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         for (i, issue) in self.issues.iter().enumerate() {

@@ -8,9 +8,11 @@
 //! Any value can be overridden with `key.path=value` strings (the daemon's `--set`), which
 //! go through exactly the same checks as the file.
 
+mod duration;
 mod errors;
 mod parse;
 mod types;
 
+pub use duration::parse_duration_ns;
 pub use errors::{ConfigIssue, Origin, RigErrors};
 pub use types::*;

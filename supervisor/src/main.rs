@@ -52,13 +52,7 @@ fn main() -> ExitCode {
     let rig = match Rig::load(&cli.rig, &cli.overrides) {
         Ok(rig) => rig,
         Err(errors) => {
-            eprintln!(
-                "exo-supervisor: {} rejected ({} problem{}):",
-                cli.rig.display(),
-                errors.issues.len(),
-                if errors.issues.len() == 1 { "" } else { "s" }
-            );
-            eprintln!("{errors}");
+            eprintln!("{}", errors.report("exo-supervisor", &cli.rig));
             return ExitCode::from(EXIT_CONFIG);
         }
     };

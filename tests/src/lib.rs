@@ -1,5 +1,8 @@
 //! Helpers for whole-system tests: find (or build) the workspace's binaries, run them as
-//! child processes, read their JSON output.
+//! child processes, read their JSON output; and the counting allocator of the
+//! allocation-free tests.
+
+pub mod alloc;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
