@@ -36,6 +36,30 @@ pub struct Cli {
     pub command: Command,
 }
 
+/// `exoctl sim` subcommands.
+#[derive(Debug, Subcommand)]
+pub enum SimAction {
+    /// Step exod's cycle on the virtual bus as fast as possible (rig time, deterministic) and
+    /// write every cycle as `exoctl record` does. Here --rig names a rig FILE.
+    Run {
+        /// Override a rig-file value, validated like the file (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        overrides: Vec<String>,
+        /// Control law (default: the rig file's).
+        #[arg(long)]
+        law: Option<String>,
+        /// Trajectory for one joint (repeatable), as for exod --traj, or csv:file=PATH.
+        #[arg(long = "traj", value_name = "SPEC")]
+        trajectories: Vec<String>,
+        /// Rig time to simulate (30s, 500ms, 2m).
+        #[arg(long = "for", value_name = "DURATION")]
+        run_for: String,
+        /// CSV file to write (replaced if it exists).
+        #[arg(long, value_name = "FILE.csv")]
+        out: PathBuf,
+    },
+}
+
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
@@ -126,6 +150,12 @@ pub enum Command {
         /// Print one JSON object instead of text.
         #[arg(long)]
         json: bool,
+    },
+    /// Offline runs of the rig's own control cycle on its simulator, without a daemon.
+    Sim {
+        /// What to do.
+        #[command(subcommand)]
+        action: SimAction,
     },
     /// Print a shell completion script (for example: exoctl completions bash >
     /// /etc/bash_completion.d/exoctl).

@@ -76,6 +76,12 @@ pub enum CtlError {
         /// What is wrong with it.
         reason: &'static str,
     },
+    /// A rig file, law, trajectory or run length exoctl refuses itself (`sim run`).
+    #[error("{message}")]
+    Rejected {
+        /// Every problem, in words.
+        message: String,
+    },
     /// A file exoctl reads or writes.
     #[error("{}: {source}", .path.display())]
     File {
@@ -151,6 +157,7 @@ impl CtlError {
             CtlError::SeveralRigs { .. }
             | CtlError::TextTooLong { .. }
             | CtlError::BadArgument { .. }
+            | CtlError::Rejected { .. }
             | CtlError::File { .. }
             | CtlError::Stdout { .. } => exit::USAGE,
             CtlError::NoRigRunning | CtlError::Ipc(IpcError::NotRunning { .. }) => {

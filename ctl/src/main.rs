@@ -12,6 +12,7 @@ mod describe;
 mod error;
 mod latency;
 mod record;
+mod sim;
 mod status;
 mod watch;
 
@@ -23,7 +24,7 @@ use clap::{CommandFactory, Parser};
 use exo_ipc::{CommandKind, CommandRequest, TEXT_CAPACITY};
 use iceoryx2::prelude::{LogLevel, set_log_level_from_env_or};
 
-use crate::cli::{Cli, Command, ParamAction};
+use crate::cli::{Cli, Command, ParamAction, SimAction};
 use crate::connection::Connection;
 use crate::error::{CtlError, stdout_error};
 
@@ -89,6 +90,30 @@ fn run(cli: Cli) -> Result<(), CtlError> {
                 .lock()
                 .write_all(&script)
                 .map_err(stdout_error);
+        }
+        Command::Sim {
+            action:
+                SimAction::Run {
+                    overrides,
+                    law,
+                    trajectories,
+                    run_for,
+                    out,
+                },
+        } => {
+            let Some(rig_file) = rig else {
+                return Err(CtlError::Rejected {
+                    message: "exoctl sim run needs --rig FILE (a rig file)".into(),
+                });
+            };
+            return print(&sim::run(&sim::SimRun {
+                rig_file: rig_file.into(),
+                overrides,
+                law,
+                trajectories,
+                run_for,
+                out,
+            })?);
         }
         Command::Status { json } => {
             let connection = Connection::open(rig, false)?;

@@ -381,8 +381,8 @@ impl IpcServer {
 /// A refused command's reason.
 struct Refused(String);
 
-/// The JSON answer to `Describe`.
-fn describe(rig: &Rig) -> String {
+/// The JSON answer to `Describe` (see `exo_ipc::CommandKind::Describe`).
+pub fn describe(rig: &Rig) -> String {
     let joints: Vec<_> = rig
         .joints
         .iter()

@@ -1,0 +1,142 @@
+//! `exoctl sim run`: the daemon's own cycle (`exo_daemon::Cycle`) on the virtual bus, offline
+//! and as fast as the machine allows, writing the channels `exoctl record` writes.
+//!
+//! Time is the rig's: a manual clock advances one period per cycle, so a run is
+//! deterministic and gives exactly what the live daemon gives for the same rig file,
+//! overrides and commands.
+
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use exo_daemon::link::{Command, Outcome, RtLink};
+use exo_daemon::{Cycle, ManualClock, RunLength, plan};
+use exo_drivers::VirtualBus;
+use exo_rig::{LawKind, Rig};
+
+use crate::describe::Describe;
+use crate::error::CtlError;
+use crate::record::Recorder;
+
+/// Cycles run between two drains of the sample ring (the ring holds 4096).
+const CHUNK: u64 = 1000;
+
+/// What to simulate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimRun {
+    /// The rig file.
+    pub rig_file: PathBuf,
+    /// `--set` overrides.
+    pub overrides: Vec<String>,
+    /// Control law (default: the rig file's).
+    pub law: Option<String>,
+    /// Trajectory specs, as for `exod --traj` (and `csv:file=PATH`).
+    pub trajectories: Vec<String>,
+    /// Run length, as for `exod --for`.
+    pub run_for: String,
+    /// CSV output.
+    pub out: PathBuf,
+}
+
+/// Runs `run`; returns the summary to print.
+///
+/// # Errors
+/// [`CtlError::Rejected`] for a refused rig file, law, trajectory or run length; file errors.
+pub fn run(run: &SimRun) -> Result<String, CtlError> {
+    let rejected = |message: String| CtlError::Rejected { message };
+    let mut rig = Rig::load(&run.rig_file, &run.overrides)
+        .map_err(|errors| rejected(errors.report("exoctl sim run", &run.rig_file)))?;
+    // Offline there is no supervisor process to wait for.
+    rig.supervisor.required = false;
+    let law = match &run.law {
+        None => rig.control.law,
+        Some(name) => LawKind::from_name(name).ok_or_else(|| {
+            rejected(format!(
+                "--law {name}: unknown law (expected one of: {})",
+                LawKind::ALL.map(LawKind::name).join(", ")
+            ))
+        })?,
+    };
+    let cycles = plan::cycles_for(&run.run_for, &rig).map_err(|e| rejected(e.to_string()))?;
+    let link = Arc::new(RtLink::new());
+    for text in &run.trajectories {
+        let command = match text.strip_prefix("csv:file=") {
+            Some(path) => plan::table_from_csv(Path::new(path), &rig)
+                .map(|table| Command::Table(Box::new(table))),
+            None => plan::trajectory_command(text, &rig),
+        }
+        .map_err(|e| rejected(e.to_string()))?;
+        push(&link, command)?;
+    }
+    if !run.trajectories.is_empty() {
+        push(&link, Command::Enable)?;
+    }
+    let bus = VirtualBus::new(&rig)
+        .map_err(|e| rejected(format!("{}: [sim]: {e}", run.rig_file.display())))?;
+    let mut cycle = Cycle::new(
+        &rig,
+        Box::new(bus),
+        law,
+        Arc::clone(&link),
+        RunLength::Cycles(cycles),
+    );
+
+    let describe = Describe::parse(&exo_daemon::ipc_server::describe(&rig))?;
+    let file_error = |source| CtlError::File {
+        path: run.out.clone(),
+        source,
+    };
+    let file = std::fs::File::create(&run.out).map_err(file_error)?;
+    let mut recorder = Recorder::new(BufWriter::new(file), &describe).map_err(file_error)?;
+
+    let mut clock = ManualClock::new(0);
+    let never = AtomicBool::new(false);
+    let started = Instant::now();
+    loop {
+        let finished = cycle.run(&mut clock, &never, CHUNK);
+        while let Some(sample) = link.samples.pop() {
+            // Drained every CHUNK cycles from a 4096-sample ring: no sample can be lost.
+            let _ = recorder.push(&sample).map_err(file_error)?;
+        }
+        while let Some(reply) = link.replies.pop() {
+            if let Outcome::Refused(refusal) = reply.outcome {
+                return Err(rejected(format!(
+                    "the loop refused a start command: {refusal:?}"
+                )));
+            }
+        }
+        if finished {
+            break;
+        }
+    }
+    recorder.flush().map_err(file_error)?;
+    let wall_s = started.elapsed().as_secs_f64();
+    let simulated_s = cycle.cycles() as f64 * rig.period_ns as f64 * 1e-9;
+    let mut text = format!(
+        "{} rows written to {}; {simulated_s:.3} s simulated in {wall_s:.3} s ({:.0}x real time); \
+         stop: {}\n",
+        recorder.rows(),
+        run.out.display(),
+        simulated_s / wall_s,
+        cycle.last_sample().stop_cause.name()
+    );
+    for (joint, tracking) in rig.joints.iter().zip(cycle.tracking()) {
+        if tracking.samples > 0 {
+            text.push_str(&format!(
+                "{}: tracking RMSE {:.3} deg, max error {:.3} deg\n",
+                joint.name,
+                tracking.rmse_rad().to_degrees(),
+                tracking.max_abs_rad.to_degrees()
+            ));
+        }
+    }
+    Ok(text)
+}
+
+fn push(link: &RtLink, command: Command) -> Result<(), CtlError> {
+    link.push(0, command).map_err(|_| CtlError::Rejected {
+        message: "too many start-up commands".into(),
+    })
+}

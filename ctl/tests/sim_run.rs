@@ -1,0 +1,113 @@
+//! `exoctl sim run`: exod's own cycle offline, deterministic, writing what `record` writes.
+
+use std::process::Command;
+
+fn exoctl(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_exoctl"))
+        .args(args)
+        .output()
+        .expect("exoctl runs")
+}
+
+fn rig(name: &str) -> String {
+    format!("{}/../config/rigs/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+fn temp_csv(tag: &str) -> std::path::PathBuf {
+    std::env::temp_dir().join(format!("exoctl-sim-{tag}-{}.csv", std::process::id()))
+}
+
+#[test]
+fn the_readme_sine_gives_the_live_daemons_figure_and_every_row() {
+    let out = temp_csv("sine");
+    let output = exoctl(&[
+        "--rig",
+        &rig("virtual-elbow.toml"),
+        "sim",
+        "run",
+        "--traj",
+        "sine:joint=elbow,amp_deg=12.5,offset_deg=17.5,freq_hz=0.05",
+        "--for",
+        "30s",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    // The same figure the live daemon reports (tests/tests/headless.rs).
+    assert!(
+        stdout.contains("elbow: tracking RMSE 1.687 deg"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("stop: run_complete"), "{stdout}");
+    let csv = std::fs::read_to_string(&out).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(rows.len(), 30_000);
+    assert!(csv.starts_with("sequence,t_s,mode,state,stop_cause,elbow.q_deg,"));
+    for (i, row) in rows.iter().enumerate() {
+        assert!(row.starts_with(&format!("{i},")), "row {i}: {row}");
+    }
+    std::fs::remove_file(&out).unwrap();
+}
+
+#[test]
+fn every_shipped_rig_runs_ten_seconds_of_pid_inside_its_limits() {
+    for (file, joints) in [
+        ("virtual-elbow.toml", &["elbow"][..]),
+        (
+            "upper-limb-pam-3dof.toml",
+            &["shoulder_abduction", "shoulder_flexion", "elbow"][..],
+        ),
+    ] {
+        let out = temp_csv("rigs");
+        let mut args = vec!["--rig".to_string(), rig(file), "sim".into(), "run".into()];
+        for joint in joints {
+            args.push("--traj".into());
+            args.push(format!(
+                "sine:joint={joint},amp_deg=12.5,offset_deg=17.5,freq_hz=0.1"
+            ));
+        }
+        args.extend(["--for", "10s", "--out"].map(String::from));
+        args.push(out.to_str().unwrap().into());
+        let output = exoctl(&args.iter().map(String::as_str).collect::<Vec<_>>());
+        let stdout = String::from_utf8_lossy(&output.stdout);
+        assert!(
+            output.status.success(),
+            "{file}: {}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        // A limit violation would have stopped the run with joint_limit or velocity_limit.
+        assert!(stdout.contains("stop: run_complete"), "{file}: {stdout}");
+        std::fs::remove_file(&out).unwrap();
+    }
+}
+
+#[test]
+fn refusals_exit_2_with_the_reason() {
+    let out = temp_csv("bad");
+    let output = exoctl(&[
+        "--rig",
+        &rig("virtual-elbow.toml"),
+        "sim",
+        "run",
+        "--set",
+        "sim.valve.tau_ms=-4",
+        "--for",
+        "1s",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(output.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains(
+            "--set sim.valve.tau_ms=-4: sim.valve.tau_ms: must be in (0, 1000] ms (got -4)"
+        ),
+        "{stderr}"
+    );
+    assert!(!out.exists(), "nothing was run");
+}
