@@ -6,14 +6,11 @@
 //! overrides and commands.
 
 use std::io::BufWriter;
-use std::path::{Path, PathBuf};
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
+use std::path::PathBuf;
 use std::time::Instant;
 
-use exo_daemon::link::{Command, Outcome, RtLink};
-use exo_daemon::{Cycle, ManualClock, RunLength, plan};
-use exo_drivers::VirtualBus;
+use exo_daemon::link::Outcome;
+use exo_daemon::{Offline, RunLength, plan};
 use exo_rig::{LawKind, Rig};
 
 use crate::describe::Describe;
@@ -60,28 +57,9 @@ pub fn run(run: &SimRun) -> Result<String, CtlError> {
         })?,
     };
     let cycles = plan::cycles_for(&run.run_for, &rig).map_err(|e| rejected(e.to_string()))?;
-    let link = Arc::new(RtLink::new());
-    for text in &run.trajectories {
-        let command = match text.strip_prefix("csv:file=") {
-            Some(path) => plan::table_from_csv(Path::new(path), &rig)
-                .map(|table| Command::Table(Box::new(table))),
-            None => plan::trajectory_command(text, &rig),
-        }
-        .map_err(|e| rejected(e.to_string()))?;
-        push(&link, command)?;
-    }
-    if !run.trajectories.is_empty() {
-        push(&link, Command::Enable)?;
-    }
-    let bus = VirtualBus::new(&rig)
-        .map_err(|e| rejected(format!("{}: [sim]: {e}", run.rig_file.display())))?;
-    let mut cycle = Cycle::new(
-        &rig,
-        Box::new(bus),
-        law,
-        Arc::clone(&link),
-        RunLength::Cycles(cycles),
-    );
+    let trajectories: Vec<&str> = run.trajectories.iter().map(String::as_str).collect();
+    let mut offline = Offline::new(&rig, law, RunLength::Cycles(cycles), &trajectories)
+        .map_err(|e| rejected(format!("{}: {e}", run.rig_file.display())))?;
 
     let describe = Describe::parse(&exo_daemon::ipc_server::describe(&rig))?;
     let file_error = |source| CtlError::File {
@@ -91,16 +69,14 @@ pub fn run(run: &SimRun) -> Result<String, CtlError> {
     let file = std::fs::File::create(&run.out).map_err(file_error)?;
     let mut recorder = Recorder::new(BufWriter::new(file), &describe).map_err(file_error)?;
 
-    let mut clock = ManualClock::new(0);
-    let never = AtomicBool::new(false);
     let started = Instant::now();
     loop {
-        let finished = cycle.run(&mut clock, &never, CHUNK);
-        while let Some(sample) = link.samples.pop() {
+        let finished = offline.run(CHUNK);
+        while let Some(sample) = offline.link.samples.pop() {
             // Drained every CHUNK cycles from a 4096-sample ring: no sample can be lost.
             let _ = recorder.push(&sample).map_err(file_error)?;
         }
-        while let Some(reply) = link.replies.pop() {
+        while let Some(reply) = offline.link.replies.pop() {
             if let Outcome::Refused(refusal) = reply.outcome {
                 return Err(rejected(format!(
                     "the loop refused a start command: {refusal:?}"
@@ -113,6 +89,7 @@ pub fn run(run: &SimRun) -> Result<String, CtlError> {
     }
     recorder.flush().map_err(file_error)?;
     let wall_s = started.elapsed().as_secs_f64();
+    let cycle = &offline.cycle;
     let simulated_s = cycle.cycles() as f64 * rig.period_ns as f64 * 1e-9;
     let mut text = format!(
         "{} rows written to {}; {simulated_s:.3} s simulated in {wall_s:.3} s ({:.0}x real time); \
@@ -133,10 +110,4 @@ pub fn run(run: &SimRun) -> Result<String, CtlError> {
         }
     }
     Ok(text)
-}
-
-fn push(link: &RtLink, command: Command) -> Result<(), CtlError> {
-    link.push(0, command).map_err(|_| CtlError::Rejected {
-        message: "too many start-up commands".into(),
-    })
 }

@@ -2,12 +2,9 @@
 //! with one plant step, state sample), without the sleep.
 
 use std::path::Path;
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use exo_daemon::{Command, Cycle, ManualClock, RtLink, RunLength, plan};
-use exo_drivers::VirtualBus;
+use exo_daemon::{Offline, RunLength};
 use exo_rig::{LawKind, Rig};
 
 fn bench_cycle(c: &mut Criterion) {
@@ -16,35 +13,25 @@ fn bench_cycle(c: &mut Criterion) {
             .join("../config/rigs")
             .join(rig_file);
         let rig = Rig::load(&path, &[]).expect("shipped rig file loads");
-        let link = Arc::new(RtLink::new());
-        for joint in &rig.joints {
-            let text = format!(
-                "sine:joint={},amp_deg=12.5,offset_deg=17.5,freq_hz=0.05",
-                joint.name
-            );
-            link.push(
-                0,
-                plan::trajectory_command(&text, &rig).expect("valid trajectory"),
-            )
-            .expect("queue has room");
-        }
-        link.push(0, Command::Enable).expect("queue has room");
-        let bus = Box::new(VirtualBus::new(&rig).expect("rig has [sim]"));
-        let mut cycle = Cycle::new(
-            &rig,
-            bus,
-            LawKind::Pid,
-            Arc::clone(&link),
-            RunLength::UntilSignal,
-        );
-        let mut clock = ManualClock::new(0);
-        let shutdown = AtomicBool::new(false);
+        let sines: Vec<String> = rig
+            .joints
+            .iter()
+            .map(|j| {
+                format!(
+                    "sine:joint={},amp_deg=12.5,offset_deg=17.5,freq_hz=0.05",
+                    j.name
+                )
+            })
+            .collect();
+        let sines: Vec<&str> = sines.iter().map(String::as_str).collect();
+        let mut offline =
+            Offline::new(&rig, LawKind::Pid, RunLength::UntilSignal, &sines).expect("offline run");
         c.bench_function(&format!("cycle/{}", rig.name), |b| {
             b.iter(|| {
-                cycle.run(&mut clock, &shutdown, 1);
+                offline.run(1);
                 // Keep the ring from filling: a subscriber drains it in the daemon.
-                while link.samples.pop().is_some() {}
-                while link.replies.pop().is_some() {}
+                while offline.link.samples.pop().is_some() {}
+                while offline.link.replies.pop().is_some() {}
             })
         });
     }

@@ -4,11 +4,8 @@
 //!     cargo run --release -p exo-daemon --example run_cycles -- 10000
 
 use std::path::Path;
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
 
-use exo_daemon::{Command, Cycle, ManualClock, RtLink, RunLength, plan};
-use exo_drivers::VirtualBus;
+use exo_daemon::{Offline, RunLength};
 use exo_rig::{LawKind, Rig};
 
 fn main() {
@@ -18,29 +15,17 @@ fn main() {
         .unwrap_or(10_000);
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/rigs/virtual-elbow.toml");
     let rig = Rig::load(&path, &[]).expect("shipped rig file loads");
-    let link = Arc::new(RtLink::new());
     let sine = "sine:joint=elbow,amp_deg=12.5,offset_deg=17.5,freq_hz=0.05";
-    link.push(0, plan::trajectory_command(sine, &rig).expect("valid"))
-        .expect("room");
-    link.push(0, Command::Enable).expect("room");
-    let bus = Box::new(VirtualBus::new(&rig).expect("rig has [sim]"));
-    let mut cycle = Cycle::new(
-        &rig,
-        bus,
-        LawKind::Pid,
-        Arc::clone(&link),
-        RunLength::UntilSignal,
-    );
-    let mut clock = ManualClock::new(0);
-    let shutdown = AtomicBool::new(false);
+    let mut offline =
+        Offline::new(&rig, LawKind::Pid, RunLength::UntilSignal, &[sine]).expect("offline run");
     for _ in 0..cycles {
-        cycle.run(&mut clock, &shutdown, 1);
+        offline.run(1);
         // A subscriber drains the ring in the daemon.
-        while link.samples.pop().is_some() {}
+        while offline.link.samples.pop().is_some() {}
     }
     println!(
         "{} cycles, elbow RMSE {:.3} deg",
-        cycle.cycles(),
-        cycle.tracking()[0].rmse_rad().to_degrees()
+        offline.cycle.cycles(),
+        offline.cycle.tracking()[0].rmse_rad().to_degrees()
     );
 }

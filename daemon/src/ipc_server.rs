@@ -217,13 +217,8 @@ impl IpcServer {
     }
 
     fn trajectory(&mut self, text: &str) -> Result<String, Refused> {
-        let command = if let Some(path) = text.strip_prefix("csv:file=") {
-            let table = plan::table_from_csv(std::path::Path::new(path), &self.rig)
-                .map_err(|e| Refused(e.to_string()))?;
-            Command::Table(Box::new(table))
-        } else {
-            plan::trajectory_command(text, &self.rig).map_err(|e| Refused(e.to_string()))?
-        };
+        let command =
+            plan::reference_command(text, &self.rig).map_err(|e| Refused(e.to_string()))?;
         self.ask(command)?;
         Ok(format!("following {text}"))
     }

@@ -142,6 +142,18 @@ pub fn trajectory_command(text: &str, rig: &Rig) -> Result<Command, PlanError> {
     })
 }
 
+/// A reference for the loop from its text: `csv:file=PATH` (see [`table_from_csv`]) or a
+/// trajectory spec (see [`trajectory_command`]).
+///
+/// # Errors
+/// The problem with the file or the spec.
+pub fn reference_command(text: &str, rig: &Rig) -> Result<Command, PlanError> {
+    match text.strip_prefix("csv:file=") {
+        Some(path) => table_from_csv(Path::new(path), rig).map(|t| Command::Table(Box::new(t))),
+        None => trajectory_command(text, rig),
+    }
+}
+
 /// Reads a CSV file of references: a header row, a `t_s` column (s, strictly increasing) and
 /// one column per driven joint named `<joint>_deg`, `<joint>.ref_deg` or `<joint>.q_deg`
 /// (degrees; so a file written by `exoctl record` can be replayed). Other columns are

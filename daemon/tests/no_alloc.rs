@@ -6,38 +6,32 @@ use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use exo_daemon::{Command, Cycle, ManualClock, MonotonicClock, RtLink, RunLength, plan};
-use exo_drivers::VirtualBus;
+use exo_daemon::{Command, Cycle, ManualClock, MonotonicClock, Offline, RtLink, RunLength};
 use exo_rig::{LawKind, Rig};
 use exo_tests::alloc::{CountingAllocator, allocations_during, counter_works};
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
 
-fn running_cycle(rig_file: &str) -> (Cycle, Arc<RtLink>) {
+/// The shipped rig `rig_file` (with `overrides`) following a 0.1 Hz sine on every joint.
+fn running_cycle(rig_file: &str, overrides: &[String]) -> (Cycle, Arc<RtLink>) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../config/rigs")
         .join(rig_file);
-    let rig = Rig::load(&path, &[]).expect("shipped rig file loads");
-    let link = Arc::new(RtLink::new());
-    for joint in &rig.joints {
-        let text = format!(
-            "sine:joint={},amp_deg=12.5,offset_deg=17.5,freq_hz=0.1",
-            joint.name
-        );
-        link.push(0, plan::trajectory_command(&text, &rig).unwrap())
-            .unwrap();
-    }
-    link.push(0, Command::Enable).unwrap();
-    let bus = Box::new(VirtualBus::new(&rig).unwrap());
-    let cycle = Cycle::new(
-        &rig,
-        bus,
-        LawKind::Pid,
-        Arc::clone(&link),
-        RunLength::UntilSignal,
-    );
-    (cycle, link)
+    let rig = Rig::load(&path, overrides).expect("shipped rig file loads");
+    let sines: Vec<String> = rig
+        .joints
+        .iter()
+        .map(|j| {
+            format!(
+                "sine:joint={},amp_deg=12.5,offset_deg=17.5,freq_hz=0.1",
+                j.name
+            )
+        })
+        .collect();
+    let sines: Vec<&str> = sines.iter().map(String::as_str).collect();
+    let offline = Offline::new(&rig, LawKind::Pid, RunLength::UntilSignal, &sines).unwrap();
+    (offline.cycle, offline.link)
 }
 
 /// Every kind of command the IPC side can send while the rig runs.
@@ -72,7 +66,7 @@ fn command_mix(chunk: usize) -> Command {
 fn ten_thousand_cycles_allocate_nothing() {
     assert!(counter_works(), "the counting allocator is installed");
     for rig_file in ["virtual-elbow.toml", "upper-limb-pam-3dof.toml"] {
-        let (mut cycle, link) = running_cycle(rig_file);
+        let (mut cycle, link) = running_cycle(rig_file, &[]);
         let mut clock = ManualClock::new(1_000_000_000);
         clock.wake_latency_ns = 30_000;
         clock.read_cost_ns = 5_000;
@@ -109,7 +103,7 @@ fn ten_thousand_cycles_allocate_nothing() {
 
         // The real clock (clock_gettime, clock_nanosleep) adds nothing: 500 cycles on it.
         let mut monotonic = MonotonicClock;
-        let mut live = running_cycle(rig_file).0;
+        let mut live = running_cycle(rig_file, &[]).0;
         live.run(&mut monotonic, &shutdown, 100);
         let allocations = allocations_during(|| {
             live.run(&mut monotonic, &shutdown, 500);
@@ -133,20 +127,8 @@ fn with_the_ipc_side_publishing_alongside_the_cycle_still_allocates_nothing() {
     assert!(counter_works(), "the counting allocator is installed");
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/rigs/virtual-elbow.toml");
     let name = format!("name=noalloc-{}", std::process::id());
-    let rig = Rig::load(&path, &[name]).expect("shipped rig file loads");
-    let link = Arc::new(RtLink::new());
-    let sine = "sine:joint=elbow,amp_deg=12.5,offset_deg=17.5,freq_hz=0.1";
-    link.push(0, plan::trajectory_command(sine, &rig).unwrap())
-        .unwrap();
-    link.push(0, Command::Enable).unwrap();
-    let bus = Box::new(VirtualBus::new(&rig).unwrap());
-    let mut cycle = Cycle::new(
-        &rig,
-        bus,
-        LawKind::Pid,
-        Arc::clone(&link),
-        RunLength::UntilSignal,
-    );
+    let rig = Rig::load(&path, std::slice::from_ref(&name)).expect("shipped rig file loads");
+    let (mut cycle, link) = running_cycle("virtual-elbow.toml", &[name]);
 
     // The IPC side as in exod: publishes every sample on iceoryx2 (which allocates per send,
     // on its own thread), serves commands, takes heartbeats.
