@@ -170,9 +170,11 @@ fn assert_contiguous(header: &[String], rows: &[Vec<String>]) {
 
 #[test]
 fn exoctl_drives_the_rig_and_every_refusal_says_why() {
-    let rig = System::start("drive", &[]);
+    let mut rig = System::start("drive", &["supervisor.required=true"]);
+    rig.start_supervisor(&[]);
     let status = rig.status();
     assert_eq!(status["state"], "disabled");
+    assert_eq!(status["supervisor"]["required"], true);
     assert_eq!(status["mode"], "pid");
 
     rig.refused(
@@ -200,7 +202,9 @@ fn exoctl_drives_the_rig_and_every_refusal_says_why() {
         "sine:joint=elbow,amp_deg=12.5,offset_deg=17.5,freq_hz=0.05",
     ]);
     rig.ok(&["enable"]);
-    assert_eq!(rig.status()["state"], "enabled");
+    let enabled = rig.status();
+    assert_eq!(enabled["state"], "enabled");
+    assert_eq!(enabled["mode"], "pid");
     rig.wait_for(Duration::from_secs(10), "the elbow lifts", |s| {
         s.status()["joints"][0]["q_deg"].as_f64().unwrap() > 15.0
     });
