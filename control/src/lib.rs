@@ -4,12 +4,14 @@
 //! construction. Time enters only as the `dt_s` and `t_s` arguments the caller passes, so a
 //! recording replayed offline gives the same outputs as the live loop.
 
+pub mod ann_ukf;
 pub mod law;
 pub mod pid;
 pub mod table;
 pub mod trajectory;
 pub mod velocity;
 
+pub use ann_ukf::{AnnUkfAxis, AnnUkfConfig, AnnUkfLaw};
 pub use law::{
     ControlLaw, JointReference, JointState, LawInput, LawOutput, ParamSpec, build_law, law_params,
 };

@@ -118,6 +118,7 @@ pub struct Cycle {
     next_deadline_ns: Option<u64>,
     max_consecutive_overruns: u32,
     exit_requested: bool,
+    shutdown_seen: bool,
 }
 
 impl Cycle {
@@ -181,6 +182,7 @@ impl Cycle {
             next_deadline_ns: None,
             max_consecutive_overruns: rig.overrun.max_consecutive,
             exit_requested: false,
+            shutdown_seen: false,
         }
     }
 
@@ -195,7 +197,8 @@ impl Cycle {
             let deadline = *self.next_deadline_ns.get_or_insert_with(|| clock.now_ns());
             clock.sleep_until_ns(deadline);
             let woke = clock.now_ns();
-            if shutdown.load(Ordering::Relaxed) && !self.exit_requested {
+            if shutdown.load(Ordering::Relaxed) && !self.shutdown_seen {
+                self.shutdown_seen = true;
                 self.exit_requested = true;
                 self.interlock.trip(StopCause::Signal, &self.effort);
             }
@@ -208,7 +211,12 @@ impl Cycle {
 
     /// Whether the run is over: an exit was asked for and the stop behaviour is complete.
     pub fn is_finished(&self) -> bool {
-        self.exit_requested && self.interlock.state() == StopState::Stopped
+        // A planned run lasts its cycles even when a fault stopped the rig earlier.
+        let planned_end_reached = match self.run_length {
+            RunLength::Cycles(total) => self.sequence >= total || self.shutdown_seen,
+            RunLength::UntilSignal => true,
+        };
+        self.exit_requested && self.interlock.state() == StopState::Stopped && planned_end_reached
     }
 
     fn step(&mut self, deadline_ns: u64, woke_ns: u64) {
@@ -298,8 +306,13 @@ impl Cycle {
             self.effort[..n].copy_from_slice(&self.law_output.effort[..n]);
         }
 
-        // 7. interlocks.
-        if let Some(cause) = self.interlock.check(&self.law_input.state[..n]) {
+        // 7. interlocks. Limits guard motion the actuators drive: while disabled or stopped
+        // the effort is already zero (a vented arm falling back is not a new fault), but a
+        // sensor reading that is not finite latches a stop in any state.
+        if let Some(cause) = self.interlock.check(&self.law_input.state[..n])
+            && (self.interlock.state() == StopState::Enabled
+                || matches!(cause, StopCause::SensorInvalid { .. }))
+        {
             self.interlock.trip(cause, &self.effort);
         }
         if self.interlock.state() == StopState::Enabled && self.supervisor_silent(deadline_ns) {
@@ -373,6 +386,12 @@ impl Cycle {
                 if self.interlock.is_stopped() {
                     return Outcome::Refused(Refusal::StopLatched(self.interlock.cause()));
                 }
+                // Enabling would latch a stop at once: refuse instead, with the reason.
+                if self.interlock.state() != StopState::Enabled
+                    && let Some(violation) = self.interlock.check(&self.law_input.state[..n])
+                {
+                    return Outcome::Refused(Refusal::CausePresent(violation));
+                }
                 if self.supervisor_required {
                     if self.supervisor_silent(now_ns) {
                         return Outcome::Refused(Refusal::SupervisorSilent {
@@ -401,9 +420,21 @@ impl Cycle {
                 if !self.interlock.is_stopped() {
                     return Outcome::Done;
                 }
+                // A latched stop is left only when its own cause is gone; whatever else is
+                // wrong is checked on enable.
                 let cause = self.interlock.cause();
                 let supervisor = &self.link.supervisor;
                 let still_present = match cause {
+                    StopCause::JointLimit { joint }
+                    | StopCause::VelocityLimit { joint }
+                    | StopCause::SensorInvalid { joint } => {
+                        let j = joint as usize;
+                        j < n
+                            && self
+                                .interlock
+                                .check_joint(j, &self.law_input.state[j])
+                                .is_some()
+                    }
                     StopCause::Supervisor { .. } => {
                         supervisor.violation_present.load(Ordering::Relaxed)
                             || self.supervisor_silent(now_ns)
@@ -414,10 +445,7 @@ impl Cycle {
                 if still_present {
                     return Outcome::Refused(Refusal::CausePresent(cause));
                 }
-                if let Some(violation) = self.interlock.check(&self.law_input.state[..n]) {
-                    return Outcome::Refused(Refusal::CausePresent(violation));
-                }
-                self.interlock.reset(&self.law_input.state[..n]);
+                self.interlock.reset();
                 Outcome::Done
             }
             Command::Trajectory { joint, trajectory } => {

@@ -84,39 +84,42 @@ impl Interlock {
         }
     }
 
-    /// Releases a latched stop back to `Disabled` once its cause is gone (returns false while
-    /// `joints` still violate a limit).
-    pub fn reset(&mut self, joints: &[JointState]) -> bool {
-        if self.check(joints).is_some() {
-            return false;
+    /// Releases a latched stop back to `Disabled`. The caller has checked that its cause is
+    /// gone (see `Cycle`'s reset); other limits are checked again on enable.
+    pub fn reset(&mut self) {
+        if self.is_stopped() {
+            self.state = StopState::Disabled;
         }
-        self.state = StopState::Disabled;
-        true
     }
 
     /// First limit violation in `joints`, if any. Non-finite readings count as violations.
     pub fn check(&self, joints: &[JointState]) -> Option<StopCause> {
-        for (j, (joint, limits)) in joints
+        joints
             .iter()
-            .zip(&self.limits[..self.joint_count])
+            .take(self.joint_count)
             .enumerate()
-        {
-            let joint_index = j as u8;
-            if !(joint.q_rad.is_finite() && joint.dq_rad_s.is_finite()) {
-                return Some(StopCause::SensorInvalid { joint: joint_index });
-            }
-            if !(limits.min_rad..=limits.max_rad).contains(&joint.q_rad) {
-                return Some(StopCause::JointLimit { joint: joint_index });
-            }
-            if joint.dq_rad_s.abs() > limits.max_velocity_rad_s {
-                return Some(StopCause::VelocityLimit { joint: joint_index });
-            }
+            .find_map(|(j, joint)| self.check_joint(j, joint))
+    }
+
+    /// The limit violation of joint `j` in state `joint`, if any.
+    pub fn check_joint(&self, j: usize, joint: &JointState) -> Option<StopCause> {
+        let limits = self.limits.get(j).filter(|_| j < self.joint_count)?;
+        let joint_index = j as u8;
+        if !(joint.q_rad.is_finite() && joint.dq_rad_s.is_finite()) {
+            return Some(StopCause::SensorInvalid { joint: joint_index });
+        }
+        if !(limits.min_rad..=limits.max_rad).contains(&joint.q_rad) {
+            return Some(StopCause::JointLimit { joint: joint_index });
+        }
+        if joint.dq_rad_s.abs() > limits.max_velocity_rad_s {
+            return Some(StopCause::VelocityLimit { joint: joint_index });
         }
         None
     }
 
     /// Latches a stop (the first cause is kept). `effort_now` is what the actuators have now;
-    /// the stop behaviour starts from it. A disabled rig latches too: a fault is a fault.
+    /// the stop behaviour starts from it. A disabled rig latches too (an explicit stop, a
+    /// sensor fault).
     pub fn trip(&mut self, cause: StopCause, effort_now: &[f64]) {
         if self.is_stopped() {
             return;

@@ -112,3 +112,21 @@ fn a_silent_supervisor_stops_the_rig_but_a_stall_of_exod_itself_is_not_its_silen
     assert_eq!(state(cycle).1, StopCause::SupervisorTimeout);
     assert_ne!(state(cycle).0, StopState::Enabled);
 }
+
+#[test]
+fn a_planned_run_lasts_its_cycles_even_after_a_fault_stop() {
+    let sine = "sine:joint=elbow,amp_deg=12.5,offset_deg=17.5,freq_hz=0.05";
+    let mut offline =
+        Offline::new(&elbow(&[]), LawKind::Pid, RunLength::Cycles(3_000), &[sine]).unwrap();
+    offline.run(1_000);
+    // An operator's stop at 1 s: latched, but the run still ends at its planned cycle.
+    offline
+        .command(Command::Stop(exo_ipc::StopCause::Command))
+        .unwrap();
+    assert!(offline.run(u64::MAX));
+    assert_eq!(offline.cycle.cycles(), 3_000);
+    assert_eq!(
+        offline.cycle.last_sample().stop_cause,
+        exo_ipc::StopCause::Command
+    );
+}

@@ -17,6 +17,7 @@ direction a muscle pulls; every torque a function here returns is named for whet
 
 pub mod chain;
 pub mod friction;
+pub mod hysteresis;
 pub mod integrate;
 pub mod link;
 pub mod mdh;

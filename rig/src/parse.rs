@@ -18,8 +18,8 @@ use tree::Node;
 use crate::errors::{ConfigIssue, Origin, RigErrors};
 use crate::types::{
     Actuator, BusConfig, ControlConfig, Encoder, Joint, JointLimits, LawKind, MAX_JOINTS,
-    OverrunPolicy, PidGains, Rig, RtSettings, SimConfig, SimJoint, SimPam, SimValve, StopBehaviour,
-    TorqueDriveProfile, TorqueSensor, ValveProfile,
+    OverrunPolicy, PidGains, Rig, RtSettings, SimConfig, SimJoint, SimPam, SimPamHysteresis,
+    SimValve, StopBehaviour, TorqueDriveProfile, TorqueSensor, ValveProfile,
 };
 
 impl Rig {
@@ -517,6 +517,10 @@ fn read_sim(issues: &mut Issues, mut t: Table, joints: &[JointParts]) -> Option<
     let pam = t
         .req_table(issues, "pam")
         .and_then(|p| read_sim_pam(issues, p));
+    let (pam, pam_hysteresis) = match pam {
+        Some((pam, hysteresis)) => (pam, hysteresis),
+        None => (None, None),
+    };
     let sim_joints = t
         .req_table_array(issues, "joints")
         .and_then(|array| read_sim_joints(issues, array, joints));
@@ -526,6 +530,7 @@ fn read_sim(issues: &mut Issues, mut t: Table, joints: &[JointParts]) -> Option<
         gravity_m_s2: gravity?,
         valve: valve?,
         pam: pam?,
+        pam_hysteresis: pam_hysteresis?,
         joints: sim_joints?,
     })
 }
@@ -533,22 +538,101 @@ fn read_sim(issues: &mut Issues, mut t: Table, joints: &[JointParts]) -> Option<
 fn read_sim_valve(issues: &mut Issues, mut t: Table) -> Option<SimValve> {
     let tau = t.req_f64(issues, "tau_ms", Range::open_closed(0.0, 1000.0), "ms");
     let noise = t.opt_f64(issues, "noise_kpa", Range::closed(0.0, 50.0), "kPa", 0.0);
+    // NOTE: the two optional valve effects are asked for only when present, so that the
+    // "unknown key (expected one of: ...)" list of a file without them stays `tau_ms,
+    // noise_kpa` as before (rig/tests/overrides.rs pins that message).
+    let delay = if t.has("delay_ms") {
+        t.opt_f64(issues, "delay_ms", Range::closed(0.0, 100.0), "ms", 0.0)
+    } else {
+        Some(0.0)
+    };
+    let rate = if t.has("rate_limit_mpa_s") {
+        t.opt_f64(
+            issues,
+            "rate_limit_mpa_s",
+            Range::at_least(0.0),
+            "MPa/s",
+            0.0,
+        )
+    } else {
+        Some(0.0)
+    };
     t.finish(issues);
     Some(SimValve {
         tau_s: tau? / 1000.0,
         noise_pa: noise? * 1000.0,
+        delay_s: delay? / 1000.0,
+        rate_limit_pa_s: rate? * 1e6,
     })
 }
 
-fn read_sim_pam(issues: &mut Issues, mut t: Table) -> Option<SimPam> {
+/// `[sim.pam]` and its optional `[sim.pam.hysteresis]`; each half is `None` if it has issues.
+fn read_sim_pam(
+    issues: &mut Issues,
+    mut t: Table,
+) -> Option<(Option<SimPam>, Option<SimPamHysteresis>)> {
     let radius = t.req_f64(issues, "radius_mm", Range::open_closed(0.0, 100.0), "mm");
     let braid = t.req_f64(issues, "braid_angle_deg", Range::open(5.0, 45.0), "deg");
     let k = t.opt_f64(issues, "contraction_k", Range::closed(1.0, 3.0), "", 1.25);
+    let hysteresis = match t.maybe_table(issues, "hysteresis") {
+        Some(Some(h)) => read_sim_pam_hysteresis(issues, h),
+        Some(None) => Some(SimPamHysteresis::default()),
+        None => None,
+    };
     t.finish(issues);
-    Some(SimPam {
-        radius_m: radius? / 1000.0,
-        braid_angle_rad: braid?.to_radians(),
-        contraction_k: k?,
+    let pam = (|| {
+        Some(SimPam {
+            radius_m: radius? / 1000.0,
+            braid_angle_rad: braid?.to_radians(),
+            contraction_k: k?,
+        })
+    })();
+    Some((pam, hysteresis))
+}
+
+/// `[sim.pam.hysteresis]`: every key optional, defaults from [`SimPamHysteresis::default`].
+fn read_sim_pam_hysteresis(issues: &mut Issues, mut t: Table) -> Option<SimPamHysteresis> {
+    let d = SimPamHysteresis::default();
+    let enabled = t.opt_bool(issues, "enabled", d.enabled);
+    let friction = t.opt_f64(
+        issues,
+        "friction_n",
+        Range::closed(0.0, 500.0),
+        "N",
+        d.friction_n,
+    );
+    let per_mpa = t.opt_f64(
+        issues,
+        "friction_n_per_mpa",
+        Range::closed(0.0, 1000.0),
+        "N/MPa",
+        d.friction_n_per_pa * 1e6,
+    );
+    let asymmetry = t.opt_f64(issues, "asymmetry", Range::open(-1.0, 1.0), "", d.asymmetry);
+    let presliding = t.opt_f64(
+        issues,
+        "presliding_contraction",
+        Range::closed(1e-4, 0.05),
+        "",
+        d.presliding_contraction,
+    );
+    let exponent = t.opt_f64(issues, "exponent", Range::closed(1.0, 10.0), "", d.exponent);
+    let viscous = t.opt_f64(
+        issues,
+        "viscous_n_s",
+        Range::closed(0.0, 5000.0),
+        "N s",
+        d.viscous_n_s,
+    );
+    t.finish(issues);
+    Some(SimPamHysteresis {
+        enabled: enabled?,
+        friction_n: friction?,
+        friction_n_per_pa: per_mpa? * 1e-6,
+        asymmetry: asymmetry?,
+        presliding_contraction: presliding?,
+        exponent: exponent?,
+        viscous_n_s: viscous?,
     })
 }
 

@@ -268,17 +268,73 @@ pub struct SimConfig {
     pub valve: SimValve,
     /// Muscle geometry (`[sim.pam]`), shared by all muscles.
     pub pam: SimPam,
+    /// Rate-dependent, asymmetric hysteresis of the muscles (`[sim.pam.hysteresis]`, optional,
+    /// off by default), shared by all muscles. Kept beside [`SimPam`] rather than inside it so
+    /// that `SimPam` stays the Tondu-Lopez geometry alone.
+    pub pam_hysteresis: SimPamHysteresis,
     /// One plant per joint (`[[sim.joints]]`), same names and count as `joints`.
     pub joints: Vec<SimJoint>,
 }
 
-/// First-order pressure response of a proportional pressure regulator.
+/// Pressure response of a proportional pressure regulator: transport delay, then a
+/// first-order lag, then a limit on the pressure slope.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimValve {
     /// Time constant (`tau_ms`, (0, 1000] ms), s.
     pub tau_s: f64,
     /// Pressure feedback noise, one standard deviation (`noise_kpa`, [0, 50], default 0), Pa.
     pub noise_pa: f64,
+    /// Transport delay between a setpoint and the start of the pressure response
+    /// (`delay_ms`, [0, 100], default 0 = none), s: the regulator's internal sampling and the
+    /// air's travel down the hose.
+    pub delay_s: f64,
+    /// Largest pressure slope the regulator delivers (`rate_limit_mpa_s`, >= 0, default
+    /// 0 = unlimited), Pa/s: its flow capacity into the muscle volume. 0 disables the limit.
+    pub rate_limit_pa_s: f64,
+}
+
+/// Braid friction of the muscles: a Bouc-Wen friction state driven by the contraction plus a
+/// viscous term (`exo_model::hysteresis`). Subtracted from the Tondu-Lopez force while the
+/// muscle shortens, added while it lengthens.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimPamHysteresis {
+    /// Whether the muscles have hysteresis at all (`enabled`, default false).
+    pub enabled: bool,
+    /// Dry friction independent of pressure: braid threads on each other and the braid's
+    /// pretension on the tube (`friction_n`, [0, 500] N, default 3), N.
+    pub friction_n: f64,
+    /// Dry friction that grows with pressure, the tube pressed onto the braid
+    /// (`friction_n_per_mpa`, [0, 1000] N/MPa, default 300), N/Pa.
+    pub friction_n_per_pa: f64,
+    /// Direction asymmetry of the dry friction (`asymmetry`, (-1, 1), default 0.3), 1: the
+    /// friction is `(1 + asymmetry)` times the nominal while the muscle shortens and
+    /// `(1 - asymmetry)` times while it lengthens (threads scissoring against the tube's folds
+    /// one way, sliding back the other).
+    pub asymmetry: f64,
+    /// Contraction over which the friction builds up after a reversal, the braid's elastic
+    /// pre-sliding (`presliding_contraction`, [1e-4, 0.05], default 0.002), 1.
+    pub presliding_contraction: f64,
+    /// Sharpness of the transition from sticking to sliding, Bouc-Wen `n`
+    /// (`exponent`, [1, 10], default 1), 1.
+    pub exponent: f64,
+    /// Viscous friction on the contraction rate, the rubber tube's viscoelasticity: the part
+    /// that widens the loop with frequency (`viscous_n_s`, [0, 5000] N s, default 300), N s.
+    pub viscous_n_s: f64,
+}
+
+impl Default for SimPamHysteresis {
+    /// The `[sim.pam.hysteresis]` defaults: disabled, parameters for the DMSP-20 elbow.
+    fn default() -> Self {
+        SimPamHysteresis {
+            enabled: false,
+            friction_n: 3.0,
+            friction_n_per_pa: 300.0e-6,
+            asymmetry: 0.3,
+            presliding_contraction: 0.002,
+            exponent: 1.0,
+            viscous_n_s: 300.0,
+        }
+    }
 }
 
 /// McKibben-type muscle type (braid and tube) for the Tondu-Lopez force model.

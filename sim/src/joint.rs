@@ -1,6 +1,7 @@
 //! One simulated joint: a rigid link, its actuator (valve + muscle, or torque drive) and its
 //! mechanical end stops, advanced one substep at a time.
 
+use exo_model::hysteresis::{BraidFriction, MuscleMotion};
 use exo_model::{RigidLink, TonduLopezMuscle};
 
 /// Stiffness of the mechanical end stops, N m/rad.
@@ -15,8 +16,50 @@ pub(crate) const END_STOP_STIFFNESS_NM_PER_RAD: f64 = 5000.0;
 /// `2 sqrt(K J) = 2 sqrt(5000 * 0.04375) = 29.6`, so a contact does not bounce.
 pub(crate) const END_STOP_DAMPING_NM_S_PER_RAD: f64 = 30.0;
 
-/// A muscle pulling over a pulley, fed by a first-order pressure regulator.
+/// A fixed transport delay of whole substeps: a ring of the last setpoints, allocated once.
+#[derive(Debug, Clone)]
+pub(crate) struct DelayLine {
+    /// The last `len` inputs, oldest at `head`; empty for no delay.
+    ring: Box<[f64]>,
+    head: usize,
+}
+
+impl DelayLine {
+    /// A delay of `substeps` substeps, holding zeros (valves start vented).
+    pub(crate) fn new(substeps: usize) -> DelayLine {
+        DelayLine {
+            ring: vec![0.0; substeps].into_boxed_slice(),
+            head: 0,
+        }
+    }
+
+    /// Pushes this substep's input and returns the one of `len` substeps ago. Allocates
+    /// nothing.
+    pub(crate) fn push(&mut self, x: f64) -> f64 {
+        let Some(slot) = self.ring.get_mut(self.head) else {
+            return x;
+        };
+        let out = core::mem::replace(slot, x);
+        self.head += 1;
+        if self.head == self.ring.len() {
+            self.head = 0;
+        }
+        out
+    }
+}
+
+/// The valve's update for one substep, shared by every valve.
 #[derive(Debug, Clone, Copy)]
+pub(crate) struct ValveStep {
+    /// First-order blending factor `1 - exp(-h / tau)`.
+    pub(crate) alpha: f64,
+    /// Largest pressure change in one substep, Pa (infinite without a rate limit).
+    pub(crate) max_dp_pa: f64,
+}
+
+/// A muscle pulling over a pulley, fed by a pressure regulator (transport delay, first-order
+/// lag, rate limit), with optional braid friction.
+#[derive(Debug, Clone)]
 pub(crate) struct PamDrive {
     pub(crate) muscle: TonduLopezMuscle,
     pub(crate) pressure_max_pa: f64,
@@ -25,6 +68,12 @@ pub(crate) struct PamDrive {
     pub(crate) precontraction: f64,
     /// Muscle pressure now, Pa.
     pub(crate) pressure_pa: f64,
+    /// Setpoints on their way through the valve's transport delay.
+    pub(crate) delay: DelayLine,
+    /// Braid friction (hysteresis), `None` when `[sim.pam.hysteresis]` is disabled.
+    pub(crate) friction: Option<BraidFriction>,
+    /// Braid friction force now (from the last substep), N; 0 without hysteresis.
+    pub(crate) friction_n: f64,
 }
 
 impl PamDrive {
@@ -33,16 +82,27 @@ impl PamDrive {
         self.precontraction + self.pulley_radius_m * q_rad / self.pam_length_m
     }
 
-    /// Muscle torque in `+q` at the present pressure and angle `q_rad`, N m.
+    /// Muscle torque in `+q` at the present pressure, friction and angle `q_rad`, N m. The
+    /// friction only takes from or adds to the pull; the muscle never pushes.
     pub(crate) fn torque_nm(&self, q_rad: f64) -> f64 {
-        self.muscle
-            .force_n(self.pressure_pa, self.contraction(q_rad))
-            * self.pulley_radius_m
+        let pull = self
+            .muscle
+            .force_n(self.pressure_pa, self.contraction(q_rad));
+        (pull - self.friction_n).max(0.0) * self.pulley_radius_m
+    }
+
+    /// Forgets the friction history at angle `q_rad` (after the joint state was forced).
+    pub(crate) fn reset_friction(&mut self, q_rad: f64) {
+        let contraction = self.contraction(q_rad);
+        if let Some(friction) = &mut self.friction {
+            friction.reset(contraction);
+        }
+        self.friction_n = 0.0;
     }
 }
 
 /// What drives the joint.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub(crate) enum Drive {
     /// Valve and muscle; the effort is a pressure setpoint, Pa.
     Pam(PamDrive),
@@ -56,7 +116,7 @@ pub(crate) enum Drive {
 }
 
 /// State and parameters of one joint.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub(crate) struct JointPlant {
     pub(crate) link: RigidLink,
     pub(crate) drive: Drive,
@@ -101,18 +161,30 @@ impl JointPlant {
         }
     }
 
-    /// Advances by one substep `h_s` (s) with the valve blending factor
-    /// `valve_alpha = 1 - exp(-h / tau)` and the command from [`command`](Self::command).
+    /// Advances by one substep `h_s` (s) with the valve update `valve` and the command from
+    /// [`command`](Self::command).
     ///
-    /// Order: valve (exact first-order update), then velocity from the torques at the start
+    /// Order: valve (transport delay, exact first-order update, rate limit), then the braid
+    /// friction at the present angle and new pressure, then velocity from the torques at the start
     /// of the substep, then position from the new velocity (semi-implicit Euler). The
     /// velocity-dependent torques (friction, end-stop damper) are linearised about the
     /// present velocity and taken implicitly, one Newton step of backward Euler on `dq`,
     /// so that stiff damping (the Coulomb smoothing's `F_c / v_s`, the stop damper) cannot
     /// make the step unstable whatever the inertia.
-    pub(crate) fn substep(&mut self, h_s: f64, valve_alpha: f64, command: f64) {
+    pub(crate) fn substep(&mut self, h_s: f64, valve: ValveStep, command: f64) {
         if let Drive::Pam(pam) = &mut self.drive {
-            pam.pressure_pa += valve_alpha * (command - pam.pressure_pa);
+            let setpoint = pam.delay.push(command);
+            let dp = (valve.alpha * (setpoint - pam.pressure_pa))
+                .clamp(-valve.max_dp_pa, valve.max_dp_pa);
+            pam.pressure_pa += dp;
+            let contraction = pam.contraction(self.q_rad);
+            if let Some(friction) = &mut pam.friction {
+                let motion = MuscleMotion {
+                    contraction,
+                    pressure_pa: pam.pressure_pa,
+                };
+                pam.friction_n = friction.step(motion, h_s);
+            }
         }
         let (q, dq) = (self.q_rad, self.dq_rad_s);
 

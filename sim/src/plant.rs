@@ -1,11 +1,13 @@
 //! The simulated plant: every joint of a rig, stepped together with one noise stream.
 
+use exo_model::hysteresis::{BraidFriction, BraidFrictionParams};
 use exo_model::{RigidLink, TonduLopezMuscle};
 use exo_rig::{Actuator, Joint, Rig, SimConfig, SimJoint};
 
 use crate::error::SimError;
 use crate::joint::{
-    Drive, END_STOP_DAMPING_NM_S_PER_RAD, END_STOP_STIFFNESS_NM_PER_RAD, JointPlant, PamDrive,
+    DelayLine, Drive, END_STOP_DAMPING_NM_S_PER_RAD, END_STOP_STIFFNESS_NM_PER_RAD, JointPlant,
+    PamDrive, ValveStep,
 };
 use crate::rng::SplitMix64;
 
@@ -30,8 +32,10 @@ pub struct JointReading {
 /// Joints are independent (no coupling yet). For each joint, with `q` in flexion:
 ///
 /// ```text
-/// valve:    dp/dt = (p_cmd - p) / tau,            p_cmd = clamp(effort, 0, pressure_max)
-/// muscle:   eps = precontraction + r q / L,       tau_act = F_TonduLopez(p, eps) r
+/// valve:    dp/dt = clamp((p_cmd(t - T_d) - p) / tau, -R, R),  p_cmd = clamp(effort, 0, pressure_max)
+/// muscle:   eps = precontraction + r q / L,       tau_act = max(F_TonduLopez(p, eps) - F_h, 0) r
+/// friction: F_h = Bouc-Wen braid friction of (eps, p) + c_v deps/dt   (exo_model::hysteresis;
+///           F_h = 0 unless [sim.pam.hysteresis] is enabled)
 /// drive:    tau_act = clamp(effort, -torque_max, torque_max)      (torque-drive joints)
 /// link:     J ddq = tau_act + tau_ext - (preload + k q) - m g l_c sin(q + offset)
 ///                   - b dq - F_c tanh(dq / v_s) - tau_stop(q, dq)
@@ -43,7 +47,12 @@ pub struct JointReading {
 ///
 /// [`step`](Plant::step) splits its `dt` into `ceil(dt / 0.1 ms)` equal substeps. The valve is
 /// discretised exactly, `p += (1 - exp(-h / tau)) (p_cmd - p)`, so the pressure is right at any
-/// step length. The mechanics use semi-implicit (symplectic) Euler: velocity first from the
+/// step length; the change is then clamped to `R h` (`rate_limit_pa_s`, none when 0). The
+/// transport delay `T_d` (`delay_s`) is a ring of `round(T_d / 0.1 ms)` setpoints, one per
+/// substep, allocated in [`new`](Plant::new): exact when the steps are whole multiples of
+/// 0.1 ms (the 1 kHz loop), shorter in proportion for a step cut into shorter substeps. The
+/// braid friction is stepped once per substep after the valve, from the angle at the start of
+/// the substep. The mechanics use semi-implicit (symplectic) Euler: velocity first from the
 /// torques at the start of the substep, then position from the new velocity. It costs one
 /// torque evaluation per substep like explicit Euler but does not pump energy into an
 /// undamped oscillator (explicit Euler grows it by `1 + (h w)^2` per step), which is what
@@ -66,6 +75,7 @@ pub struct Plant {
     joints: Vec<JointPlant>,
     rng: SplitMix64,
     valve_tau_s: f64,
+    valve_rate_limit_pa_s: f64,
     time_s: f64,
 }
 
@@ -109,8 +119,39 @@ impl Plant {
             &[
                 ("tau_s", sim.valve.tau_s, "s", NON_NEGATIVE),
                 ("noise_pa", sim.valve.noise_pa, "Pa", NON_NEGATIVE),
+                ("delay_s", sim.valve.delay_s, "s", DELAY),
+                (
+                    "rate_limit_pa_s",
+                    sim.valve.rate_limit_pa_s,
+                    "Pa/s",
+                    NON_NEGATIVE,
+                ),
             ],
         )?;
+        let h = &sim.pam_hysteresis;
+        if h.enabled {
+            check_all(
+                || "sim.pam.hysteresis".into(),
+                &[
+                    ("friction_n", h.friction_n, "N", NON_NEGATIVE),
+                    (
+                        "friction_n_per_pa",
+                        h.friction_n_per_pa,
+                        "N/Pa",
+                        NON_NEGATIVE,
+                    ),
+                    ("asymmetry", h.asymmetry, "1", UNIT_OPEN),
+                    (
+                        "presliding_contraction",
+                        h.presliding_contraction,
+                        "1",
+                        POSITIVE,
+                    ),
+                    ("exponent", h.exponent, "1", AT_LEAST_ONE),
+                    ("viscous_n_s", h.viscous_n_s, "N s", NON_NEGATIVE),
+                ],
+            )?;
+        }
         check_all(
             || "sim.pam".into(),
             &[
@@ -139,6 +180,7 @@ impl Plant {
             joints,
             rng: SplitMix64::new(sim.seed),
             valve_tau_s: sim.valve.tau_s,
+            valve_rate_limit_pa_s: sim.valve.rate_limit_pa_s,
             time_s: 0.0,
         };
         plant.draw_noise();
@@ -169,10 +211,16 @@ impl Plant {
         let h = dt_s / n as f64;
         // 1 - exp(-h / tau) without cancellation; tau = 0 gives 1 (the valve follows at once).
         let alpha = -(-h / self.valve_tau_s).exp_m1();
+        let max_dp_pa = if self.valve_rate_limit_pa_s > 0.0 {
+            self.valve_rate_limit_pa_s * h
+        } else {
+            f64::INFINITY
+        };
+        let valve = ValveStep { alpha, max_dp_pa };
         for (i, joint) in self.joints.iter_mut().enumerate() {
             let command = joint.command(effort.get(i).copied().unwrap_or(0.0));
             for _ in 0..n {
-                joint.substep(h, alpha, command);
+                joint.substep(h, valve, command);
             }
         }
         self.time_s += dt_s;
@@ -222,7 +270,8 @@ impl Plant {
     }
 
     /// Force the joint state (tests, fault injection): angle `q_rad` (rad) and velocity
-    /// `dq_rad_s` (rad/s). Pressure, commands and time are kept.
+    /// `dq_rad_s` (rad/s). Pressure, commands and time are kept; the muscle's braid friction
+    /// (hysteresis) forgets its history, as if relaxed at the new angle.
     ///
     /// # Panics
     ///
@@ -231,6 +280,9 @@ impl Plant {
         let joint = &mut self.joints[joint];
         joint.q_rad = q_rad;
         joint.dq_rad_s = dq_rad_s;
+        if let Drive::Pam(pam) = &mut joint.drive {
+            pam.reset_friction(q_rad);
+        }
     }
 
     /// Draws the sensor noise of every joint for the readings until the next step: one
@@ -328,6 +380,10 @@ fn build_joint(
                     ("pam_precontraction", sj.pam_precontraction, "1", FINITE),
                 ],
             )?;
+            let hysteresis = &sim.pam_hysteresis;
+            let friction_params = BraidFrictionParams::from(hysteresis);
+            let start_contraction =
+                sj.pam_precontraction + sj.pulley_radius_m * sj.start_rad / sj.pam_length_m;
             let pam = PamDrive {
                 muscle,
                 pressure_max_pa: valve.pressure_max_pa,
@@ -335,6 +391,30 @@ fn build_joint(
                 pam_length_m: sj.pam_length_m,
                 precontraction: sj.pam_precontraction,
                 pressure_pa: 0.0,
+                // NOTE: rounding keeps 5 ms at 50 substeps despite 5e-3 / 1e-4 = 49.99...
+                delay: DelayLine::new((sim.valve.delay_s / Plant::SUBSTEP_S).round() as usize),
+                friction: hysteresis
+                    .enabled
+                    .then(|| BraidFriction::new(friction_params, start_contraction)),
+                friction_n: 0.0,
+            };
+            let lever_sq = sj.pulley_radius_m * sj.pulley_radius_m / sj.pam_length_m;
+            // The viscous braid friction is taken explicitly (its rate is the last
+            // substep's): keep its damping well inside explicit Euler's h c / J < 2.
+            let damping = hysteresis.viscous_n_s * lever_sq;
+            if hysteresis.enabled && Plant::SUBSTEP_S * damping / inertia > 0.5 {
+                return Err(SimError::BadParameter {
+                    scope: "sim.pam.hysteresis".into(),
+                    field: "viscous_n_s",
+                    value: hysteresis.viscous_n_s,
+                    unit: "N s",
+                    requirement: "its joint damping c_v r^2 / L must stay below 0.5 J / 0.1 ms",
+                });
+            }
+            let friction_stiffness = if hysteresis.enabled {
+                friction_params.max_stiffness_n(valve.pressure_max_pa) * lever_sq
+            } else {
+                0.0
             };
             // d tau / dq = dF/deps (r / L) r, |dF/deps| <= 2 pi r0^2 p_max a k |1 - k eps|,
             // largest at the lower stop (least contraction).
@@ -346,7 +426,7 @@ fn build_joint(
                 * muscle.a()
                 * muscle.contraction_k
                 * lever;
-            let stiffness = df_deps * sj.pulley_radius_m * sj.pulley_radius_m / sj.pam_length_m;
+            let stiffness = df_deps * lever_sq + friction_stiffness;
             (Drive::Pam(pam), sim.valve.noise_pa, stiffness)
         }
         Actuator::TorqueDrive(drive) => {
@@ -400,6 +480,9 @@ type Rule = (fn(f64) -> bool, &'static str);
 const FINITE: Rule = (f64::is_finite, "must be finite");
 const NON_NEGATIVE: Rule = (|v| v.is_finite() && v >= 0.0, "must be finite and >= 0");
 const POSITIVE: Rule = (|v| v.is_finite() && v > 0.0, "must be finite and > 0");
+const DELAY: Rule = (|v| (0.0..=1.0).contains(&v), "must be in [0, 1] s");
+const UNIT_OPEN: Rule = (|v| v > -1.0 && v < 1.0, "must be in (-1, 1)");
+const AT_LEAST_ONE: Rule = (|v| v.is_finite() && v >= 1.0, "must be finite and >= 1");
 
 /// `Err(BadParameter)` for the first `(field, value, unit, rule)` whose rule fails; `scope`
 /// names where the fields sit and is only called on failure.

@@ -35,3 +35,36 @@ fn step_and_read_do_not_allocate() {
     assert_eq!(allocations, 0, "allocations in step/read");
     assert!(out[0].q_rad.is_finite());
 }
+
+#[test]
+fn step_does_not_allocate_with_every_valve_and_muscle_effect_on() {
+    let mut rig = common::virtual_elbow();
+    let sim = common::sim_mut(&mut rig);
+    sim.valve.delay_s = 0.005;
+    sim.valve.rate_limit_pa_s = 2.0e6;
+    sim.pam_hysteresis.enabled = true;
+    let mut plant = Plant::new(&rig).unwrap();
+    let mut out = [JointReading::default(); exo_rig::MAX_JOINTS];
+    let mut effort = [0.0; exo_rig::MAX_JOINTS];
+
+    assert!(counter_works(), "the counting allocator is installed");
+    let allocations = allocations_during(|| {
+        for k in 0..3000 {
+            // A 0-0.3 MPa sine at 1 Hz: delay ring, rate limit and friction all at work.
+            let t = k as f64 * 0.001;
+            effort[0] = 0.15e6 * (1.0 - (core::f64::consts::TAU * t).cos());
+            plant.step(0.001, &effort);
+            plant.read(&mut out);
+            if k == 2000 {
+                plant.set_joint_state(0, 0.3, 0.0); // resets the friction state
+            }
+        }
+        plant.step(0.0105, &effort);
+        plant.read(&mut out[..1]);
+    });
+    assert_eq!(
+        allocations, 0,
+        "allocations in step/read with all effects on"
+    );
+    assert!(out[0].q_rad.is_finite() && out[0].pressure_pa > 0.0);
+}

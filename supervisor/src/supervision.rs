@@ -98,8 +98,18 @@ impl Supervision {
             mode: sample.mode,
         });
 
-        // The stop goes out before anything else this sample causes.
-        if let Some(finding) = verdict.first() {
+        // The stop goes out before anything else this sample causes. Limits guard motion the
+        // actuators drive, as in exod's interlock: beyond them while disabled or stopped (an
+        // arm falling back after a vent) is no new fault, though it still counts as present
+        // (it holds a latch and keeps exod from being reset).
+        let driven = sample.stop_state == StopState::Enabled;
+        if let Some(finding) = verdict.first()
+            && (driven
+                || !matches!(
+                    finding,
+                    Finding::JointLimit { .. } | Finding::VelocityLimit { .. }
+                ))
+        {
             self.violation(finding, now_ns, actions);
         }
         if let Some(latched) = self.latched {

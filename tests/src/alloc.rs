@@ -5,32 +5,31 @@
 //! static GLOBAL: exo_tests::alloc::CountingAllocator = exo_tests::alloc::CountingAllocator;
 //! ```
 //!
-//! and measures with [`allocations_during`]. Only the thread that runs the closure is
-//! counted, so the test harness's own threads do not disturb the count.
+//! and measures with [`allocations_during`]. Both the switch and the count are per thread:
+//! only the thread that runs the closure is counted, so tests running in parallel and the
+//! harness's own threads never disturb each other's counts.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Forwards to the system allocator and counts allocations on armed threads.
 pub struct CountingAllocator;
 
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
 thread_local! {
     static ARMED: Cell<bool> = const { Cell::new(false) };
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
 }
 
 fn note_allocation() {
-    // `try_with`: no panic if called while the thread-local is being torn down.
+    // `try_with`: no panic if called while the thread-locals are being torn down.
     if ARMED.try_with(Cell::get).unwrap_or(false) {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        let _ = ALLOCATIONS.try_with(|count| count.set(count.get() + 1));
     }
 }
 
 // SAFETY: every method forwards to `System` with the caller's arguments unchanged, so
-// `System`'s guarantees hold; the counting touches only an atomic and a const thread-local
-// without destructor, neither of which allocates.
+// `System`'s guarantees hold; the counting touches only const thread-locals without
+// destructors, which do not allocate.
 unsafe impl GlobalAlloc for CountingAllocator {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         note_allocation();
@@ -59,11 +58,11 @@ unsafe impl GlobalAlloc for CountingAllocator {
 /// Allocations `f` made on this thread. Meaningful only in a binary whose global allocator
 /// is [`CountingAllocator`]; [`counter_works`] checks that.
 pub fn allocations_during(f: impl FnOnce()) -> u64 {
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = ALLOCATIONS.with(Cell::get);
     ARMED.with(|armed| armed.set(true));
     f();
     ARMED.with(|armed| armed.set(false));
-    ALLOCATIONS.load(Ordering::Relaxed) - before
+    ALLOCATIONS.with(Cell::get) - before
 }
 
 /// Whether the counter sees an allocation it must see (so a zero count means something).

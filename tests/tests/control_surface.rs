@@ -237,6 +237,11 @@ fn exoctl_drives_the_rig_and_every_refusal_says_why() {
     );
     rig.ok(&["reset"]);
     assert_eq!(rig.status()["state"], "disabled");
+    // The vented arm falls back; enabling while it is faster than its velocity limit is
+    // refused with the reason, and works once it has settled.
+    rig.wait_for(Duration::from_secs(10), "the arm settles", |s| {
+        s.status()["joints"][0]["dq_deg_s"].as_f64().unwrap().abs() < 5.0
+    });
     rig.ok(&["enable"]);
     assert_eq!(rig.status()["state"], "enabled");
 }

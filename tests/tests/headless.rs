@@ -29,6 +29,9 @@ fn thirty_second_sine_run_matches_the_readme() {
         ])
         .arg(&summary_path)
         .args(["--set", &format!("name={}", unique_rig_name("headless"))])
+        // Other tests load both cores meanwhile; an overrun stop (a timing fault of the test
+        // machine) would change the trajectory, and timing is not what this test checks.
+        .args(["--set", "overrun.max_consecutive=10000"])
         .output()
         .expect("exod runs");
     assert!(

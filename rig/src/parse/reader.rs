@@ -77,6 +77,14 @@ impl Range {
         }
     }
 
+    /// Finite and `>= lo`.
+    pub const fn at_least(lo: f64) -> Range {
+        Range {
+            lo: Bound::Inclusive(lo),
+            hi: Bound::Unbounded,
+        }
+    }
+
     /// Written as "inside every bound" so that NaN, which fails every comparison, is outside.
     pub fn contains(self, x: f64) -> bool {
         let above_lo = match self.lo {

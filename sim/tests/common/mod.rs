@@ -6,8 +6,8 @@ use std::path::PathBuf;
 
 use exo_rig::{
     Actuator, BusConfig, ControlConfig, Encoder, Joint, JointLimits, LawKind, OverrunPolicy,
-    PidGains, Rig, RtSettings, SimConfig, SimJoint, SimPam, SimValve, StopBehaviour,
-    SupervisorConfig, SupervisorHooks, TorqueSensor, ValveProfile,
+    PidGains, Rig, RtSettings, SimConfig, SimJoint, SimPam, SimPamHysteresis, SimValve,
+    StopBehaviour, SupervisorConfig, SupervisorHooks, TorqueSensor, ValveProfile,
 };
 
 /// config/rigs/virtual-elbow.toml, converted to SI by hand (deg -> rad, mm -> m, MPa -> Pa,
@@ -79,14 +79,17 @@ pub fn virtual_elbow() -> Rig {
             seed: 1,
             gravity_m_s2: 9.81,
             valve: SimValve {
-                tau_s: 0.030,    // tau_ms = 30
-                noise_pa: 500.0, // noise_kpa = 0.5
+                tau_s: 0.030,         // tau_ms = 30
+                noise_pa: 500.0,      // noise_kpa = 0.5
+                delay_s: 0.0,         // delay_ms absent
+                rate_limit_pa_s: 0.0, // rate_limit_mpa_s absent
             },
             pam: SimPam {
                 radius_m: 0.010, // radius_mm = 10
                 braid_angle_rad: 25.0f64.to_radians(),
                 contraction_k: 1.45,
             },
+            pam_hysteresis: SimPamHysteresis::default(), // [sim.pam.hysteresis] absent
             joints: vec![SimJoint {
                 mass_kg: 1.5,
                 com_m: 0.150,

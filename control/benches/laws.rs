@@ -1,0 +1,64 @@
+//! Criterion benches of the control laws' `step`: `cargo bench -p exo-control --bench laws`.
+//!
+//! The budget for the ANN-UKF law (000_e3691d2c67c97e6f.txt) is < 30 us per cycle for
+//! three axes; the paper reports 113 us mean on its Speedgoat target (Remark 3).
+
+use std::hint::black_box;
+use std::path::Path;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use exo_control::{AnnUkfAxis, AnnUkfConfig, AnnUkfLaw, LawInput, LawOutput};
+
+fn reference_deg(k: u64) -> f64 {
+    17.5 + 12.5 * (2.0 * std::f64::consts::PI * 0.05 * k as f64 * 1e-3).sin()
+}
+
+/// A toy joint so that the filter runs its measurement update (an open-loop bench would
+/// saturate the command and take the anti-windup path): `80 (1 - exp(-u / 6))` deg behind a
+/// 2 ms lag, `u` in V.
+fn plant_deg(theta_deg: f64, u_v: f64) -> f64 {
+    theta_deg + (80.0 * (1.0 - (-u_v / 6.0).exp()) - theta_deg) * 0.5
+}
+
+fn ann_ukf(c: &mut Criterion) {
+    let mut axis = AnnUkfAxis::new(AnnUkfConfig::spread_hidden_weights(true));
+    let mut k = 0u64;
+    let mut theta = 0.0;
+    c.bench_function("ann_ukf/axis_step", |b| {
+        b.iter(|| {
+            k += 1;
+            let u = axis.step(black_box(reference_deg(k)), black_box(theta));
+            theta = plant_deg(theta, u);
+        })
+    });
+    assert!(!axis.fault());
+
+    let rig = exo_rig::Rig::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/rigs/upper-limb-pam-3dof.toml"),
+        &[],
+    )
+    .expect("rig file");
+    let mut law = AnnUkfLaw::new(&rig, true);
+    let mut input = LawInput::new(rig.joints.len(), 1e-3);
+    let mut output = LawOutput::default();
+    let mut k = 0u64;
+    let mut theta = [0.0f64; exo_rig::MAX_JOINTS];
+    c.bench_function("ann_ukf/law_step_3_axes", |b| {
+        b.iter(|| {
+            k += 1;
+            let n = input.joint_count;
+            for (j, th) in theta.iter().enumerate().take(n) {
+                input.reference[j].q_rad = reference_deg(k + 1000 * j as u64).to_radians();
+                input.state[j].q_rad = th.to_radians();
+            }
+            law.step(black_box(&input), &mut output);
+            for (th, effort) in theta.iter_mut().zip(&output.effort).take(n) {
+                *th = plant_deg(*th, effort / 60_000.0);
+            }
+        })
+    });
+    assert!(!law.fault());
+}
+
+criterion_group!(benches, ann_ukf);
+criterion_main!(benches);

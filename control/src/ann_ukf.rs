@@ -1,0 +1,799 @@
+//! Active neural network (ANN) control of 000_e3691d2c67c97e6f.txt sec. III: per axis, a
+//! multilayer feedforward network (MFNN) is the hysteresis compensator, and an unscented
+//! Kalman filter (UKF) estimates its weights and its approximation error `xi` on line.
+//!
+//! # Units
+//!
+//! The network and the filter run in the paper's units, so that the paper's `Q`, `R` and
+//! `eta` (sec. IV-A) keep their meaning: the network's inputs are joint angles in **deg**,
+//! its output (and `xi`) is a valve command in **V**. [`AnnUkfAxis`] works in deg and V;
+//! [`AnnUkfLaw`] converts the SI joint angles (rad -> deg) and the command
+//! (V -> Pa, `pressure_max_pa / command_max_v` = 0.06 MPa/V for a VPPM-6L, 0-10 V -> 0-0.6 MPa).
+//! The command is clamped to `[0, u_max]` V before conversion.
+//!
+//! # State and noise covariances
+//!
+//! The state is `X = [A (3 x 7 = 21), B (7), xi]`, 29 entries (eq. (3)), with
+//! `A[(i, j)]` (input `i`, hidden neuron `j`) at index `7 i + j`, `B[j]` at `21 + j` and `xi`
+//! at 28. The paper's `Q = 0.001 diag(1 10 10 10 10 10 10 10 100)` has 9 entries for 29
+//! states; we read it by groups: the first entry (1) is shared by all 21 hidden weights `A`,
+//! the next seven (10) are the seven output weights `b_1..b_7`, the last (100) is `xi`. So
+//! `Q = diag(0.001 I_21, 0.01 I_7, 0.1)` per 1 ms step, in 1/deg^2, V^2 and V^2.
+//! `R = 1` V^2, `eta = u_max / theta_max = 10 V / 80 deg = 0.125` V/deg (eq. (8)).
+//! The paper gives no initial covariance; we use `P_0 = diag(1 I_21, 1 I_7, 1)`.
+//!
+//! # Sigma points
+//!
+//! Julier's unscented transform with `kappa = 1`: `2n + 1` points `X`, `X +- sqrt((n + kappa) P)_i`
+//! (eq. (4)), weights `W_0 = kappa / (n + kappa)`, `W_i = 1 / (2 (n + kappa))`, `W_c = W_m`.
+//! All weights are positive, so the predicted measurement variance is a positive sum; they
+//! add up to 1. The square root is the lower Cholesky factor. With `F = 1` (eq. (5)) the
+//! prediction is exact (`P_{k|k-1} = P_{k-1|k-1} + Q`), so the sigma points for the update
+//! (eq. (6)) are drawn from `P_{k|k-1}` (the paper's eq. (4)-(6) reuse the points drawn from
+//! `P_{k-1|k-1}`; the difference is of order `Q`, and ours makes the update of a linear
+//! direction exactly the linear Kalman update). The `2n + 1` points are never stored: each
+//! pair `X +- L_i` is evaluated from the column `L_i` as it is used.
+//!
+//! # Initial weights
+//!
+//! The paper initialises all weights to 0. That point is a fixed point of any symmetric
+//! sigma-point filter for this network: `f_NN(-A, -B) = f_NN(A, B)` (`tanh` is odd, the output
+//! is a product of two odd factors), so the cross-covariance of the weights with the output
+//! is exactly 0 and the weights would never move; only `xi` would learn. We therefore
+//! initialise `B = 0` and `xi = 0` (so the first output is 0, as in the paper) and the hidden
+//! weights `A` to a fixed, deterministic spread ([`AnnUkfConfig::spread_hidden_weights`]):
+//! neuron `j` has slope 4 / 80 deg^-1 (split equally on `theta_d` and `theta_d_prev`) and
+//! centre `80 (j + 0.5) / 7` deg. [`AnnUkfConfig::paper`] keeps the literal zero weights.
+//!
+//! # Departures for safety, all documented at the item
+//!
+//! * Anti-windup: when the command is saturated and the innovation would push it further
+//!   out, the measurement update is skipped (the prediction still runs).
+//! * Numerics: `P` is symmetrised after each update; a failing Cholesky factorisation is
+//!   retried with a jitter, then `P` is reset to `P_0` (counted in `numerical_resets`).
+//! * A non-finite input or result keeps the previous command and latches a fault flag.
+
+use exo_rig::{Actuator, MAX_JOINTS, Rig};
+use nalgebra::{Cholesky, DMatrix, SMatrix, SVector};
+
+use crate::law::{LawInput, LawOutput, ParamSpec};
+
+/// Inputs of the network: `theta_d`, `theta_d_prev` (deg), and the constant 1 (eq. (2)).
+pub const INPUTS: usize = 3;
+/// Hidden `tanh` neurons (sec. IV-A: seven).
+pub const HIDDEN: usize = 7;
+/// Network weights: `A` (3 x 7) and `B` (7).
+pub const WEIGHTS: usize = INPUTS * HIDDEN + HIDDEN;
+/// Filter states with the approximation error `xi` (eq. (3)): 29.
+pub const STATES: usize = WEIGHTS + 1;
+/// Filter states of the ablation without `xi`: 28.
+pub const STATES_NO_XI: usize = WEIGHTS;
+/// Index of the first output weight `b_1` in the state.
+const B0: usize = INPUTS * HIDDEN;
+
+/// Parameters of one axis, in the paper's units (deg in, V out, per 1 ms step).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AnnUkfConfig {
+    /// Estimate and add the approximation error `xi` (eq. (3), (9)); `false` is the ablation
+    /// of Fig. 11 (`ann-ukf-noxi`, 28 states).
+    pub with_xi: bool,
+    /// Process noise of each hidden weight `a_ij` per step, 1/deg^2 (`Q`, eq. (5)).
+    pub q_a: f64,
+    /// Process noise of each output weight `b_j` per step, V^2.
+    pub q_b: f64,
+    /// Process noise of `xi` per step, V^2.
+    pub q_xi: f64,
+    /// Initial variance of each hidden weight, 1/deg^2 (`P_0`).
+    pub p0_a: f64,
+    /// Initial variance of each output weight, V^2.
+    pub p0_b: f64,
+    /// Initial variance of `xi`, V^2.
+    pub p0_xi: f64,
+    /// Measurement noise variance `R`, V^2 (eq. (6)).
+    pub r: f64,
+    /// Innovation scale `eta = u_max / theta_max`, V/deg (eq. (8)).
+    pub eta: f64,
+    /// Largest command, V; the command is clamped to `[0, u_max]`.
+    pub u_max: f64,
+    /// Sigma-point spread `kappa` (eq. (4)), > -n; 1 here.
+    pub kappa: f64,
+    /// Initial hidden weights `A[i][j]` (input `i`, neuron `j`), 1/deg for the angle inputs and
+    /// 1 for the constant input. `B` and `xi` always start at 0.
+    pub initial_a: [[f64; HIDDEN]; INPUTS],
+}
+
+impl AnnUkfConfig {
+    /// The paper's parameters (sec. IV-A) with the literal zero initial weights. The weights
+    /// never move from there (see the module documentation); only `xi` learns.
+    pub fn paper(with_xi: bool) -> AnnUkfConfig {
+        AnnUkfConfig {
+            with_xi,
+            q_a: 0.001,
+            q_b: 0.01,
+            q_xi: 0.1,
+            p0_a: 1.0,
+            p0_b: 1.0,
+            p0_xi: 1.0,
+            r: 1.0,
+            eta: 10.0 / 80.0,
+            u_max: 10.0,
+            kappa: 1.0,
+            initial_a: [[0.0; HIDDEN]; INPUTS],
+        }
+    }
+
+    /// The paper's parameters with the hidden weights spread so that the network can learn:
+    /// neuron `j` gets slope `s = 4 / 80` deg^-1 (half on `theta_d`, half on `theta_d_prev`)
+    /// and centre `c_j = 80 (j + 0.5) / 7` deg, i.e. `a_1j = a_2j = s / 2`, `a_3j = -s c_j`.
+    /// This is the default of [`AnnUkfLaw`].
+    pub fn spread_hidden_weights(with_xi: bool) -> AnnUkfConfig {
+        let theta_max_deg = 80.0;
+        let slope = 4.0 / theta_max_deg;
+        let mut initial_a = [[0.0; HIDDEN]; INPUTS];
+        let [theta_d, theta_d_prev, one] = &mut initial_a;
+        for j in 0..HIDDEN {
+            let centre = theta_max_deg * (j as f64 + 0.5) / HIDDEN as f64;
+            theta_d[j] = slope / 2.0;
+            theta_d_prev[j] = slope / 2.0;
+            one[j] = -slope * centre;
+        }
+        AnnUkfConfig {
+            initial_a,
+            ..AnnUkfConfig::paper(with_xi)
+        }
+    }
+}
+
+/// `tanh` activation of the hidden layer, eq. (1).
+fn activation(z: f64) -> f64 {
+    // 000_e3691d2c67c97e6f.txt eq. (1): h(x) = (e^x - e^-x) / (e^x + e^-x)
+    z.tanh()
+}
+
+/// The UKF over `N` states (29 with `xi`, 28 without). `xi`, when present, is the last state.
+#[derive(Debug, Clone)]
+struct Ukf<const N: usize> {
+    x: SVector<f64, N>,
+    p: SMatrix<f64, N, N>,
+    p0: SVector<f64, N>,
+    q: SVector<f64, N>,
+    kappa: f64,
+    numerical_resets: u64,
+    gain: SVector<f64, N>,
+}
+
+impl<const N: usize> Ukf<N> {
+    const HAS_XI: bool = N > WEIGHTS;
+
+    fn new(cfg: &AnnUkfConfig) -> Ukf<N> {
+        let mut x = SVector::<f64, N>::zeros();
+        for (i, row) in cfg.initial_a.iter().enumerate() {
+            for (j, a) in row.iter().enumerate() {
+                x[i * HIDDEN + j] = *a;
+            }
+        }
+        let mut ukf = Ukf {
+            x,
+            p: SMatrix::zeros(),
+            p0: SVector::zeros(),
+            q: SVector::zeros(),
+            kappa: cfg.kappa,
+            numerical_resets: 0,
+            gain: SVector::zeros(),
+        };
+        ukf.configure(cfg);
+        ukf.p = SMatrix::from_diagonal(&ukf.p0);
+        ukf
+    }
+
+    /// Sets `Q` and `P_0` from `cfg` (the present `P` is kept).
+    fn configure(&mut self, cfg: &AnnUkfConfig) {
+        // 000_e3691d2c67c97e6f.txt sec. IV-A: Q = 0.001 diag(1 10 ... 10 100), read by groups
+        // (A, b_1..b_7, xi).
+        for i in 0..N {
+            let (q, p0) = if i < B0 {
+                (cfg.q_a, cfg.p0_a)
+            } else if i < WEIGHTS {
+                (cfg.q_b, cfg.p0_b)
+            } else {
+                (cfg.q_xi, cfg.p0_xi)
+            };
+            self.q[i] = q;
+            self.p0[i] = p0;
+        }
+        self.kappa = cfg.kappa;
+    }
+
+    fn xi(&self) -> f64 {
+        if Self::HAS_XI { self.x[N - 1] } else { 0.0 }
+    }
+
+    /// `f_NN(x, A, B) + xi` at the mean, eq. (9).
+    fn output(&self, input: &[f64; INPUTS]) -> f64 {
+        nn(input, &self.x) + self.xi()
+    }
+
+    /// Prediction with `F = 1`, eq. (5): the mean is kept, `P += Q`.
+    fn predict(&mut self) {
+        // 000_e3691d2c67c97e6f.txt eq. (5) with F = 1: the unscented transform of the
+        // identity is exact, P_{k|k-1} = P_{k-1|k-1} + Q.
+        for i in 0..N {
+            self.p[(i, i)] += self.q[i];
+        }
+    }
+
+    /// Lower Cholesky factor of `(n + kappa) P`, with a jitter retry and a reset of `P`.
+    fn sigma_root(&mut self) -> SMatrix<f64, N, N> {
+        let scale = N as f64 + self.kappa;
+        if let Some(c) = Cholesky::new(self.p * scale) {
+            return c.unpack();
+        }
+        let mean_diag = (self.p.trace() / N as f64).abs().max(1e-12);
+        let jitter = 1e-9 * mean_diag;
+        for i in 0..N {
+            self.p[(i, i)] += jitter;
+        }
+        if let Some(c) = Cholesky::new(self.p * scale) {
+            return c.unpack();
+        }
+        self.numerical_resets += 1;
+        self.p = SMatrix::from_diagonal(&(self.p0 + self.q));
+        let mut l = SMatrix::<f64, N, N>::zeros();
+        for i in 0..N {
+            l[(i, i)] = (scale * self.p[(i, i)]).sqrt();
+        }
+        l
+    }
+
+    /// Measurement update with the innovation `innovation_v` (V), eq. (6)-(8).
+    /// Returns false (and leaves the state as it was, `P` reset) on a non-finite result.
+    fn update(&mut self, input: &[f64; INPUTS], innovation_v: f64, r: f64) -> bool {
+        // 000_e3691d2c67c97e6f.txt eq. (4): sigma points X, X +- sqrt((n + kappa) P)_i.
+        let l = self.sigma_root();
+        let scale = N as f64 + self.kappa;
+        let w0 = self.kappa / scale;
+        let wi = 0.5 / scale;
+
+        // Pre-activations and hidden outputs at the mean.
+        let mut z = [0.0; HIDDEN];
+        let mut h0 = [0.0; HIDDEN];
+        for j in 0..HIDDEN {
+            z[j] = (0..INPUTS).map(|i| input[i] * self.x[i * HIDDEN + j]).sum();
+            h0[j] = activation(z[j]);
+        }
+        let xi = self.xi();
+        let y0: f64 = (0..HIDDEN).map(|j| self.x[B0 + j] * h0[j]).sum::<f64>() + xi;
+
+        // 000_e3691d2c67c97e6f.txt eq. (6): Upsilon = f_NN(x, A(m), B(m)) + xi(m) per point.
+        let mut y_plus = [0.0; N];
+        let mut y_minus = [0.0; N];
+        for c in 0..N {
+            let col = l.column(c);
+            let (mut yp, mut ym) = if Self::HAS_XI {
+                (xi + col[N - 1], xi - col[N - 1])
+            } else {
+                (0.0, 0.0)
+            };
+            // L is lower triangular: columns past the hidden weights leave `A` alone.
+            if c < B0 {
+                for j in 0..HIDDEN {
+                    let d: f64 = (0..INPUTS).map(|i| input[i] * col[i * HIDDEN + j]).sum();
+                    let b = self.x[B0 + j];
+                    let db = col[B0 + j];
+                    yp += (b + db) * activation(z[j] + d);
+                    ym += (b - db) * activation(z[j] - d);
+                }
+            } else {
+                for j in 0..HIDDEN {
+                    let b = self.x[B0 + j];
+                    let db = col[B0 + j];
+                    yp += (b + db) * h0[j];
+                    ym += (b - db) * h0[j];
+                }
+            }
+            y_plus[c] = yp;
+            y_minus[c] = ym;
+        }
+        let y_mean = w0 * y0 + wi * (0..N).map(|c| y_plus[c] + y_minus[c]).sum::<f64>();
+        let mut p_y = w0 * (y0 - y_mean).powi(2) + r;
+        let mut p_xy = SVector::<f64, N>::zeros();
+        for c in 0..N {
+            p_y += wi * ((y_plus[c] - y_mean).powi(2) + (y_minus[c] - y_mean).powi(2));
+            // The deviations of the pair are +L_c and -L_c (the mean of the points is X).
+            p_xy.axpy(wi * (y_plus[c] - y_minus[c]), &l.column(c), 1.0);
+        }
+        if !(p_y.is_finite() && p_y > 0.0) || p_xy.iter().any(|v| !v.is_finite()) {
+            self.numerical_resets += 1;
+            self.p = SMatrix::from_diagonal(&(self.p0 + self.q));
+            return false;
+        }
+        // 000_e3691d2c67c97e6f.txt eq. (6): K = P_XY P_Y^-1; eq. (8): X += K eta (theta_d - theta);
+        // eq. (6): P = P_X - K P_XY^T.
+        let previous = self.x;
+        self.gain = p_xy / p_y;
+        self.x.axpy(innovation_v, &self.gain, 1.0);
+        self.p.ger(-1.0 / p_y, &p_xy, &p_xy, 1.0);
+        symmetrise(&mut self.p);
+        if self.x.iter().any(|v| !v.is_finite()) || self.p.iter().any(|v| !v.is_finite()) {
+            self.x = previous;
+            self.numerical_resets += 1;
+            self.p = SMatrix::from_diagonal(&(self.p0 + self.q));
+            return false;
+        }
+        true
+    }
+}
+
+/// `f_NN(x, A, B) = sum_j B_j h(sum_i x_i A_ij)`, eq. (2), from the first 28 entries of `w`.
+fn nn<const N: usize>(input: &[f64; INPUTS], w: &SVector<f64, N>) -> f64 {
+    // 000_e3691d2c67c97e6f.txt eq. (2)
+    (0..HIDDEN)
+        .map(|j| {
+            let z: f64 = (0..INPUTS).map(|i| input[i] * w[i * HIDDEN + j]).sum();
+            w[B0 + j] * activation(z)
+        })
+        .sum()
+}
+
+/// `P = (P + P^T) / 2`, in place.
+fn symmetrise<const N: usize>(p: &mut SMatrix<f64, N, N>) {
+    for i in 0..N {
+        for j in 0..i {
+            let m = 0.5 * (p[(i, j)] + p[(j, i)]);
+            p[(i, j)] = m;
+            p[(j, i)] = m;
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+#[allow(
+    clippy::large_enum_variant,
+    reason = "both variants are ~7 KB; boxing would allocate"
+)]
+enum Filter {
+    WithXi(Ukf<STATES>),
+    NoXi(Ukf<STATES_NO_XI>),
+}
+
+/// Dispatches `$body` on the filter variant with `$u` bound to the `Ukf`.
+macro_rules! with_ukf {
+    ($filter:expr, $u:ident => $body:expr) => {
+        match $filter {
+            Filter::WithXi($u) => $body,
+            Filter::NoXi($u) => $body,
+        }
+    };
+}
+
+/// One axis of the active neural network controller (000_e3691d2c67c97e6f.txt sec. III-B),
+/// in the paper's units: angles in deg, command in V.
+///
+/// Each [`AnnUkfAxis::step`]: predict (`P += Q`, eq. (5)), update the weights and `xi` with
+/// the innovation `eta (theta_d - theta)` (eq. (6)-(8)), output
+/// `U = f_NN(x, A, B) + xi` (eq. (9)) clamped to `[0, u_max]`, where
+/// `x = [theta_d, theta_d_prev, 1]` is built from the reference of this step and of the
+/// previous one (the regressor of eq. (6) and (9)). No allocation.
+#[derive(Debug, Clone)]
+pub struct AnnUkfAxis {
+    cfg: AnnUkfConfig,
+    filter: Filter,
+    /// Output bias, V: 0 except after a bumpless reset of the ablation without `xi`.
+    bias_v: f64,
+    theta_d_prev_deg: f64,
+    started: bool,
+    output_v: f64,
+    unclamped_v: f64,
+    fault: bool,
+}
+
+impl AnnUkfAxis {
+    /// A new axis with configuration `cfg`; the first output is 0 V.
+    pub fn new(cfg: AnnUkfConfig) -> AnnUkfAxis {
+        let filter = if cfg.with_xi {
+            Filter::WithXi(Ukf::new(&cfg))
+        } else {
+            Filter::NoXi(Ukf::new(&cfg))
+        };
+        AnnUkfAxis {
+            cfg,
+            filter,
+            bias_v: 0.0,
+            theta_d_prev_deg: 0.0,
+            started: false,
+            output_v: 0.0,
+            unclamped_v: 0.0,
+            fault: false,
+        }
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &AnnUkfConfig {
+        &self.cfg
+    }
+
+    /// Replaces the parameters (noise covariances, `eta`, `u_max`, `kappa`) from the next step;
+    /// the estimated weights, `xi` and `P` are kept. `with_xi` and `initial_a` are ignored.
+    pub fn set_config(&mut self, cfg: AnnUkfConfig) {
+        self.cfg = AnnUkfConfig {
+            with_xi: self.cfg.with_xi,
+            initial_a: self.cfg.initial_a,
+            ..cfg
+        };
+        let cfg = self.cfg;
+        with_ukf!(&mut self.filter, u => u.configure(&cfg));
+    }
+
+    /// Bumpless start at reference `theta_d_deg` (deg) with `effort_now_v` (V) applied: `xi`
+    /// (or, without `xi`, a fixed output bias) is set so that the network's output at
+    /// `x = [theta_d, theta_d, 1]` equals `effort_now_v` (clamped to `[0, u_max]`). Weights and
+    /// `P` are kept. The first step then adds only its own Kalman correction
+    /// `K_xi eta (theta_d - theta)` (0 when the error is 0). Clears the fault flag.
+    pub fn reset(&mut self, theta_d_deg: f64, effort_now_v: f64) {
+        let effort = if effort_now_v.is_finite() {
+            effort_now_v.clamp(0.0, self.cfg.u_max)
+        } else {
+            0.0
+        };
+        let theta_d = if theta_d_deg.is_finite() {
+            theta_d_deg
+        } else {
+            0.0
+        };
+        let input = [theta_d, theta_d, 1.0];
+        match &mut self.filter {
+            Filter::WithXi(u) => {
+                let nn_v = nn(&input, &u.x);
+                u.x[STATES - 1] = effort - nn_v;
+                self.bias_v = 0.0;
+            }
+            Filter::NoXi(u) => self.bias_v = effort - nn(&input, &u.x),
+        }
+        self.theta_d_prev_deg = theta_d;
+        self.started = true;
+        self.output_v = effort;
+        self.unclamped_v = effort;
+        self.fault = false;
+    }
+
+    /// One 1 ms step (the paper's `Q` is per step) with reference `theta_d_deg` and measured
+    /// angle `theta_deg` (deg); returns the command, V, in `[0, u_max]`.
+    ///
+    /// A non-finite input or result leaves the previous command and latches [`Self::fault`].
+    pub fn step(&mut self, theta_d_deg: f64, theta_deg: f64) -> f64 {
+        if !(theta_d_deg.is_finite() && theta_deg.is_finite()) {
+            self.fault = true;
+            return self.output_v;
+        }
+        if !self.started {
+            self.theta_d_prev_deg = theta_d_deg;
+            self.started = true;
+        }
+        let input = [theta_d_deg, self.theta_d_prev_deg, 1.0];
+        // 000_e3691d2c67c97e6f.txt eq. (7)-(8): innovation eta (theta_d - theta), in V.
+        let innovation_v = self.cfg.eta * (theta_d_deg - theta_deg);
+        // Anti-windup (not in the paper): no update that pushes a saturated command further.
+        let winding_up = (self.unclamped_v >= self.cfg.u_max && innovation_v > 0.0)
+            || (self.unclamped_v <= 0.0 && innovation_v < 0.0);
+        let r = self.cfg.r;
+        let (ok, u) = with_ukf!(&mut self.filter, f => {
+            f.predict();
+            let ok = winding_up || f.update(&input, innovation_v, r);
+            // 000_e3691d2c67c97e6f.txt eq. (9): U = f_NN(x, A_k|k, B_k|k) + xi_k|k.
+            (ok, f.output(&input))
+        });
+        let u = u + self.bias_v;
+        self.theta_d_prev_deg = theta_d_deg;
+        if !ok || !u.is_finite() {
+            self.fault = true;
+            return self.output_v;
+        }
+        self.unclamped_v = u;
+        self.output_v = u.clamp(0.0, self.cfg.u_max);
+        self.output_v
+    }
+
+    /// The last command, V.
+    pub fn output(&self) -> f64 {
+        self.output_v
+    }
+
+    /// Whether a non-finite input or result was met since the last [`Self::reset`] (latched).
+    pub fn fault(&self) -> bool {
+        self.fault
+    }
+
+    /// How often `P` had to be reset to `P_0 + Q` (failed Cholesky or non-finite update).
+    pub fn numerical_resets(&self) -> u64 {
+        with_ukf!(&self.filter, u => u.numerical_resets)
+    }
+
+    /// The state estimate `[A (21, row-major by input, 1/deg or 1), B (7, V), xi (V)]`
+    /// (28 entries without `xi`).
+    pub fn state(&self) -> &[f64] {
+        with_ukf!(&self.filter, u => u.x.as_slice())
+    }
+
+    /// The last Kalman gain `K` (eq. (6)), per V of innovation, same layout as [`Self::state`].
+    pub fn gain(&self) -> &[f64] {
+        with_ukf!(&self.filter, u => u.gain.as_slice())
+    }
+
+    /// Estimated approximation error `xi`, V (0 without `xi`).
+    pub fn xi(&self) -> f64 {
+        with_ukf!(&self.filter, u => u.xi())
+    }
+
+    /// The network's output `f_NN([theta_d, theta_d_prev, 1], A, B)`, V, without `xi` (eq. (2)).
+    pub fn network_output(&self, theta_d_deg: f64, theta_d_prev_deg: f64) -> f64 {
+        let input = [theta_d_deg, theta_d_prev_deg, 1.0];
+        with_ukf!(&self.filter, u => nn(&input, &u.x))
+    }
+
+    /// A copy of the state covariance `P` (V^2, 1/deg^2 and mixed). Allocates: diagnostics
+    /// only, not for the control loop.
+    pub fn covariance(&self) -> DMatrix<f64> {
+        with_ukf!(&self.filter, u => DMatrix::from_column_slice(u.p.nrows(), u.p.ncols(), u.p.as_slice()))
+    }
+}
+
+/// The ANN law's tunable parameters (the same for every joint), in the paper's units.
+/// Index order as in [`AnnUkfLaw::param`].
+pub const ANN_UKF_PARAMS: [ParamSpec; 6] = [
+    ParamSpec {
+        name: "q_a",
+        unit: "1/deg^2",
+        min: 0.0,
+        max: 1e6,
+    },
+    ParamSpec {
+        name: "q_b",
+        unit: "V^2",
+        min: 0.0,
+        max: 1e6,
+    },
+    ParamSpec {
+        name: "q_xi",
+        unit: "V^2",
+        min: 0.0,
+        max: 1e6,
+    },
+    ParamSpec {
+        name: "r",
+        unit: "V^2",
+        min: 1e-9,
+        max: 1e6,
+    },
+    ParamSpec {
+        name: "eta",
+        unit: "V/deg",
+        min: 0.0,
+        max: 1e3,
+    },
+    ParamSpec {
+        name: "u_max",
+        unit: "V",
+        min: 1e-3,
+        max: 10.0,
+    },
+];
+
+/// The active neural network law: one [`AnnUkfAxis`] per joint. Angles are converted
+/// rad -> deg for the network, the command V -> effort with each joint's
+/// `pressure_max_pa / command_max_v` (60000 Pa/V for a VPPM-6L: 10 V -> 0.6 MPa), then clamped
+/// to the actuator's range. Meant for valve joints; a torque joint maps `[0, u_max]` V onto
+/// `[0, torque_max]` N m.
+///
+/// `reset`, `step`, `param` and `set_param` have the signatures of
+/// [`ControlLaw`](crate::ControlLaw): to be wired into `ControlLaw` once `LawKind` has
+/// `AnnUkf`.
+#[derive(Debug, Clone)]
+pub struct AnnUkfLaw {
+    axes: [AnnUkfAxis; MAX_JOINTS],
+    effort_per_v: [f64; MAX_JOINTS],
+    effort_range: [(f64, f64); MAX_JOINTS],
+    joint_count: usize,
+}
+
+impl AnnUkfLaw {
+    /// One axis per joint of `rig`, with [`AnnUkfConfig::spread_hidden_weights`]`(with_xi)`.
+    pub fn new(rig: &Rig, with_xi: bool) -> AnnUkfLaw {
+        AnnUkfLaw::with_config(rig, AnnUkfConfig::spread_hidden_weights(with_xi))
+    }
+
+    /// One axis per joint of `rig`, all with `cfg`.
+    pub fn with_config(rig: &Rig, cfg: AnnUkfConfig) -> AnnUkfLaw {
+        let axes = std::array::from_fn(|_| AnnUkfAxis::new(cfg));
+        let mut effort_per_v = [0.0; MAX_JOINTS];
+        let mut effort_range = [(0.0, 0.0); MAX_JOINTS];
+        for (j, joint) in rig.joints.iter().enumerate().take(MAX_JOINTS) {
+            effort_per_v[j] = match &joint.actuator {
+                Actuator::PamValve(v) => v.pressure_max_pa / v.command_max_v,
+                Actuator::TorqueDrive(d) => d.torque_max_nm / cfg.u_max,
+            };
+            effort_range[j] = joint.actuator.effort_range();
+        }
+        AnnUkfLaw {
+            axes,
+            effort_per_v,
+            effort_range,
+            joint_count: rig.joints.len().min(MAX_JOINTS),
+        }
+    }
+
+    /// The axis of `joint`.
+    pub fn axis(&self, joint: usize) -> &AnnUkfAxis {
+        &self.axes[joint]
+    }
+
+    /// Whether any joint's axis has its fault flag up.
+    pub fn fault(&self) -> bool {
+        self.axes[..self.joint_count].iter().any(AnnUkfAxis::fault)
+    }
+
+    /// Bumpless start, [`ControlLaw::reset`](crate::ControlLaw::reset) (to be wired into
+    /// `ControlLaw` once `LawKind` has `AnnUkf`): each axis continues from `effort_now`.
+    pub fn reset(&mut self, input: &LawInput, effort_now: &LawOutput) {
+        for j in 0..self.joint_count.min(input.joint_count) {
+            let v = effort_now.effort[j] / self.effort_per_v[j];
+            self.axes[j].reset(input.reference[j].q_rad.to_degrees(), v);
+        }
+    }
+
+    /// One control period, [`ControlLaw::step`](crate::ControlLaw::step) (to be wired into
+    /// `ControlLaw` once `LawKind` has `AnnUkf`). Allocation-free. The filter's noise is per
+    /// step; the paper's values are for a 1 ms period.
+    pub fn step(&mut self, input: &LawInput, output: &mut LawOutput) {
+        for j in 0..self.joint_count.min(input.joint_count) {
+            let v = self.axes[j].step(
+                input.reference[j].q_rad.to_degrees(),
+                input.state[j].q_rad.to_degrees(),
+            );
+            let (min, max) = self.effort_range[j];
+            output.effort[j] = (v * self.effort_per_v[j]).clamp(min, max);
+        }
+    }
+
+    /// Value of parameter `param` (index into [`ANN_UKF_PARAMS`]) of `joint`,
+    /// [`ControlLaw::param`](crate::ControlLaw::param) (to be wired into `ControlLaw` once
+    /// `LawKind` has `AnnUkf`).
+    pub fn param(&self, joint: usize, param: usize) -> f64 {
+        let c = self.axes[joint].config();
+        match param {
+            0 => c.q_a,
+            1 => c.q_b,
+            2 => c.q_xi,
+            3 => c.r,
+            4 => c.eta,
+            _ => c.u_max,
+        }
+    }
+
+    /// Sets parameter `param` of `joint` (the caller has checked [`ParamSpec::allows`]),
+    /// [`ControlLaw::set_param`](crate::ControlLaw::set_param) (to be wired into `ControlLaw`
+    /// once `LawKind` has `AnnUkf`).
+    pub fn set_param(&mut self, joint: usize, param: usize, value: f64) {
+        let mut c = *self.axes[joint].config();
+        match param {
+            0 => c.q_a = value,
+            1 => c.q_b = value,
+            2 => c.q_xi = value,
+            3 => c.r = value,
+            4 => c.eta = value,
+            _ => c.u_max = value,
+        }
+        self.axes[joint].set_config(c);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sigma_points_reproduce_mean_and_covariance() {
+        // A full (non-diagonal) SPD covariance: P = M M^T / 29 + 0.1 I.
+        let mut ukf = Ukf::<STATES>::new(&AnnUkfConfig::spread_hidden_weights(true));
+        let m = SMatrix::<f64, STATES, STATES>::from_fn(|i, j| ((i * 7 + j * 3) % 11) as f64 - 5.0);
+        ukf.p = m * m.transpose() / 29.0 + SMatrix::identity() * 0.1;
+        let p = ukf.p;
+        let l = ukf.sigma_root();
+        let scale = STATES as f64 + ukf.kappa;
+        let (w0, wi) = (ukf.kappa / scale, 0.5 / scale);
+        // Weights sum to 1.
+        assert!((w0 + 2.0 * STATES as f64 * wi - 1.0).abs() < 1e-15);
+        // Mean and covariance of the points (eq. (4)).
+        let mut mean = ukf.x * w0;
+        let mut cov = SMatrix::<f64, STATES, STATES>::zeros();
+        for c in 0..STATES {
+            let col = l.column(c);
+            mean += (ukf.x + col) * wi + (ukf.x - col) * wi;
+            cov += col * col.transpose() * (2.0 * wi);
+        }
+        assert!((mean - ukf.x).amax() < 1e-12);
+        assert!((cov - p).amax() < 1e-12 * p.amax());
+        // The unscented transform of a linear y = c^T X is exact: mean c^T X, variance c^T P c.
+        let cvec = SVector::<f64, STATES>::from_fn(|i, _| (i as f64 * 0.37).sin());
+        let y = |x: &SVector<f64, STATES>| cvec.dot(x);
+        let mut y_mean = w0 * y(&ukf.x);
+        for c in 0..STATES {
+            y_mean += wi * (y(&(ukf.x + l.column(c))) + y(&(ukf.x - l.column(c))));
+        }
+        let mut y_var = w0 * (y(&ukf.x) - y_mean).powi(2);
+        for c in 0..STATES {
+            y_var += wi * (y(&(ukf.x + l.column(c))) - y_mean).powi(2);
+            y_var += wi * (y(&(ukf.x - l.column(c))) - y_mean).powi(2);
+        }
+        assert!((y_mean - y(&ukf.x)).abs() < 1e-12);
+        let exact = (cvec.transpose() * p * cvec)[0];
+        assert!((y_var - exact).abs() < 1e-10 * exact, "{y_var} vs {exact}");
+        assert_eq!(ukf.numerical_resets, 0);
+    }
+
+    #[test]
+    fn zero_weights_first_step_is_the_scalar_kalman_update_of_xi() {
+        // With A = B = 0 the network outputs 0 and the measurement is linear in xi alone, so
+        // the UKF must give exactly the linear Kalman update of xi:
+        //   P^- = p0 + q = 1 + 0.1 = 1.1, P_Y = P^- + R = 2.1, K = 1.1 / 2.1,
+        //   xi = K eta e = (1.1 / 2.1) * 0.125 V/deg * 4 deg = 0.2619047619... V,
+        //   P_xi = P^- - K P^- = 1.1 * 1 / 2.1 = 0.5238095238... V^2.
+        let mut axis = AnnUkfAxis::new(AnnUkfConfig::paper(true));
+        assert_eq!(axis.network_output(20.0, 20.0), 0.0);
+        let u = axis.step(20.0, 16.0);
+        let xi = 1.1 / 2.1 * 0.125 * 4.0;
+        assert!((u - xi).abs() < 1e-15, "u = {u}, by hand {xi}");
+        assert!((axis.xi() - xi).abs() < 1e-15);
+        assert!((axis.gain()[STATES - 1] - 1.1 / 2.1).abs() < 1e-15);
+        let p = axis.covariance();
+        assert!((p[(STATES - 1, STATES - 1)] - 1.1 / 2.1).abs() < 1e-15);
+        // The weights did not move and their variance only gained Q.
+        assert!(axis.state()[..WEIGHTS].iter().all(|w| *w == 0.0));
+        assert!((p[(0, 0)] - 1.001).abs() < 1e-15);
+        assert!((p[(B0, B0)] - 1.01).abs() < 1e-15);
+        assert_eq!(p[(0, STATES - 1)], 0.0);
+    }
+
+    #[test]
+    fn zero_weights_are_a_fixed_point() {
+        // f_NN(-A, -B) = f_NN(A, B): from zero weights no symmetric sigma-point filter moves
+        // them, whatever the innovations (the reason for `spread_hidden_weights`).
+        let mut axis = AnnUkfAxis::new(AnnUkfConfig::paper(true));
+        for k in 0..500 {
+            axis.step(10.0 + k as f64 * 0.01, 5.0 + (k % 7) as f64);
+        }
+        assert!(axis.state()[..WEIGHTS].iter().all(|w| *w == 0.0));
+        assert!(axis.xi() != 0.0);
+        // With spread hidden weights the output weights learn from the first step.
+        let mut axis = AnnUkfAxis::new(AnnUkfConfig::spread_hidden_weights(true));
+        assert_eq!(axis.step(20.0, 20.0), 0.0);
+        axis.step(20.0, 16.0);
+        assert!(axis.state()[B0..WEIGHTS].iter().any(|b| *b != 0.0));
+    }
+
+    #[test]
+    fn failing_cholesky_resets_p_and_counts() {
+        let mut ukf = Ukf::<STATES_NO_XI>::new(&AnnUkfConfig::spread_hidden_weights(false));
+        ukf.p[(3, 3)] = -1.0;
+        let l = ukf.sigma_root();
+        assert_eq!(ukf.numerical_resets, 1);
+        assert_eq!(ukf.p[(3, 3)], 1.0 + 0.001);
+        let scale = STATES_NO_XI as f64 + ukf.kappa;
+        assert!((l[(3, 3)] - (scale * 1.001f64).sqrt()).abs() < 1e-12);
+        // A barely indefinite P is rescued by the jitter without a reset.
+        let mut ukf = Ukf::<STATES>::new(&AnnUkfConfig::spread_hidden_weights(true));
+        ukf.p[(0, 0)] = 0.0;
+        ukf.sigma_root();
+        assert_eq!(ukf.numerical_resets, 0);
+        assert!(ukf.p[(0, 0)] > 0.0);
+    }
+
+    #[test]
+    fn no_xi_reset_uses_an_output_bias() {
+        let mut axis = AnnUkfAxis::new(AnnUkfConfig::spread_hidden_weights(false));
+        assert_eq!(axis.state().len(), STATES_NO_XI);
+        axis.reset(20.0, 3.0);
+        let u = axis.step(20.0, 20.0);
+        assert!((u - 3.0).abs() < 1e-12, "u = {u}");
+        assert_eq!(axis.xi(), 0.0);
+    }
+}
