@@ -29,8 +29,10 @@ for _ in $(seq 100); do
     "$bin/exoctl" --rig virtual-elbow status >/dev/null 2>&1 && break
     sleep 0.1
 done
-"$bin/exoctl" --rig virtual-elbow watch || true
+# watch ends with exit 3 once exod has finished its run: that is the normal end here.
+"$bin/exoctl" --rig virtual-elbow watch 2>/dev/null || true
 wait "${pids[0]}" 2>/dev/null || true
+echo "exod finished its run."
 if [[ -s $log/summary.json ]]; then
     python3 - "$log/summary.json" <<'PY' || cat "$log/summary.json"
 import json, sys
