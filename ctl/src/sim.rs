@@ -11,7 +11,7 @@ use std::time::Instant;
 
 use exo_daemon::link::Outcome;
 use exo_daemon::{Offline, RunLength, plan};
-use exo_rig::{LawKind, Rig};
+use exo_rig::Rig;
 
 use crate::describe::Describe;
 use crate::error::CtlError;
@@ -47,15 +47,7 @@ pub fn run(run: &SimRun) -> Result<String, CtlError> {
         .map_err(|errors| rejected(errors.report("exoctl sim run", &run.rig_file)))?;
     // Offline there is no supervisor process to wait for.
     rig.supervisor.required = false;
-    let law = match &run.law {
-        None => rig.control.law,
-        Some(name) => LawKind::from_name(name).ok_or_else(|| {
-            rejected(format!(
-                "--law {name}: unknown law (expected one of: {})",
-                LawKind::ALL.map(LawKind::name).join(", ")
-            ))
-        })?,
-    };
+    let law = plan::law(run.law.as_deref(), &rig).map_err(|e| rejected(e.to_string()))?;
     let cycles = plan::cycles_for(&run.run_for, &rig).map_err(|e| rejected(e.to_string()))?;
     let trajectories: Vec<&str> = run.trajectories.iter().map(String::as_str).collect();
     let mut offline = Offline::new(&rig, law, RunLength::Cycles(cycles), &trajectories)

@@ -22,7 +22,7 @@ use exo_daemon::summary::{Summary, stop_state_name};
 use exo_daemon::{MonotonicClock, plan, signals};
 use exo_drivers::{Bus, VirtualBus};
 use exo_ipc::{StateSample, StopCause, StopState};
-use exo_rig::{Actuator, BusConfig, LawKind, Rig};
+use exo_rig::{Actuator, BusConfig, Rig};
 
 /// Exit code for a refused configuration or command line.
 const EXIT_CONFIG: u8 = 2;
@@ -83,16 +83,7 @@ fn main() -> ExitCode {
 }
 
 fn run(cli: &Cli, rig: &Rig) -> anyhow::Result<ExitCode> {
-    let law = match &cli.law {
-        None => rig.control.law,
-        Some(name) => LawKind::from_name(name).with_context(|| {
-            let valid: Vec<_> = LawKind::ALL.iter().map(|law| law.name()).collect();
-            format!(
-                "--law {name}: unknown law (expected one of: {})",
-                valid.join(", ")
-            )
-        })?,
-    };
+    let law = plan::law(cli.law.as_deref(), rig)?;
     let run_length = match &cli.run_for {
         Some(text) => RunLength::Cycles(plan::cycles_for(text, rig)?),
         None => RunLength::UntilSignal,

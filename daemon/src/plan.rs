@@ -5,7 +5,7 @@ use std::path::Path;
 
 use exo_control::{ReferenceTable, TrajectorySpec};
 use exo_drivers::Injection;
-use exo_rig::{MAX_JOINTS, Rig};
+use exo_rig::{LawKind, MAX_JOINTS, Rig};
 
 use crate::link::Command;
 
@@ -21,6 +21,14 @@ pub enum PlanError {
     BadDuration {
         /// What was given.
         text: String,
+    },
+    /// `--law` names no law.
+    #[error("--law {name}: unknown law (expected one of: {valid})")]
+    UnknownLaw {
+        /// What was given.
+        name: String,
+        /// The laws there are.
+        valid: String,
     },
     /// `--for` is shorter than one period.
     #[error("--for {text}: shorter than one control period")]
@@ -83,6 +91,20 @@ pub enum PlanError {
         /// Why.
         reason: String,
     },
+}
+
+/// The law `--law name` means on `rig`: the rig file's `control.law` when none is given.
+///
+/// # Errors
+/// [`PlanError::UnknownLaw`], listing the valid names.
+pub fn law(name: Option<&str>, rig: &Rig) -> Result<LawKind, PlanError> {
+    let Some(name) = name else {
+        return Ok(rig.control.law);
+    };
+    LawKind::from_name(name).ok_or_else(|| PlanError::UnknownLaw {
+        name: name.to_string(),
+        valid: LawKind::ALL.map(LawKind::name).join(", "),
+    })
 }
 
 /// Number of cycles `--for text` means on `rig`.

@@ -184,9 +184,4 @@ impl Devices {
                 .map_or(0, |profile| profile.to_counts(values[j].torque_nm));
         }
     }
-
-    /// Forgets the last encoder counts (after a bus restart the first reading has no predecessor).
-    pub fn reset(&mut self) {
-        self.previous_counts = [None; MAX_JOINTS];
-    }
 }

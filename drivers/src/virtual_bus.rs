@@ -38,16 +38,6 @@ impl VirtualBus {
             injected: [(Injection::default(), 0); MAX_JOINTS],
         })
     }
-
-    /// The simulated plant, for fault injection and for reading the truth in tests.
-    pub fn plant_mut(&mut self) -> &mut Plant {
-        &mut self.plant
-    }
-
-    /// The effort the actuators apply now, decoded from the last output image (Pa or N m).
-    pub fn applied_effort(&self) -> &[f64] {
-        &self.effort[..self.devices.joint_count()]
-    }
 }
 
 impl Bus for VirtualBus {
