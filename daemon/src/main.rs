@@ -140,6 +140,9 @@ fn run(cli: &Cli, rig: &Rig) -> anyhow::Result<ExitCode> {
         .context("spawning the real-time thread")?;
 
     rt::keep_current_thread_off_rt_cpu(&rig.rt);
+    if let Err(why) = rt::make_current_thread_ipc(&rig.rt) {
+        tracing::debug!("{why}");
+    }
     let status = ready_rx
         .recv()
         .context("the real-time thread died during set-up")?;

@@ -130,6 +130,29 @@ pub fn hold_cpu_latency_at_zero(status: &mut RtStatus) -> Option<std::fs::File> 
     }
 }
 
+/// Priority of the IPC side below the control thread's: it must neither preempt the loop nor
+/// be starved by ordinary processes (the supervisor judges staleness from what it publishes,
+/// and a stop must end in a prompt exit).
+const IPC_PRIORITY_BELOW_RT: u8 = 20;
+
+/// Makes the calling thread the IPC side: SCHED_FIFO at the rig's priority minus
+/// [`IPC_PRIORITY_BELOW_RT`] (at least 1). It sleeps between short rounds of work, so it
+/// takes little CPU. Best effort: without the privilege it stays SCHED_OTHER, and the
+/// returned text says why.
+pub fn make_current_thread_ipc(settings: &RtSettings) -> Result<(), String> {
+    let priority = settings
+        .priority
+        .saturating_sub(IPC_PRIORITY_BELOW_RT)
+        .max(1);
+    let value = ThreadPriorityValue::try_from(priority).map_err(|e| e.to_string())?;
+    set_thread_priority_and_policy(
+        thread_native_id(),
+        ThreadPriority::Crossplatform(value),
+        ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo),
+    )
+    .map_err(|e| format!("IPC thread SCHED_FIFO priority {priority}: {e:?}"))
+}
+
 /// Keeps the calling (non-real-time) thread off the control thread's CPU, so that it never
 /// holds that CPU in a non-preemptible kernel section when the control thread wakes.
 /// Best effort: on a one-CPU machine, or without a pinned control thread, nothing changes.
