@@ -608,8 +608,10 @@ impl AnnUkfLaw {
         let mut effort_range = [(0.0, 0.0); MAX_JOINTS];
         for (j, joint) in rig.joints.iter().enumerate().take(MAX_JOINTS) {
             effort_per_v[j] = match &joint.actuator {
-                Actuator::PamValve(v) => v.pressure_max_pa / v.command_max_v,
                 Actuator::TorqueDrive(d) => d.torque_max_nm / cfg.u_max,
+                other => other
+                    .valve()
+                    .map_or(0.0, |v| v.pressure_max_pa / v.command_max_v),
             };
             effort_range[j] = joint.actuator.effort_range();
         }

@@ -12,7 +12,7 @@ use exo_ipc::{
     CommandKind, CommandReply, CommandRequest, Heartbeat, IpcError, LAYOUT_VERSION, StateSample,
     StopCause, SupervisorCheck,
 };
-use exo_rig::{Actuator, BusConfig, LawKind, Rig};
+use exo_rig::{BusConfig, LawKind, Rig};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::server::Server;
 use iceoryx2::port::subscriber::Subscriber;
@@ -258,11 +258,7 @@ impl IpcServer {
     }
 
     fn unit(&self, joint: usize, unit: &str) -> String {
-        let effort = match self.rig.joints[joint].actuator {
-            Actuator::PamValve(_) => "Pa",
-            Actuator::TorqueDrive(_) => "N m",
-        };
-        unit.replace('E', effort)
+        unit.replace('E', self.rig.joints[joint].actuator.effort_unit())
     }
 
     fn param_get(&mut self, name: &str) -> Result<(f64, String), Refused> {
@@ -384,10 +380,7 @@ pub fn describe(rig: &Rig) -> String {
         .map(|joint| {
             serde_json::json!({
                 "name": joint.name,
-                "actuator": match joint.actuator {
-                    Actuator::PamValve(_) => "pam_valve",
-                    Actuator::TorqueDrive(_) => "torque_drive",
-                },
+                "actuator": joint.actuator.kind_name(),
                 "min_deg": joint.limits.min_rad.to_degrees(),
                 "max_deg": joint.limits.max_rad.to_degrees(),
             })

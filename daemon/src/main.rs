@@ -239,6 +239,7 @@ fn status_text(rig: &Rig, sample: &StateSample) -> String {
     for (joint, s) in rig.joints.iter().zip(sample.joints()) {
         let effort = match joint.actuator {
             Actuator::PamValve(_) => format!("p={:.3}MPa", s.pressure_pa * 1e-6),
+            Actuator::PamPair(_) => format!("dp={:+.3}MPa", s.pressure_pa * 1e-6),
             Actuator::TorqueDrive(_) => format!("tau={:.2}Nm", s.effort_command),
         };
         line.push_str(&format!(

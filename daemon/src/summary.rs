@@ -2,7 +2,7 @@
 //! the stop, and per-joint tracking in degrees (human units: this is a report).
 
 use exo_ipc::StopState;
-use exo_rig::{Actuator, Rig, StopBehaviour};
+use exo_rig::{Rig, StopBehaviour};
 use serde::Serialize;
 
 use crate::cycle::Cycle;
@@ -127,7 +127,7 @@ impl Summary {
             .zip(last.joints())
             .zip(cycle.interlock().effort_at_trip())
             .map(|(((joint, tracking), sample), &at_stop)| {
-                let is_valve = matches!(joint.actuator, Actuator::PamValve(_));
+                let is_valve = joint.actuator.valve().is_some();
                 JointSummary {
                     name: joint.name.clone(),
                     tracked_cycles: tracking.samples,

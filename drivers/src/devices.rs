@@ -87,6 +87,7 @@ impl Devices {
                     encoder,
                     pressure: match &joint.actuator {
                         Actuator::PamValve(valve) => Some(PressureFeedbackProfile::new(valve)),
+                        Actuator::PamPair(pair) => Some(PressureFeedbackProfile::pair(&pair.valve)),
                         Actuator::TorqueDrive(_) => None,
                     },
                     torque: joint.torque_sensor.as_ref().map(TorqueSensorProfile::new),

@@ -45,6 +45,8 @@ impl EncoderProfile {
 pub struct PressureFeedbackProfile {
     pa_per_count: f64,
     full_scale_counts: i16,
+    /// The channel carries a pair's pressure difference, which may be negative.
+    signed: bool,
 }
 
 impl PressureFeedbackProfile {
@@ -53,6 +55,16 @@ impl PressureFeedbackProfile {
         PressureFeedbackProfile {
             pa_per_count: valve.pressure_max_pa / f64::from(valve.adc_full_scale_counts),
             full_scale_counts: valve.adc_full_scale_counts,
+            signed: false,
+        }
+    }
+
+    /// Profile of the pressure difference of an antagonistic pair (flexor minus extensor),
+    /// formed from the two valves' feedback: the same scale, signed.
+    pub fn pair(valve: &ValveProfile) -> PressureFeedbackProfile {
+        PressureFeedbackProfile {
+            signed: true,
+            ..PressureFeedbackProfile::new(valve)
         }
     }
 
@@ -68,9 +80,12 @@ impl PressureFeedbackProfile {
 
     /// Whether a count can come from a working sensor: the feedback is 0 V..full scale, so a
     /// reading more than 2 % of full scale outside it means a broken wire or a dead valve.
+    /// A pair's difference may span `-full..=full`.
     pub fn plausible(&self, counts: i16) -> bool {
-        let margin = i32::from(self.full_scale_counts) / 50;
-        (-margin..=i32::from(self.full_scale_counts) + margin).contains(&i32::from(counts))
+        let full = i32::from(self.full_scale_counts);
+        let margin = full / 50;
+        let low = if self.signed { -full } else { 0 };
+        (low - margin..=full + margin).contains(&i32::from(counts))
     }
 }
 
@@ -89,6 +104,11 @@ impl SetpointProfile {
         let counts_per_effort = match actuator {
             Actuator::PamValve(valve) => {
                 f64::from(valve.dac_full_scale_counts) / valve.pressure_max_pa
+            }
+            // NOTE: one signed count of dP per joint here; the bus splits it into the two
+            // valves' setpoints P0 +/- dP where it maps the process image to terminals.
+            Actuator::PamPair(pair) => {
+                f64::from(pair.valve.dac_full_scale_counts) / pair.valve.pressure_max_pa
             }
             Actuator::TorqueDrive(drive) => drive.counts_per_nm,
         };

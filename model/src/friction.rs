@@ -65,6 +65,29 @@ impl JointFriction {
         self.viscous_nm_s_per_rad * v + (self.coulomb_nm + stribeck) * direction
     }
 
+    /// Slope `d tau_f / dv` at `velocity_rad_s`, N m s/rad: what an implicit integrator
+    /// linearises the friction with. Negative in the Stribeck dip, where friction falls as
+    /// the speed grows; infinite-free: the `sign(v)` law (`v_eps = 0`) has slope `b` here.
+    #[inline]
+    pub fn slope_nm_s_per_rad(&self, velocity_rad_s: f64) -> f64 {
+        let v = velocity_rad_s;
+        let (direction, ddirection) = if self.smoothing_velocity_rad_s > 0.0 {
+            let t = (v / self.smoothing_velocity_rad_s).tanh();
+            (t, (1.0 - t * t) / self.smoothing_velocity_rad_s)
+        } else {
+            (v.signum() * f64::from(u8::from(v != 0.0)), 0.0)
+        };
+        let excess = self.static_nm - self.coulomb_nm;
+        let (stribeck, dstribeck) = if excess > 0.0 && self.stribeck_velocity_rad_s > 0.0 {
+            let vs = self.stribeck_velocity_rad_s;
+            let e = excess * (-(v / vs) * (v / vs)).exp();
+            (e, -2.0 * v / (vs * vs) * e)
+        } else {
+            (0.0, 0.0)
+        };
+        self.viscous_nm_s_per_rad + (self.coulomb_nm + stribeck) * ddirection + dstribeck * direction
+    }
+
     /// Whether every coefficient is zero, so [`JointFriction::torque_nm`] is zero everywhere.
     pub fn is_off(&self) -> bool {
         self.viscous_nm_s_per_rad == 0.0 && self.coulomb_nm == 0.0 && self.static_nm == 0.0

@@ -54,29 +54,48 @@ impl Rk4 {
     ) -> Option<()> {
         let substeps = self.substeps.max(1);
         let h = self.dt_s / f64::from(substeps);
-        let accel = |q: &JointVector<N>, dq: &JointVector<N>| {
+        let applied = |_: &JointVector<N>, dq: &JointVector<N>, _: f64| {
             let mut applied = *tau;
             for i in 0..N {
                 applied[i] -= friction[i].torque_nm(dq[i]);
             }
-            chain.forward_dynamics(q, dq, &applied)
+            applied
         };
         for _ in 0..substeps {
-            let (q, dq) = (state.q, state.dq);
-            let k1v = dq;
-            let k1a = accel(&q, &dq)?;
-            let q2 = q + 0.5 * h * k1v;
-            let k2v = dq + 0.5 * h * k1a;
-            let k2a = accel(&q2, &k2v)?;
-            let q3 = q + 0.5 * h * k2v;
-            let k3v = dq + 0.5 * h * k2a;
-            let k3a = accel(&q3, &k3v)?;
-            let q4 = q + h * k3v;
-            let k4v = dq + h * k3a;
-            let k4a = accel(&q4, &k4v)?;
-            state.q = q + (h / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
-            state.dq = dq + (h / 6.0) * (k1a + 2.0 * k2a + 2.0 * k3a + k4a);
+            rk4_substep(chain, state, h, applied)?;
         }
         Some(())
     }
+}
+
+/// One classical RK4 step of length `h_s` of `M(q) ddq + H + G = tau(q, dq, t)`, where
+/// `torque(q, dq, t)` gives the applied joint torques (N m) at a stage's state and its time
+/// `t` from the start of the step (0, `h/2` or `h`), re-evaluated at each of the four stages.
+/// Returns `None`, leaving `state` unchanged, only if the mass matrix is not positive
+/// definite. Does not allocate.
+pub fn rk4_substep<const N: usize>(
+    chain: &RigidChain<N>,
+    state: &mut ChainState<N>,
+    h_s: f64,
+    torque: impl Fn(&JointVector<N>, &JointVector<N>, f64) -> JointVector<N>,
+) -> Option<()> {
+    let accel = |q: &JointVector<N>, dq: &JointVector<N>, t: f64| {
+        chain.forward_dynamics(q, dq, &torque(q, dq, t))
+    };
+    let h = h_s;
+    let (q, dq) = (state.q, state.dq);
+    let k1v = dq;
+    let k1a = accel(&q, &dq, 0.0)?;
+    let q2 = q + 0.5 * h * k1v;
+    let k2v = dq + 0.5 * h * k1a;
+    let k2a = accel(&q2, &k2v, 0.5 * h)?;
+    let q3 = q + 0.5 * h * k2v;
+    let k3v = dq + 0.5 * h * k2a;
+    let k3a = accel(&q3, &k3v, 0.5 * h)?;
+    let q4 = q + h * k3v;
+    let k4v = dq + h * k3a;
+    let k4a = accel(&q4, &k4v, h)?;
+    state.q = q + (h / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+    state.dq = dq + (h / 6.0) * (k1a + 2.0 * k2a + 2.0 * k3a + k4a);
+    Some(())
 }

@@ -13,7 +13,7 @@
 //! J            = I_com + m l_c^2                    (parallel-axis theorem)
 //! ```
 
-use exo_rig::SimJoint;
+use exo_rig::{SimJoint, SimPendulum};
 
 /// A rigid link about a horizontal axis with a linear return spring and smoothed
 /// Coulomb-plus-viscous friction. All fields SI; build it with [`RigidLink::new`].
@@ -48,17 +48,18 @@ impl RigidLink {
     /// a load `tau < F_c` makes the joint creep at `v_s atanh(tau / F_c)` instead of sticking.
     pub const COULOMB_SMOOTHING_RAD_S: f64 = 0.005;
 
-    /// Builds the link of a simulated joint, with gravitational acceleration `gravity_m_s2`
-    /// (m/s^2, e.g. 9.81).
-    pub fn new(joint: &SimJoint, gravity_m_s2: f64) -> RigidLink {
+    /// Builds the link `pendulum` of the simulated joint `joint` (its spring and friction),
+    /// with gravitational acceleration `gravity_m_s2` (m/s^2, e.g. 9.81).
+    pub fn new(pendulum: &SimPendulum, joint: &SimJoint, gravity_m_s2: f64) -> RigidLink {
+        let p = pendulum;
         RigidLink {
-            inertia_kg_m2: joint.inertia_kg_m2 + joint.mass_kg * joint.com_m * joint.com_m,
-            gravity_moment_nm: joint.mass_kg * gravity_m_s2 * joint.com_m,
-            gravity_offset_rad: joint.gravity_offset_rad,
+            inertia_kg_m2: p.inertia_kg_m2 + p.mass_kg * p.com_m * p.com_m,
+            gravity_moment_nm: p.mass_kg * gravity_m_s2 * p.com_m,
+            gravity_offset_rad: p.gravity_offset_rad,
             spring_nm_per_rad: joint.spring_nm_per_rad,
             spring_preload_nm: joint.spring_preload_nm,
-            viscous_nm_s_per_rad: joint.viscous_nm_s_per_rad,
-            coulomb_nm: joint.coulomb_nm,
+            viscous_nm_s_per_rad: joint.friction.viscous_nm_s_per_rad,
+            coulomb_nm: joint.friction.coulomb_nm,
         }
     }
 
@@ -130,23 +131,37 @@ impl RigidLink {
 mod tests {
     use super::*;
 
-    /// The elbow of config/rigs/virtual-elbow.toml, in SI.
-    fn elbow() -> SimJoint {
-        SimJoint {
+    /// The elbow of config/rigs/virtual-elbow.toml, in SI, with its link at
+    /// `gravity_offset_rad` from hanging at q = 0.
+    fn elbow(gravity_offset_rad: f64) -> RigidLink {
+        let pendulum = SimPendulum {
             mass_kg: 1.5,
             com_m: 0.150,
             inertia_kg_m2: 0.01,
-            gravity_offset_rad: 0.0,
-            viscous_nm_s_per_rad: 0.3,
-            coulomb_nm: 0.1,
-            pulley_radius_m: 0.020,
-            pam_length_m: 0.200,
-            pam_precontraction: 0.02,
+            gravity_offset_rad,
+        };
+        let joint = SimJoint {
+            link: exo_rig::SimLink::Pendulum(pendulum),
+            friction: exo_rig::SimFriction {
+                viscous_nm_s_per_rad: 0.3,
+                coulomb_nm: 0.1,
+                static_nm: 0.1,
+                stribeck_velocity_rad_s: 0.1,
+            },
             spring_nm_per_rad: 5.0,
             spring_preload_nm: 0.5,
+            actuator: exo_rig::SimActuator::Muscle(exo_rig::SimMuscle {
+                pulley_radius_m: 0.020,
+                pam_length_m: 0.200,
+                precontraction: 0.02,
+            }),
+            sensors: exo_rig::SimSensors::default(),
+            human: None,
+            payload: None,
+            band: None,
             start_rad: 0.0,
-            torque_noise_nm: 0.01,
-        }
+        };
+        RigidLink::new(&pendulum, &joint, 9.81)
     }
 
     fn close(x: f64, expected: f64, tol: f64) {
@@ -158,7 +173,7 @@ mod tests {
 
     #[test]
     fn parameters_by_hand() {
-        let link = RigidLink::new(&elbow(), 9.81);
+        let link = elbow(0.0);
         // 0.01 + 1.5 * 0.15^2 = 0.01 + 0.03375 = 0.04375 kg m^2
         close(link.inertia_kg_m2, 0.04375, 1e-12);
         // 1.5 * 9.81 * 0.15 = 2.20725 N m
@@ -167,7 +182,7 @@ mod tests {
 
     #[test]
     fn gravity_and_spring_by_hand() {
-        let link = RigidLink::new(&elbow(), 9.81);
+        let link = elbow(0.0);
         close(link.gravity_torque_nm(0.0), 0.0, 1e-12);
         close(link.gravity_torque_nm(90f64.to_radians()), 2.20725, 1e-12);
         // sin 30 deg = 0.5
@@ -177,13 +192,7 @@ mod tests {
         // 2.20725 + 0.5 + 5 * (pi / 2) = 2.20725 + 0.5 + 7.853982 = 10.561232 N m
         close(link.static_torque_nm(90f64.to_radians()), 10.561232, 1e-6);
 
-        let offset = RigidLink::new(
-            &SimJoint {
-                gravity_offset_rad: 90f64.to_radians(),
-                ..elbow()
-            },
-            9.81,
-        );
+        let offset = elbow(90f64.to_radians());
         // Horizontal at q = 0: the full moment.
         close(offset.gravity_torque_nm(0.0), 2.20725, 1e-12);
         close(offset.gravity_stiffness_nm_per_rad(0.0), 0.0, 1e-12);
@@ -191,7 +200,7 @@ mod tests {
 
     #[test]
     fn friction_is_odd_and_saturates() {
-        let link = RigidLink::new(&elbow(), 9.81);
+        let link = elbow(0.0);
         assert_eq!(link.friction_torque_nm(0.0), 0.0);
         close(
             link.friction_torque_nm(-0.7),
@@ -212,28 +221,18 @@ mod tests {
 
     #[test]
     fn energy_is_consistent_with_torque() {
-        let link = RigidLink::new(
-            &SimJoint {
-                gravity_offset_rad: 0.3,
-                ..elbow()
-            },
-            9.81,
-        );
+        let link = elbow(0.3);
         assert_eq!(link.potential_energy_j(0.0), 0.0);
         let (q, h) = (0.8, 1e-6);
         let numeric = (link.potential_energy_j(q + h) - link.potential_energy_j(q - h)) / (2.0 * h);
         close(numeric, link.static_torque_nm(q), 1e-6);
         // 0.5 * 0.04375 * 2^2 = 0.0875 J
-        close(
-            RigidLink::new(&elbow(), 9.81).kinetic_energy_j(2.0),
-            0.0875,
-            1e-12,
-        );
+        close(elbow(0.0).kinetic_energy_j(2.0), 0.0875, 1e-12);
     }
 
     #[test]
     fn acceleration_balances() {
-        let link = RigidLink::new(&elbow(), 9.81);
+        let link = elbow(0.0);
         let q = 0.5;
         let hold = link.static_torque_nm(q);
         close(link.acceleration_rad_s2(q, 0.0, hold), 0.0, 1e-12);

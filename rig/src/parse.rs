@@ -7,6 +7,7 @@
 
 mod overrides;
 mod reader;
+mod sim;
 mod supervisor;
 mod tree;
 
@@ -18,8 +19,8 @@ use tree::Node;
 use crate::errors::{ConfigIssue, Origin, RigErrors};
 use crate::types::{
     Actuator, BusConfig, ControlConfig, Encoder, Joint, JointLimits, LawKind, MAX_JOINTS,
-    OverrunPolicy, PidGains, Rig, RtSettings, SimConfig, SimJoint, SimPam, SimPamHysteresis,
-    SimValve, StopBehaviour, TorqueDriveProfile, TorqueSensor, ValveProfile,
+    OverrunPolicy, PamPairProfile, PidGains, Rig, RtSettings, StopBehaviour, TorqueDriveProfile,
+    TorqueSensor, ValveProfile,
 };
 
 impl Rig {
@@ -115,7 +116,7 @@ fn read_rig(root: &Node, source: &Path, issues: &mut Issues) -> Option<Rig> {
         .map(|array| read_joints(issues, array))
         .unwrap_or_default();
     let supervisor = supervisor::read_supervisor_if_any(issues, &mut top, &joints);
-    let sim = read_sim_if_any(
+    let sim = sim::read_sim_if_any(
         issues,
         &mut top,
         matches!(bus, Some(BusConfig::Virtual)),
@@ -257,6 +258,9 @@ struct JointParts {
     limits_deg: Option<(f64, f64)>,
     limits: Option<JointLimits>,
     encoder: Option<Encoder>,
+    /// The actuator's `kind`, kept apart from the actuator so that `[[sim.joints]]` can ask
+    /// for that kind's keys even when another actuator value is wrong.
+    actuator_kind: Option<ActuatorKind>,
     actuator: Option<Actuator>,
     torque_sensor: Option<Option<TorqueSensor>>,
     pid: Option<PidGains>,
@@ -304,9 +308,10 @@ fn read_joint(issues: &mut Issues, mut t: Table, earlier: &[JointParts]) -> Join
     let encoder = t
         .req_table(issues, "encoder")
         .and_then(|e| read_encoder(issues, e));
-    let actuator = t
-        .req_table(issues, "actuator")
-        .and_then(|a| read_actuator(issues, a));
+    let (actuator_kind, actuator) = match t.req_table(issues, "actuator") {
+        Some(a) => read_actuator(issues, a),
+        None => (None, None),
+    };
     let torque_sensor = match t.maybe_table(issues, "torque_sensor") {
         Some(Some(sensor)) => read_torque_sensor(issues, sensor).map(Some),
         Some(None) => Some(None),
@@ -319,6 +324,7 @@ fn read_joint(issues: &mut Issues, mut t: Table, earlier: &[JointParts]) -> Join
         limits_deg,
         limits,
         encoder,
+        actuator_kind,
         actuator,
         torque_sensor,
         pid,
@@ -382,19 +388,53 @@ fn read_encoder(issues: &mut Issues, mut t: Table) -> Option<Encoder> {
     })
 }
 
-fn read_actuator(issues: &mut Issues, mut t: Table) -> Option<Actuator> {
-    let kind = t.req_choice(issues, "kind", &["pam_valve", "torque_drive"]);
-    // Each kind asks only for its own keys: the other kind's keys are unknown keys.
+/// The actuator kinds a `[joints.actuator]` may have, in the order messages list them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum ActuatorKind {
+    PamValve,
+    TorqueDrive,
+    PamPair,
+}
+
+impl ActuatorKind {
+    const ALL: [ActuatorKind; 3] = [
+        ActuatorKind::PamValve,
+        ActuatorKind::TorqueDrive,
+        ActuatorKind::PamPair,
+    ];
+    const NAMES: [&'static str; 3] = ["pam_valve", "torque_drive", "pam_pair"];
+
+    fn from_name(name: &str) -> Option<ActuatorKind> {
+        let at = ActuatorKind::NAMES.iter().position(|n| *n == name)?;
+        Some(ActuatorKind::ALL[at])
+    }
+
+    /// Whether the kind is driven by muscles, which need `[sim.pam]`.
+    fn has_muscles(self) -> bool {
+        matches!(self, ActuatorKind::PamValve | ActuatorKind::PamPair)
+    }
+}
+
+/// `[joints.actuator]`: its kind (`None` if missing or unknown) and the actuator (`None` if
+/// anything is wrong).
+fn read_actuator(issues: &mut Issues, mut t: Table) -> (Option<ActuatorKind>, Option<Actuator>) {
+    let kind = t
+        .req_choice(issues, "kind", &ActuatorKind::NAMES)
+        .and_then(ActuatorKind::from_name);
+    // Each kind asks only for its own keys: the other kinds' keys are unknown keys.
     let actuator = match kind {
-        Some("pam_valve") => read_valve(issues, &mut t).map(Actuator::PamValve),
-        Some("torque_drive") => read_torque_drive(issues, &mut t).map(Actuator::TorqueDrive),
-        _ => {
+        Some(ActuatorKind::PamValve) => read_valve(issues, &mut t).map(Actuator::PamValve),
+        Some(ActuatorKind::TorqueDrive) => {
+            read_torque_drive(issues, &mut t).map(Actuator::TorqueDrive)
+        }
+        Some(ActuatorKind::PamPair) => read_pam_pair(issues, &mut t).map(Actuator::PamPair),
+        None => {
             t.accept_rest();
             None
         }
     };
     t.finish(issues);
-    actuator
+    (kind, actuator)
 }
 
 /// Analog terminal full scale: a positive 16-bit count.
@@ -419,6 +459,25 @@ fn read_valve(issues: &mut Issues, t: &mut Table) -> Option<ValveProfile> {
         dac_full_scale_counts: dac?,
         feedback_max_v: feedback?,
         adc_full_scale_counts: adc?,
+    })
+}
+
+/// The valve keys plus `nominal_pressure_mpa`, which must leave room both ways: at `P0 = 0`
+/// or `P0 = pressure_max` one muscle could never change its pressure.
+fn read_pam_pair(issues: &mut Issues, t: &mut Table) -> Option<PamPairProfile> {
+    let valve = read_valve(issues, t);
+    let nominal = t.req_f64(issues, "nominal_pressure_mpa", Range::above(0.0), "MPa")?;
+    if let Some(valve) = valve {
+        let max_mpa = valve.pressure_max_pa / 1e6;
+        if nominal >= max_mpa {
+            let reason = format!("must be less than pressure_max_mpa (got {nominal} >= {max_mpa})");
+            t.report(issues, "nominal_pressure_mpa", reason);
+            return None;
+        }
+    }
+    Some(PamPairProfile {
+        valve: valve?,
+        nominal_pressure_pa: nominal * 1e6,
     })
 }
 
@@ -481,295 +540,18 @@ fn read_pid(issues: &mut Issues, mut t: Table) -> Option<PidGains> {
     })
 }
 
-/// `[sim]`, required on the virtual bus; `Some(None)` when absent and not required.
-fn read_sim_if_any(
-    issues: &mut Issues,
-    top: &mut Table,
-    virtual_bus: bool,
-    joints: &[JointParts],
-) -> Option<Option<SimConfig>> {
-    if virtual_bus && !top.has("sim") {
-        top.report(
-            issues,
-            "sim",
-            "missing required key (required when bus.kind = \"virtual\")",
-        );
-    }
-    match top.maybe_table(issues, "sim")? {
-        Some(sim) => read_sim(issues, sim, joints).map(Some),
-        None if virtual_bus => None,
-        None => Some(None),
-    }
-}
-
-fn read_sim(issues: &mut Issues, mut t: Table, joints: &[JointParts]) -> Option<SimConfig> {
-    let seed = t.opt_int(issues, "seed", IntRange::at_least(0), "", 0);
-    let gravity = t.opt_f64(
-        issues,
-        "gravity_m_s2",
-        Range::closed(0.0, 20.0),
-        "m/s^2",
-        9.81,
-    );
-    let valve = t
-        .req_table(issues, "valve")
-        .and_then(|v| read_sim_valve(issues, v));
-    let pam = t
-        .req_table(issues, "pam")
-        .and_then(|p| read_sim_pam(issues, p));
-    let (pam, pam_hysteresis) = match pam {
-        Some((pam, hysteresis)) => (pam, hysteresis),
-        None => (None, None),
-    };
-    let sim_joints = t
-        .req_table_array(issues, "joints")
-        .and_then(|array| read_sim_joints(issues, array, joints));
-    t.finish(issues);
-    Some(SimConfig {
-        seed: seed?,
-        gravity_m_s2: gravity?,
-        valve: valve?,
-        pam: pam?,
-        pam_hysteresis: pam_hysteresis?,
-        joints: sim_joints?,
-    })
-}
-
-fn read_sim_valve(issues: &mut Issues, mut t: Table) -> Option<SimValve> {
-    let tau = t.req_f64(issues, "tau_ms", Range::open_closed(0.0, 1000.0), "ms");
-    let noise = t.opt_f64(issues, "noise_kpa", Range::closed(0.0, 50.0), "kPa", 0.0);
-    // NOTE: the two optional valve effects are asked for only when present, so that the
-    // "unknown key (expected one of: ...)" list of a file without them stays `tau_ms,
-    // noise_kpa` as before (rig/tests/overrides.rs pins that message).
-    let delay = if t.has("delay_ms") {
-        t.opt_f64(issues, "delay_ms", Range::closed(0.0, 100.0), "ms", 0.0)
+/// Why no joint named `name` fits, for a key that refers to a joint by name: the list of
+/// joint names. `None` when a joint name is itself invalid (reported at the joint): the list
+/// is then incomplete and "unknown" may be wrong, so the caller stays silent.
+fn unknown_joint_reason(joints: &[JointParts], name: &str) -> Option<String> {
+    let names: Vec<&str> = joints
+        .iter()
+        .map(|j| j.name.as_deref())
+        .collect::<Option<_>>()?;
+    let names = if names.is_empty() {
+        "none".to_string()
     } else {
-        Some(0.0)
+        names.join(", ")
     };
-    let rate = if t.has("rate_limit_mpa_s") {
-        t.opt_f64(
-            issues,
-            "rate_limit_mpa_s",
-            Range::at_least(0.0),
-            "MPa/s",
-            0.0,
-        )
-    } else {
-        Some(0.0)
-    };
-    t.finish(issues);
-    Some(SimValve {
-        tau_s: tau? / 1000.0,
-        noise_pa: noise? * 1000.0,
-        delay_s: delay? / 1000.0,
-        rate_limit_pa_s: rate? * 1e6,
-    })
-}
-
-/// `[sim.pam]` and its optional `[sim.pam.hysteresis]`; each half is `None` if it has issues.
-fn read_sim_pam(
-    issues: &mut Issues,
-    mut t: Table,
-) -> Option<(Option<SimPam>, Option<SimPamHysteresis>)> {
-    let radius = t.req_f64(issues, "radius_mm", Range::open_closed(0.0, 100.0), "mm");
-    let braid = t.req_f64(issues, "braid_angle_deg", Range::open(5.0, 45.0), "deg");
-    let k = t.opt_f64(issues, "contraction_k", Range::closed(1.0, 3.0), "", 1.25);
-    let hysteresis = match t.maybe_table(issues, "hysteresis") {
-        Some(Some(h)) => read_sim_pam_hysteresis(issues, h),
-        Some(None) => Some(SimPamHysteresis::default()),
-        None => None,
-    };
-    t.finish(issues);
-    let pam = (|| {
-        Some(SimPam {
-            radius_m: radius? / 1000.0,
-            braid_angle_rad: braid?.to_radians(),
-            contraction_k: k?,
-        })
-    })();
-    Some((pam, hysteresis))
-}
-
-/// `[sim.pam.hysteresis]`: every key optional, defaults from [`SimPamHysteresis::default`].
-fn read_sim_pam_hysteresis(issues: &mut Issues, mut t: Table) -> Option<SimPamHysteresis> {
-    let d = SimPamHysteresis::default();
-    let enabled = t.opt_bool(issues, "enabled", d.enabled);
-    let friction = t.opt_f64(
-        issues,
-        "friction_n",
-        Range::closed(0.0, 500.0),
-        "N",
-        d.friction_n,
-    );
-    let per_mpa = t.opt_f64(
-        issues,
-        "friction_n_per_mpa",
-        Range::closed(0.0, 1000.0),
-        "N/MPa",
-        d.friction_n_per_pa * 1e6,
-    );
-    let asymmetry = t.opt_f64(issues, "asymmetry", Range::open(-1.0, 1.0), "", d.asymmetry);
-    let presliding = t.opt_f64(
-        issues,
-        "presliding_contraction",
-        Range::closed(1e-4, 0.05),
-        "",
-        d.presliding_contraction,
-    );
-    let exponent = t.opt_f64(issues, "exponent", Range::closed(1.0, 10.0), "", d.exponent);
-    let viscous = t.opt_f64(
-        issues,
-        "viscous_n_s",
-        Range::closed(0.0, 5000.0),
-        "N s",
-        d.viscous_n_s,
-    );
-    t.finish(issues);
-    Some(SimPamHysteresis {
-        enabled: enabled?,
-        friction_n: friction?,
-        friction_n_per_pa: per_mpa? * 1e-6,
-        asymmetry: asymmetry?,
-        presliding_contraction: presliding?,
-        exponent: exponent?,
-        viscous_n_s: viscous?,
-    })
-}
-
-/// `[[sim.joints]]`: one plant per joint, same names, same order.
-fn read_sim_joints(
-    issues: &mut Issues,
-    array: TableArray,
-    joints: &[JointParts],
-) -> Option<Vec<SimJoint>> {
-    // With no joints (reported at `joints`) there is no count to compare with.
-    if array.len != joints.len() && !joints.is_empty() {
-        issues.push(ConfigIssue {
-            origin: array.origin.clone(),
-            key_path: array.path.clone(),
-            reason: format!(
-                "must have one entry per joint, in the order of [[joints]] (got {} for {} joints)",
-                array.len,
-                joints.len()
-            ),
-        });
-    }
-    let read: Vec<Option<SimJoint>> = array
-        .tables
-        .into_iter()
-        .enumerate()
-        .map(|(i, t)| read_sim_joint(issues, t, i, joints.get(i)))
-        .collect();
-    read.into_iter().collect()
-}
-
-fn read_sim_joint(
-    issues: &mut Issues,
-    mut t: Table,
-    index: usize,
-    joint: Option<&JointParts>,
-) -> Option<SimJoint> {
-    let name_ok = check_sim_joint_name(issues, &mut t, index, joint);
-    let mass = t.req_f64(issues, "mass_kg", Range::open_closed(0.0, 100.0), "kg");
-    let com = t.req_f64(issues, "com_mm", Range::closed(0.0, 2000.0), "mm");
-    let inertia = t.req_f64(issues, "inertia_kg_m2", Range::closed(0.0, 10.0), "kg m^2");
-    let gravity_offset = t.opt_f64(issues, "gravity_offset_deg", Range::FINITE, "deg", 0.0);
-    let viscous = t.req_f64(
-        issues,
-        "viscous_nm_s_per_rad",
-        Range::closed(0.0, 100.0),
-        "N m s/rad",
-    );
-    let coulomb = t.req_f64(issues, "coulomb_nm", Range::closed(0.0, 100.0), "N m");
-    let pulley = t.req_f64(
-        issues,
-        "pulley_radius_mm",
-        Range::open_closed(0.0, 500.0),
-        "mm",
-    );
-    let pam_length = t.req_f64(
-        issues,
-        "pam_length_mm",
-        Range::open_closed(0.0, 5000.0),
-        "mm",
-    );
-    let precontraction = t.req_f64(issues, "pam_precontraction", Range::closed(0.0, 0.3), "");
-    let spring = t.req_f64(
-        issues,
-        "spring_nm_per_rad",
-        Range::closed(0.0, 1000.0),
-        "N m/rad",
-    );
-    let preload = t.req_f64(
-        issues,
-        "spring_preload_nm",
-        Range::closed(0.0, 100.0),
-        "N m",
-    );
-    let start = read_start(issues, &mut t, index, joint);
-    let noise = t.opt_f64(
-        issues,
-        "torque_noise_nm",
-        Range::closed(0.0, 10.0),
-        "N m",
-        0.0,
-    );
-    t.finish(issues);
-    name_ok?;
-    Some(SimJoint {
-        mass_kg: mass?,
-        com_m: com? / 1000.0,
-        inertia_kg_m2: inertia?,
-        gravity_offset_rad: gravity_offset?.to_radians(),
-        viscous_nm_s_per_rad: viscous?,
-        coulomb_nm: coulomb?,
-        pulley_radius_m: pulley? / 1000.0,
-        pam_length_m: pam_length? / 1000.0,
-        pam_precontraction: precontraction?,
-        spring_nm_per_rad: spring?,
-        spring_preload_nm: preload?,
-        start_rad: start?.to_radians(),
-        torque_noise_nm: noise?,
-    })
-}
-
-/// The name must repeat the name of the joint at the same index; `None` if it does not.
-fn check_sim_joint_name(
-    issues: &mut Issues,
-    t: &mut Table,
-    index: usize,
-    joint: Option<&JointParts>,
-) -> Option<()> {
-    let name = t.req_str(issues, "name")?;
-    // Without a joint (too many entries, reported already) or a valid joint name (reported
-    // at the joint) there is nothing to compare with.
-    let Some(expected) = joint.and_then(|j| j.name.as_deref()) else {
-        return Some(());
-    };
-    if name != expected {
-        let reason = format!("must be {expected:?}, the name of joints[{index}] (got {name:?})");
-        t.report(issues, "name", reason);
-        return None;
-    }
-    Some(())
-}
-
-/// `start_deg`, which must lie within the limits of the joint at the same index.
-fn read_start(
-    issues: &mut Issues,
-    t: &mut Table,
-    index: usize,
-    joint: Option<&JointParts>,
-) -> Option<f64> {
-    let start = t.req_f64(issues, "start_deg", Range::FINITE, "deg")?;
-    if let Some((min, max)) = joint.and_then(|j| j.limits_deg)
-        && !(min..=max).contains(&start)
-    {
-        let reason = format!(
-            "must be within the limits of joints[{index}], [{min}, {max}] deg (got {start})"
-        );
-        t.report(issues, "start_deg", reason);
-        return None;
-    }
-    Some(start)
+    Some(format!("unknown joint {name:?} (joints: {names})"))
 }

@@ -197,15 +197,68 @@ pub enum Actuator {
     PamValve(ValveProfile),
     /// A servo drive in torque mode (`kind = "torque_drive"`). Effort unit: N m.
     TorqueDrive(TorqueDriveProfile),
+    /// An antagonistic pair of muscles, each behind its own regulator of the same type
+    /// (`kind = "pam_pair"`, 002_c170167d71e28068.txt sec. 2 and Fig. 2). The effort is the
+    /// pressure difference `dP`, Pa: the flexor gets `P0 + dP`, the extensor `P0 - dP`.
+    PamPair(PamPairProfile),
 }
 
 impl Actuator {
+    /// The `kind` written in rig files.
+    pub fn kind_name(&self) -> &'static str {
+        match self {
+            Actuator::PamValve(_) => "pam_valve",
+            Actuator::TorqueDrive(_) => "torque_drive",
+            Actuator::PamPair(_) => "pam_pair",
+        }
+    }
+
+    /// SI unit of the effort: `"Pa"` for valves (a pair's pressure difference too), `"N m"`.
+    pub fn effort_unit(&self) -> &'static str {
+        match self {
+            Actuator::PamValve(_) | Actuator::PamPair(_) => "Pa",
+            Actuator::TorqueDrive(_) => "N m",
+        }
+    }
+
+    /// The pressure regulator type behind the joint, if it is pneumatic.
+    pub fn valve(&self) -> Option<&ValveProfile> {
+        match self {
+            Actuator::PamValve(valve) => Some(valve),
+            Actuator::PamPair(pair) => Some(&pair.valve),
+            Actuator::TorqueDrive(_) => None,
+        }
+    }
+
     /// Lowest and highest effort the actuator accepts, in its effort unit (Pa or N m).
     pub fn effort_range(&self) -> (f64, f64) {
         match self {
             Actuator::PamValve(valve) => (0.0, valve.pressure_max_pa),
             Actuator::TorqueDrive(drive) => (-drive.torque_max_nm, drive.torque_max_nm),
+            Actuator::PamPair(pair) => {
+                let span = pair.max_difference_pa();
+                (-span, span)
+            }
         }
+    }
+}
+
+/// Two regulators of one type feeding an antagonistic pair around a nominal pressure.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PamPairProfile {
+    /// Both regulators (`pressure_max_mpa`, `command_max_v`, ... as for `pam_valve`).
+    pub valve: ValveProfile,
+    /// Nominal (co-contraction) pressure `P0` of both muscles at zero effort
+    /// (`nominal_pressure_mpa`, (0, pressure_max_mpa)), Pa: sets the joint's stiffness,
+    /// 002_c170167d71e28068.txt eq. (10).
+    pub nominal_pressure_pa: f64,
+}
+
+impl PamPairProfile {
+    /// Largest `|dP|` that keeps both `P0 + dP` and `P0 - dP` inside `[0, pressure_max]`, Pa.
+    pub fn max_difference_pa(&self) -> f64 {
+        self.nominal_pressure_pa
+            .min(self.valve.pressure_max_pa - self.nominal_pressure_pa)
     }
 }
 
@@ -272,8 +325,64 @@ pub struct SimConfig {
     /// off by default), shared by all muscles. Kept beside [`SimPam`] rather than inside it so
     /// that `SimPam` stays the Tondu-Lopez geometry alone.
     pub pam_hysteresis: SimPamHysteresis,
+    /// The mechanical end stops of every joint (`[sim.end_stops]`, optional).
+    pub end_stops: SimEndStops,
+    /// The joints form one coupled serial chain in modified Denavit-Hartenberg frames
+    /// (`[sim.chain]`); `None`: each joint is an independent link about a horizontal axis.
+    pub chain: Option<SimChain>,
     /// One plant per joint (`[[sim.joints]]`), same names and count as `joints`.
     pub joints: Vec<SimJoint>,
+    /// External torque pulses (`[[sim.disturbances]]`, optional), e.g. the push at 55 s of
+    /// 000_e3691d2c67c97e6f.txt sec. IV.
+    pub disturbances: Vec<SimDisturbance>,
+}
+
+/// Mechanical end stops: a spring-damper contact past each joint limit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimEndStops {
+    /// How far beyond the joint limits the stops sit (`margin_deg`, [0, 90], default 10), rad.
+    pub margin_rad: f64,
+    /// Contact stiffness (`stiffness_nm_per_rad`, (0, 1e5], default 5000), N m/rad.
+    pub stiffness_nm_per_rad: f64,
+    /// Contact damping (`damping_nm_s_per_rad`, [0, 1000], default 30), N m s/rad.
+    pub damping_nm_s_per_rad: f64,
+}
+
+impl Default for SimEndStops {
+    /// The `[sim.end_stops]` defaults: 10 deg past the limits, 5000 N m/rad, 30 N m s/rad.
+    fn default() -> Self {
+        SimEndStops {
+            margin_rad: 10f64.to_radians(),
+            stiffness_nm_per_rad: 5000.0,
+            damping_nm_s_per_rad: 30.0,
+        }
+    }
+}
+
+/// The base of a coupled chain.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimChain {
+    /// Fixed rotation of MDH frame 0 in the base frame as roll, pitch, yaw about base x, y, z
+    /// (`base_rotation_deg = [roll, pitch, yaw]`, default `[0, 0, 0]`; `R = Rz Ry Rx`), rad.
+    pub base_rotation_rad: [f64; 3],
+    /// Direction of gravity in the base frame (`gravity_direction`, any non-zero vector,
+    /// normalised at load, default `[0, 0, -1]`); its size is `gravity_m_s2`.
+    pub gravity_direction: [f64; 3],
+}
+
+/// An external torque pulse on one joint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimDisturbance {
+    /// Index of the joint (`joint`, a joint name in the file).
+    pub joint: usize,
+    /// Start time from the beginning of the run (`at_s`, >= 0), s.
+    pub at_s: f64,
+    /// How long it lasts, ramps included (`duration_ms`, (0, 600000]), s.
+    pub duration_s: f64,
+    /// Torque once built up, positive in `+q` (`torque_nm`, [-1000, 1000]), N m.
+    pub torque_nm: f64,
+    /// Linear build-up and release time (`ramp_ms`, default 0 = a step), s.
+    pub ramp_s: f64,
 }
 
 /// Pressure response of a proportional pressure regulator: transport delay, then a
@@ -348,10 +457,45 @@ pub struct SimPam {
     pub contraction_k: f64,
 }
 
-/// One simulated joint: a rigid link pulled by a muscle over a pulley against gravity and a
-/// return spring.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// One simulated joint: its link, friction, spring, actuator physics, sensor effects and what
+/// the person and the world add to it. Every optional effect is off by default.
+#[derive(Debug, Clone, PartialEq)]
 pub struct SimJoint {
+    /// The moving body.
+    pub link: SimLink,
+    /// Joint friction (`viscous_nm_s_per_rad`, `coulomb_nm`, optional `static_nm`,
+    /// `stribeck_velocity_deg_s`).
+    pub friction: SimFriction,
+    /// Return-spring stiffness (`spring_nm_per_rad`, [0, 1000]), N m/rad.
+    pub spring_nm_per_rad: f64,
+    /// Return-spring torque at q = 0 (`spring_preload_nm`, [0, 100]), N m.
+    pub spring_preload_nm: f64,
+    /// The physics of the joint's actuator; its kind follows `[joints.actuator] kind`.
+    pub actuator: SimActuator,
+    /// Sensor imperfections (`[sim.joints.sensors]`, optional).
+    pub sensors: SimSensors,
+    /// The person's limb segment strapped to this link (`[sim.joints.human]`, optional).
+    pub human: Option<SimHuman>,
+    /// A point mass carried by this link (`[sim.joints.payload]`, optional).
+    pub payload: Option<SimPayload>,
+    /// An elastic band across the joint (`[sim.joints.band]`, optional).
+    pub band: Option<SimBand>,
+    /// Joint angle at simulation start (`start_deg`, within the joint limits), rad.
+    pub start_rad: f64,
+}
+
+/// The link a joint moves.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SimLink {
+    /// An independent link about a horizontal axis (rigs without `[sim.chain]`).
+    Pendulum(SimPendulum),
+    /// One link of the coupled chain (`[sim.chain]`).
+    Mdh(SimMdhLink),
+}
+
+/// An independent link about a horizontal axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimPendulum {
     /// Link mass (`mass_kg`, (0, 100]), kg.
     pub mass_kg: f64,
     /// Distance joint axis to centre of mass (`com_mm`, [0, 2000] mm), m.
@@ -360,22 +504,196 @@ pub struct SimJoint {
     pub inertia_kg_m2: f64,
     /// Link angle from the downward vertical at q = 0 (`gravity_offset_deg`, default 0), rad.
     pub gravity_offset_rad: f64,
+}
+
+/// One link of a chain: its joint in modified DH (Craig) parameters and its inertia.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimMdhLink {
+    /// `mdh = [alpha_deg, a_mm, d_mm, theta_offset_deg]`: the row of an MDH table
+    /// (001_39357a64c1087311.txt Table 1): twist `alpha_{i-1}`, rad.
+    pub alpha_rad: f64,
+    /// Link length `a_{i-1}`, m.
+    pub a_m: f64,
+    /// Link offset `d_i`, m.
+    pub d_m: f64,
+    /// Joint-angle offset, `theta_i = q_i + offset`, rad.
+    pub theta_offset_rad: f64,
+    /// Link mass (`mass_kg`, [0, 100]), kg.
+    pub mass_kg: f64,
+    /// Centre of mass in the link frame (`com_xyz_mm = [x, y, z]`), m.
+    pub com_m: [f64; 3],
+    /// Inertia about the centre of mass in link axes
+    /// (`inertia_kg_m2 = [ixx, iyy, izz, ixy, ixz, iyz]`), kg m^2.
+    pub inertia_kg_m2: [f64; 6],
+}
+
+/// Joint friction: viscous, smoothed Coulomb and Stribeck (`exo_model::friction`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SimFriction {
     /// Viscous friction (`viscous_nm_s_per_rad`, [0, 100]), N m s/rad.
     pub viscous_nm_s_per_rad: f64,
     /// Coulomb friction (`coulomb_nm`, [0, 100]), N m.
     pub coulomb_nm: f64,
+    /// Breakaway friction (`static_nm`, [0, 100], default = `coulomb_nm`: no Stribeck dip), N m.
+    pub static_nm: f64,
+    /// Stribeck velocity (`stribeck_velocity_deg_s`, (0, 1000], default 5), rad/s.
+    pub stribeck_velocity_rad_s: f64,
+}
+
+/// The physics of a joint's actuator.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SimActuator {
+    /// One muscle over a pulley against the return spring (`pam_valve` joints).
+    Muscle(SimMuscle),
+    /// An antagonistic pair on a disk (`pam_pair` joints, `[sim.joints.pair]`).
+    Pair(SimPamPair),
+    /// A servo drive and gear (`torque_drive` joints, `[sim.joints.drive]`, optional).
+    Drive(SimDrive),
+}
+
+/// One muscle pulling over a pulley.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimMuscle {
     /// Pulley radius the muscle pulls on (`pulley_radius_mm`, (0, 500] mm), m.
     pub pulley_radius_m: f64,
     /// Muscle active length at rest (`pam_length_mm`, (0, 5000] mm), m.
     pub pam_length_m: f64,
     /// Muscle contraction at q = 0 (`pam_precontraction`, [0, 0.3]), 1.
-    pub pam_precontraction: f64,
-    /// Return-spring stiffness (`spring_nm_per_rad`, [0, 1000]), N m/rad.
-    pub spring_nm_per_rad: f64,
-    /// Return-spring torque at q = 0 (`spring_preload_nm`, [0, 100]), N m.
-    pub spring_preload_nm: f64,
-    /// Joint angle at simulation start (`start_deg`, within the joint limits), rad.
-    pub start_rad: f64,
-    /// Torque-sensor noise, one standard deviation (`torque_noise_nm`, [0, 10], default 0), N m.
+    pub precontraction: f64,
+}
+
+/// Geometry of an antagonistic pair, 002_c170167d71e28068.txt Fig. 2 and eq. (5)-(9): each
+/// muscle runs from an anchor at distance `r` from the joint centre to a point on the disk of
+/// radius `R`; `phi = pi - alpha - gamma -/+ theta` for the flexor/extensor.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimPamPair {
+    /// Disk (rotation) radius `R_i` (`disk_radius_mm`, (0, 500]), m.
+    pub disk_radius_m: f64,
+    /// Distance `r_i` of the muscle anchors from the joint centre (`anchor_distance_mm`,
+    /// (0, 5000], > disk radius), m.
+    pub anchor_distance_m: f64,
+    /// The constant angles `alpha_i` and `gamma_i` of eq. (5) (`alpha_deg`, `gamma_deg`), rad.
+    pub alpha_rad: f64,
+    /// See `alpha_rad`.
+    pub gamma_rad: f64,
+    /// Length of each muscle unpressurised and unstretched (`rest_length_mm`), m: contraction
+    /// is `1 - L / rest_length` with `L` from eq. (6).
+    pub rest_length_m: f64,
+}
+
+/// Servo drive and gear imperfections of a torque-mode joint (001_39357a64c1087311.txt).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SimDrive {
+    /// Torque ripple as a fraction of the commanded torque (`ripple_fraction`, [0, 0.5]), 1.
+    pub ripple_fraction: f64,
+    /// Cogging torque amplitude, present at zero command (`cogging_nm`, [0, 10]), N m.
+    pub cogging_nm: f64,
+    /// Ripple periods per joint revolution: motor pole pairs times gear ratio
+    /// (`ripple_per_rev`, [0, 100000], default 0 = no ripple), 1.
+    pub ripple_per_rev: f64,
+    /// Gear friction that grows with the transmitted torque, a fraction of `|tau|`
+    /// (`load_friction_fraction`, [0, 0.5]), 1.
+    pub load_friction_fraction: f64,
+    /// Bandwidth of the drive's current loop (`bandwidth_hz`, [0, 10000], 0 = instant), Hz.
+    pub bandwidth_hz: f64,
+}
+
+/// What the sensors get wrong; every field 0 means a perfect sensor.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SimSensors {
+    /// Angle offset added to the true angle (`angle_offset_deg`), rad.
+    pub angle_offset_rad: f64,
+    /// Angle gain error: reads `(1 + e) q` (`angle_gain_error`, [-0.5, 0.5]), 1.
+    pub angle_gain_error: f64,
+    /// Angle noise, one standard deviation (`angle_noise_deg`, [0, 10]), rad.
+    pub angle_noise_rad: f64,
+    /// Angle resolution of an analog sensor (potentiometer through an ADC) before the
+    /// encoder channel (`angle_resolution_deg`, [0, 10], 0 = none), rad.
+    pub angle_resolution_rad: f64,
+    /// Angle measurement delay (`angle_delay_ms`, [0, 100]), s.
+    pub angle_delay_s: f64,
+    /// Backlash between the joint and its angle sensor (`backlash_deg`, [0, 10]), rad.
+    pub backlash_rad: f64,
+    /// Torque sensor offset (`torque_offset_nm`, [-100, 100]), N m.
+    pub torque_offset_nm: f64,
+    /// Torque sensor gain error (`torque_gain_error`, [-0.5, 0.5]), 1.
+    pub torque_gain_error: f64,
+    /// Torque sensor noise, one standard deviation (`torque_noise_nm`, [0, 10]), N m.
     pub torque_noise_nm: f64,
+    /// Torque sensor bandwidth, first-order (`torque_bandwidth_hz`, [0, 10000], 0 = unlimited), Hz.
+    pub torque_bandwidth_hz: f64,
+    /// Torque measurement delay (`torque_delay_ms`, [0, 100]), s.
+    pub torque_delay_s: f64,
+    /// Pressure feedback offset (`pressure_offset_kpa`, [-100, 100]), Pa.
+    pub pressure_offset_pa: f64,
+    /// Pressure feedback gain error (`pressure_gain_error`, [-0.5, 0.5]), 1.
+    pub pressure_gain_error: f64,
+    /// Offset of the force sensors: muscle load cells and the cuff (`force_offset_n`), N.
+    pub force_offset_n: f64,
+    /// Gain error of the force sensors (`force_gain_error`, [-0.5, 0.5]), 1.
+    pub force_gain_error: f64,
+    /// Noise of the force sensors, one standard deviation (`force_noise_n`, [0, 100]), N.
+    pub force_noise_n: f64,
+    /// Resolution of the force sensors (`force_resolution_n`, [0, 10], 0 = none), N.
+    pub force_resolution_n: f64,
+}
+
+/// The person's limb segment on a link, with the joint misalignment of
+/// 003_52d394c4a6614df2.txt eq. (1)-(3), passive visco-elasticity and an active torque.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimHuman {
+    /// Segment mass (forearm and hand, or shank and foot) (`mass_kg`, [0, 50]), kg.
+    pub mass_kg: f64,
+    /// Distance of the segment's centre of mass from the human joint, `x_g` (`com_mm`), m.
+    pub com_m: f64,
+    /// Joint misalignment `phi_h` between segment and link (`misalignment_deg`, [-45, 45]), rad.
+    pub misalignment_rad: f64,
+    /// Segment angle from the downward vertical at `q = 0`, before misalignment
+    /// (`angle_offset_deg`, default 0), rad.
+    pub angle_offset_rad: f64,
+    /// Distance from the human joint to the cuff, `l_i` (`cuff_human_mm`, > 0), m.
+    pub cuff_human_m: f64,
+    /// Distance from the robot joint to the cuff, `l` (`cuff_robot_mm`, > 0), m.
+    pub cuff_robot_m: f64,
+    /// Passive joint stiffness (`stiffness_nm_per_rad`, [0, 100]), N m/rad, about `rest_deg`.
+    pub stiffness_nm_per_rad: f64,
+    /// Passive joint damping (`damping_nm_s_per_rad`, [0, 10]), N m s/rad.
+    pub damping_nm_s_per_rad: f64,
+    /// Angle the passive stiffness pulls towards (`rest_deg`, default 0), rad.
+    pub rest_rad: f64,
+    /// The patient's intent: `bias + amplitude sin(2 pi f (t - start))` from `start`
+    /// (`intent_nm`, `intent_hz`, `intent_bias_nm`, `intent_start_s`; default none), N m.
+    pub intent_amplitude_nm: f64,
+    /// Intent frequency, Hz.
+    pub intent_frequency_hz: f64,
+    /// Constant part of the intent, N m.
+    pub intent_bias_nm: f64,
+    /// When the intent starts, s.
+    pub intent_start_s: f64,
+}
+
+/// A point mass carried by a link (the dumbbell of 002_c170167d71e28068.txt sec. 3.3, the
+/// unknown load `m4` of 004_1d319cf167602594.txt).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimPayload {
+    /// Mass (`mass_kg`, [0, 100]), kg.
+    pub mass_kg: f64,
+    /// Position in the link frame (`position_mm = [x, y, z]`), m. For an independent link,
+    /// `x` runs from the joint axis along the link to its centre of mass and `y` across it
+    /// in the plane of motion.
+    pub position_m: [f64; 3],
+    /// When it is put on, from the start of the run (`from_s`, default 0), s.
+    pub from_s: f64,
+}
+
+/// An elastic band across a joint, slack on one side of its rest angle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimBand {
+    /// Stiffness while stretched (`stiffness_nm_per_rad`, (0, 100]), N m/rad.
+    pub stiffness_nm_per_rad: f64,
+    /// Angle where it starts to stretch (`rest_deg`), rad.
+    pub rest_rad: f64,
+    /// `true` (`stretched_by = "flexion"`): stretched for `q > rest`, pulling back; `false`
+    /// (`"extension"`): stretched for `q < rest`.
+    pub stretched_by_flexion: bool,
 }

@@ -338,7 +338,8 @@ fn actuator_keys_depend_on_its_kind() {
         [at(
             &text,
             "piston",
-            "joints[0].actuator.kind: must be one of: pam_valve, torque_drive (got \"piston\")",
+            "joints[0].actuator.kind: must be one of: pam_valve, torque_drive, pam_pair \
+             (got \"piston\")",
         )]
     );
 }

@@ -4,9 +4,10 @@ mod common;
 
 use std::path::Path;
 
-use common::{ELBOW, THREE_DOF, edit, elbow_with, parse_ok, text_of};
+use common::{ELBOW, THREE_DOF, edit, elbow_with, parse_ok, pendulum, text_of};
 use exo_rig::{
-    Actuator, BusConfig, LawKind, Origin, Rig, StopBehaviour, TorqueDriveProfile, TorqueSensor,
+    Actuator, BusConfig, LawKind, Origin, Rig, SimActuator, SimDrive, SimEndStops, SimFriction,
+    SimMuscle, SimSensors, StopBehaviour, TorqueDriveProfile, TorqueSensor,
 };
 
 #[test]
@@ -61,13 +62,42 @@ fn virtual_elbow_loads_with_si_values() {
     assert_eq!(sim.pam.braid_angle_rad, 25.0f64.to_radians());
     assert_eq!(sim.pam.contraction_k, 1.45);
     assert_eq!(sim.joints.len(), 1);
+    assert_eq!(sim.end_stops, SimEndStops::default());
+    assert_eq!(sim.chain, None);
+    assert!(sim.disturbances.is_empty());
     let plant = &sim.joints[0];
-    assert_eq!(plant.mass_kg, 1.5);
-    assert_eq!(plant.com_m, 0.150);
-    assert_eq!(plant.pulley_radius_m, 0.020);
-    assert_eq!(plant.pam_length_m, 0.200);
+    let link = pendulum(plant);
+    assert_eq!(link.mass_kg, 1.5);
+    assert_eq!(link.com_m, 0.150);
+    assert_eq!(link.inertia_kg_m2, 0.01);
+    assert_eq!(link.gravity_offset_rad, 0.0);
+    assert_eq!(
+        plant.friction,
+        SimFriction {
+            viscous_nm_s_per_rad: 0.3,
+            coulomb_nm: 0.1,
+            static_nm: 0.1,
+            stribeck_velocity_rad_s: 5.0f64.to_radians(),
+        }
+    );
+    assert_eq!(
+        plant.actuator,
+        SimActuator::Muscle(SimMuscle {
+            pulley_radius_m: 0.020,
+            pam_length_m: 0.200,
+            precontraction: 0.02,
+        })
+    );
+    assert_eq!(plant.spring_nm_per_rad, 5.4);
     assert_eq!(plant.start_rad, 0.0);
-    assert_eq!(plant.torque_noise_nm, 0.01);
+    assert_eq!(
+        plant.sensors,
+        SimSensors {
+            torque_noise_nm: 0.01,
+            ..SimSensors::default()
+        }
+    );
+    assert_eq!((plant.human, plant.payload, plant.band), (None, None, None));
 }
 
 #[test]
@@ -82,10 +112,10 @@ fn three_dof_rig_loads_its_joints_in_order() {
     assert!(rig.joints.iter().all(|j| j.torque_sensor.is_none()));
     let sim = rig.sim.expect("the virtual bus has a [sim]");
     assert_eq!(sim.joints.len(), 3);
-    assert_eq!(sim.joints[0].mass_kg, 2.5);
-    assert_eq!(sim.joints[2].mass_kg, 1.5);
-    // `torque_noise_nm` is absent from this file: its default.
-    assert_eq!(sim.joints[0].torque_noise_nm, 0.0);
+    assert_eq!(pendulum(&sim.joints[0]).mass_kg, 2.5);
+    assert_eq!(pendulum(&sim.joints[2]).mass_kg, 1.5);
+    // `[sim.joints.sensors]` is absent from this file: perfect sensors.
+    assert_eq!(sim.joints[0].sensors, SimSensors::default());
 }
 
 #[test]
@@ -120,7 +150,7 @@ fn optional_keys_take_their_defaults() {
         ("noise_kpa = 0.5", ""),
         ("contraction_k = 1.45", ""),
         ("gravity_offset_deg = 0.0", ""),
-        ("torque_noise_nm = 0.01", ""),
+        ("[sim.joints.sensors]\ntorque_noise_nm = 0.01", ""),
     ]);
     let rig = parse_ok(&text, &[]);
     assert_eq!(rig.rt.cpu, None);
@@ -136,8 +166,8 @@ fn optional_keys_take_their_defaults() {
     assert_eq!(sim.gravity_m_s2, 9.81);
     assert_eq!(sim.valve.noise_pa, 0.0);
     assert_eq!(sim.pam.contraction_k, 1.25);
-    assert_eq!(sim.joints[0].gravity_offset_rad, 0.0);
-    assert_eq!(sim.joints[0].torque_noise_nm, 0.0);
+    assert_eq!(pendulum(&sim.joints[0]).gravity_offset_rad, 0.0);
+    assert_eq!(sim.joints[0].sensors, SimSensors::default());
 }
 
 #[test]
@@ -168,8 +198,17 @@ fn torque_drive_actuator_and_ethercat_bus_load() {
         ("dac_full_scale_counts = 32767", ""),
         ("feedback_max_v = 10.0", ""),
         ("adc_full_scale_counts = 32767", ""),
+        // A drive has no muscle: its plant has no muscle keys, and `[sim.joints.drive]` is
+        // optional.
+        ("pulley_radius_mm = 20.0", ""),
+        ("pam_length_mm = 200.0", ""),
+        ("pam_precontraction = 0.02", ""),
     ]);
     let rig = parse_ok(&text, &[]);
+    assert_eq!(
+        rig.sim.as_ref().expect("sim").joints[0].actuator,
+        SimActuator::Drive(SimDrive::default())
+    );
     assert_eq!(
         rig.bus,
         BusConfig::EtherCat {

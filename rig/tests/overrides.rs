@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{THREE_DOF, edit, elbow_with, issues, line_of, parse, parse_ok, text_of};
+use common::{THREE_DOF, edit, elbow_with, issues, line_of, parse, parse_ok, pendulum, text_of};
 use exo_rig::{BusConfig, Origin, StopBehaviour};
 
 fn elbow() -> String {
@@ -27,7 +27,7 @@ fn indexed_overrides_change_joint_and_sim_joint_values() {
         ],
     );
     assert_eq!(rig.joints[0].limits.max_rad, 80.0f64.to_radians());
-    assert_eq!(rig.sim.expect("sim").joints[0].mass_kg, 2.0);
+    assert_eq!(pendulum(&rig.sim.expect("sim").joints[0]).mass_kg, 2.0);
     assert!(!rig.rt.lock_memory);
 }
 
@@ -47,7 +47,7 @@ fn joint_name_selects_the_array_entry() {
         .expect("sim")
         .joints
         .iter()
-        .map(|j| j.mass_kg)
+        .map(|j| pendulum(j).mass_kg)
         .collect();
     assert_eq!(mass, [2.5, 3.5, 1.5]);
 }

@@ -1,64 +1,79 @@
-//! The simulated plant: every joint of a rig, stepped together with one noise stream.
+//! The simulated plant: every joint of a rig, its mechanics, sensors and loads, stepped
+//! together with one noise stream.
 
+use exo_model::friction::JointFriction;
 use exo_model::hysteresis::{BraidFriction, BraidFrictionParams};
 use exo_model::{RigidLink, TonduLopezMuscle};
-use exo_rig::{Actuator, Joint, Rig, SimConfig, SimJoint};
-
-use crate::error::SimError;
-use crate::joint::{
-    DelayLine, Drive, END_STOP_DAMPING_NM_S_PER_RAD, END_STOP_STIFFNESS_NM_PER_RAD, JointPlant,
-    PamDrive, ValveStep,
+use exo_rig::{
+    Actuator as RigActuator, Joint, Rig, SimActuator, SimConfig, SimDisturbance, SimJoint,
+    SimLink,
 };
-use crate::rng::SplitMix64;
 
-/// What the sensors of one joint see; SI, joint side, `+q` in flexion.
+use crate::actuator::{Actuator, DelayLine, Motor, Muscle, MuscleGeometry, Setpoint, ValveStep};
+use crate::chain::{self, AnyChain};
+use crate::check;
+use crate::error::SimError;
+use crate::joint::{JointPlant, Stops};
+use crate::loads::{Human, disturbance_torque_nm};
+use crate::pendulum::{Pendulum, PendulumPayload};
+use crate::rng::SplitMix64;
+use crate::sensors::{Measured, NoiseDraws, SensorChain, Truth};
+
+/// What the sensors of one joint show; SI, joint side, `+q` in flexion. Each value carries
+/// the sensor effects `[sim.joints.sensors]` switches on (none by default); quantisation to
+/// encoder counts and ADC codes is the bus's device profiles' job.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct JointReading {
-    /// Joint angle, rad (true value; the encoder profile quantises it).
+    /// Joint angle from the angle sensor, rad.
     pub q_rad: f64,
-    /// Joint velocity, rad/s (true value).
+    /// Joint velocity, rad/s (true value, for tests; a controller estimates its own).
     pub dq_rad_s: f64,
-    /// Valve pressure feedback, Pa gauge: the muscle pressure plus gaussian noise, clamped to
-    /// `[0, pressure_max]`; 0 for a torque-drive joint.
+    /// Valve pressure feedback, Pa gauge: the muscle's pressure, or flexor minus extensor for
+    /// an antagonistic pair, with noise; 0 for a torque drive.
     pub pressure_pa: f64,
-    /// Joint torque sensor, N m in `+q`: the actuator torque at the joint (muscle force times
-    /// pulley radius, or the drive torque) plus gaussian noise.
+    /// Joint torque sensor at the actuator's output, N m in `+q`.
     pub torque_nm: f64,
+    /// Load cells on the muscles (flexor or single muscle, extensor), N; 0 without muscles.
+    pub muscle_force_n: [f64; 2],
+    /// Force/torque sensor at the cuff: the force the person's segment presses normal to
+    /// the link, N (positive pushes `+q`); 0 without `[sim.joints.human]`.
+    pub cuff_force_n: f64,
 }
 
-/// The plant behind the virtual bus: per joint, a rigid link against gravity, a return spring,
-/// friction and end stops, driven by a valve-fed muscle or a torque drive.
+/// How the joints move.
+#[derive(Debug, Clone)]
+enum Mechanics {
+    /// Each joint an independent link (no `[sim.chain]`).
+    Independent(Vec<Pendulum>),
+    /// One coupled chain; the second chain carries the payloads from their `from_s` on.
+    Chain {
+        bare: Box<AnyChain>,
+        loaded: Option<Box<(AnyChain, f64)>>,
+    },
+}
+
+/// The plant behind the virtual bus: links (independent or one coupled chain), actuators,
+/// the person and the world's loads, and the sensors, stepped deterministically.
 ///
-/// Joints are independent (no coupling yet). For each joint, with `q` in flexion:
+/// Each joint, with `q` in flexion and every torque in `+q`:
 ///
 /// ```text
-/// valve:    dp/dt = clamp((p_cmd(t - T_d) - p) / tau, -R, R),  p_cmd = clamp(effort, 0, pressure_max)
-/// muscle:   eps = precontraction + r q / L,       tau_act = max(F_TonduLopez(p, eps) - F_h, 0) r
-/// friction: F_h = Bouc-Wen braid friction of (eps, p) + c_v deps/dt   (exo_model::hysteresis;
-///           F_h = 0 unless [sim.pam.hysteresis] is enabled)
-/// drive:    tau_act = clamp(effort, -torque_max, torque_max)      (torque-drive joints)
-/// link:     J ddq = tau_act + tau_ext - (preload + k q) - m g l_c sin(q + offset)
-///                   - b dq - F_c tanh(dq / v_s) - tau_stop(q, dq)
-/// stops:    tau_stop = K (q - q_hi) + D dq past q_hi = max_rad + 10 deg (mirror at min_rad - 10 deg),
-///           K = 5000 N m/rad, D = 30 N m s/rad, never pulling into the stop
+/// valve:    dp/dt = clamp((p_set(t - T_d) - p) / tau, -R, R)                  (each valve)
+/// muscle:   F = max(F_TonduLopez(p, eps(q)) - F_h, 0),  tau = F lever(q)
+///           single: eps = eps_0 + r q / L, lever = r;  pair: 002_c170167d71e28068.txt
+///           eq. (5)-(9) per side with p = P0 +/- dP;  F_h = Bouc-Wen braid friction
+/// drive:    tau = tau_m (1 + a sin(N q)) + T_cog sin(N q),  tau_m lags the command
+///           (current loop), gear friction mu |tau_m| joins the Coulomb friction
+/// loads:    - (preload + k q) + band(q) + human(q, dq, t) + external(t)
+/// stops:    contact max(0, K x + D dq) past limit +/- margin
+/// links:    independent: J ddq = tau - m g l_c sin(q + offset) - f(dq)
+///           chain:       M(q) ddq + H(q, dq) + G(q) = tau - f(dq)   (001_39357a64c1087311.txt eq. 3)
 /// ```
 ///
-/// # Integration
-///
-/// [`step`](Plant::step) splits its `dt` into `ceil(dt / 0.1 ms)` equal substeps. The valve is
-/// discretised exactly, `p += (1 - exp(-h / tau)) (p_cmd - p)`, so the pressure is right at any
-/// step length; the change is then clamped to `R h` (`rate_limit_pa_s`, none when 0). The
-/// transport delay `T_d` (`delay_s`) is a ring of `round(T_d / 0.1 ms)` setpoints, one per
-/// substep, allocated in [`new`](Plant::new): exact when the steps are whole multiples of
-/// 0.1 ms (the 1 kHz loop), shorter in proportion for a step cut into shorter substeps. The
-/// braid friction is stepped once per substep after the valve, from the angle at the start of
-/// the substep. The mechanics use semi-implicit (symplectic) Euler: velocity first from the
-/// torques at the start of the substep, then position from the new velocity. It costs one
-/// torque evaluation per substep like explicit Euler but does not pump energy into an
-/// undamped oscillator (explicit Euler grows it by `1 + (h w)^2` per step), which is what
-/// the energy and end-stop behaviour rest on; a higher order is not worth it at 0.1 ms, where
-/// `h w` stays below 0.04 even in the 5000 N m/rad end stop. The friction and the stop damper
-/// are linearised and taken implicitly in the velocity update (see the crate docs).
+/// `f` is viscous, smoothed Coulomb and Stribeck friction (`exo_model::friction`). The person
+/// is 003_52d394c4a6614df2.txt eq. (1)-(3) ([`crate::loads`]). The integrators are in
+/// [`crate::pendulum`] (semi-implicit Euler with implicit damping, 0.1 ms substeps) and
+/// [`crate::chain`] (RK4 plus an implicit dissipative step, substep from the stiffest mode).
 ///
 /// # Real time
 ///
@@ -67,41 +82,46 @@ pub struct JointReading {
 ///
 /// # Determinism
 ///
-/// One SplitMix64 stream seeded with `SimConfig::seed`; after every `step` it draws one
-/// Box-Muller pair per joint (pressure noise, torque noise) whether or not the noise is
-/// enabled. Same rig, seed and call sequence give bit-identical readings.
+/// One SplitMix64 stream seeded with `SimConfig::seed`; after every `step` it draws three
+/// Box-Muller pairs per joint (pressure and torque, angle and cuff, the two load cells)
+/// whether or not the noises are enabled. Same rig, seed and call sequence give
+/// bit-identical readings; another seed changes the noise and nothing else.
 #[derive(Debug, Clone)]
 pub struct Plant {
     joints: Vec<JointPlant>,
+    sensors: Vec<SensorChain>,
+    readings: Vec<JointReading>,
+    mechanics: Mechanics,
+    disturbances: Vec<SimDisturbance>,
+    /// Bandwidth of each joint's drive current loop, Hz (0: instant or no drive).
+    drive_bandwidth_hz: Vec<f64>,
     rng: SplitMix64,
     valve_tau_s: f64,
     valve_rate_limit_pa_s: f64,
+    substep_s: f64,
     time_s: f64,
 }
 
 impl Plant {
-    /// Integration substep, s (0.1 ms).
+    /// Integration substep of independent joints, s (0.1 ms).
     pub const SUBSTEP_S: f64 = 1e-4;
-    /// How far the mechanical end stops sit beyond the joint limits (`Joint::limits`), rad
-    /// (10 deg).
-    pub const END_STOP_MARGIN_RAD: f64 = 10.0 * core::f64::consts::PI / 180.0;
-    /// Stiffness of the end stops, N m/rad.
-    pub const END_STOP_STIFFNESS_NM_PER_RAD: f64 = END_STOP_STIFFNESS_NM_PER_RAD;
-    /// Damping of the end stops, N m s/rad.
-    pub const END_STOP_DAMPING_NM_S_PER_RAD: f64 = END_STOP_DAMPING_NM_S_PER_RAD;
-    /// Largest natural frequency of a joint the substep accepts, rad/s: `h w <= 0.5` keeps the
-    /// symplectic Euler frequency error under 1 % (it is stable up to `h w = 2`).
+    /// Largest natural frequency of an independent joint the substep accepts, rad/s:
+    /// `h w <= 0.5` keeps the symplectic Euler frequency error under 1 % (it is stable up to
+    /// `h w = 2`).
     pub const MAX_OMEGA_RAD_S: f64 = 0.5 / Self::SUBSTEP_S;
+    /// Most substeps a chain may need per control period.
+    pub const MAX_CHAIN_SUBSTEPS: usize = 50;
 
-    /// Builds the plant of `rig`: valves at zero pressure, joints at rest at `start_rad`, no
-    /// external torque, time zero. Allocates everything the plant will ever need.
+    /// Builds the plant of `rig`: valves at zero pressure (pairs at their nominal pressure),
+    /// joints at rest at `start_rad`, no external torque, time zero. Allocates everything
+    /// the plant will ever need.
     ///
     /// # Errors
     ///
     /// [`SimError::NoSimSection`] without `[sim]`, [`SimError::JointCountMismatch`] if
     /// `[[sim.joints]]` does not pair with `[[joints]]`, [`SimError::BadParameter`] for a
-    /// non-finite or out-of-range parameter, [`SimError::TooStiff`] for a joint too stiff for
-    /// its inertia at the 0.1 ms substep.
+    /// non-finite or out-of-range parameter or a sim joint whose physics does not fit its
+    /// actuator, [`SimError::TooStiff`] for a joint too stiff for its inertia.
     pub fn new(rig: &Rig) -> Result<Plant, SimError> {
         let sim = rig.sim.as_ref().ok_or(SimError::NoSimSection)?;
         if sim.joints.len() != rig.joints.len() {
@@ -110,80 +130,78 @@ impl Plant {
                 sim_joints: sim.joints.len(),
             });
         }
-        check_all(
-            || "sim".into(),
-            &[("gravity_m_s2", sim.gravity_m_s2, "m/s^2", NON_NEGATIVE)],
-        )?;
-        check_all(
-            || "sim.valve".into(),
-            &[
-                ("tau_s", sim.valve.tau_s, "s", NON_NEGATIVE),
-                ("noise_pa", sim.valve.noise_pa, "Pa", NON_NEGATIVE),
-                ("delay_s", sim.valve.delay_s, "s", DELAY),
-                (
-                    "rate_limit_pa_s",
-                    sim.valve.rate_limit_pa_s,
-                    "Pa/s",
-                    NON_NEGATIVE,
-                ),
-            ],
-        )?;
-        let h = &sim.pam_hysteresis;
-        if h.enabled {
-            check_all(
-                || "sim.pam.hysteresis".into(),
-                &[
-                    ("friction_n", h.friction_n, "N", NON_NEGATIVE),
-                    (
-                        "friction_n_per_pa",
-                        h.friction_n_per_pa,
-                        "N/Pa",
-                        NON_NEGATIVE,
-                    ),
-                    ("asymmetry", h.asymmetry, "1", UNIT_OPEN),
-                    (
-                        "presliding_contraction",
-                        h.presliding_contraction,
-                        "1",
-                        POSITIVE,
-                    ),
-                    ("exponent", h.exponent, "1", AT_LEAST_ONE),
-                    ("viscous_n_s", h.viscous_n_s, "N s", NON_NEGATIVE),
-                ],
-            )?;
-        }
-        check_all(
-            || "sim.pam".into(),
-            &[
-                ("radius_m", sim.pam.radius_m, "m", POSITIVE),
-                ("contraction_k", sim.pam.contraction_k, "1", POSITIVE),
-            ],
-        )?;
+        check::sim_section(sim)?;
         let muscle = TonduLopezMuscle::from(&sim.pam);
-        let angle = sim.pam.braid_angle_rad;
-        if !(angle > 0.0 && angle < core::f64::consts::FRAC_PI_2 && muscle.max_contraction() > 0.0)
-        {
-            return Err(SimError::BadParameter {
-                scope: "sim.pam".into(),
-                field: "braid_angle_rad",
-                value: angle,
-                unit: "rad",
-                requirement: "must be in (0, atan(sqrt 2) = 0.9553 rad), else the muscle cannot contract",
-            });
-        }
+        let period_s = rig.period_ns as f64 * 1e-9;
 
         let mut joints = Vec::with_capacity(rig.joints.len());
+        let mut sensors = Vec::with_capacity(rig.joints.len());
+        let mut stiffness = Vec::with_capacity(rig.joints.len());
         for (i, (joint, sj)) in rig.joints.iter().zip(&sim.joints).enumerate() {
-            joints.push(build_joint(i, joint, sj, sim, muscle)?);
+            check::joint(i, joint, sj, sim.chain.is_some())?;
+            let plant = build_joint(i, joint, sj, sim, muscle)?;
+            stiffness.push(joint_stiffness(&plant, sim));
+            let range = match &joint.actuator {
+                RigActuator::PamValve(v) => (0.0, v.pressure_max_pa),
+                RigActuator::PamPair(p) => (-p.valve.pressure_max_pa, p.valve.pressure_max_pa),
+                RigActuator::TorqueDrive(_) => (0.0, 0.0),
+            };
+            let noise = if range.1 > 0.0 { sim.valve.noise_pa } else { 0.0 };
+            sensors.push(SensorChain::new(
+                sj.sensors,
+                noise,
+                range,
+                sj.start_rad,
+                period_s,
+            ));
+            joints.push(plant);
         }
+        let drive_bandwidth_hz = sim
+            .joints
+            .iter()
+            .map(|sj| match sj.actuator {
+                SimActuator::Drive(d) => d.bandwidth_hz,
+                _ => 0.0,
+            })
+            .collect();
+
+        let (mechanics, substep_s) = match &sim.chain {
+            None => {
+                let pendulums = rig
+                    .joints
+                    .iter()
+                    .zip(&sim.joints)
+                    .zip(&joints)
+                    .zip(&stiffness)
+                    .enumerate()
+                    .map(|(i, (((joint, sj), plant), &k))| {
+                        build_pendulum(i, joint, sj, plant, k, sim)
+                    })
+                    .collect::<Result<Vec<_>, _>>()?;
+                (Mechanics::Independent(pendulums), Self::SUBSTEP_S)
+            }
+            Some(base) => build_chain(rig, sim, base, &joints, &stiffness, period_s)?,
+        };
+
+        // NOTE: the valve delay lines count substeps, known only now.
+        for joint in &mut joints {
+            resize_delays(&mut joint.actuator, sim.valve.delay_s, substep_s);
+        }
+        let n = joints.len();
         let mut plant = Plant {
             joints,
+            sensors,
+            readings: vec![JointReading::default(); n],
+            mechanics,
+            disturbances: sim.disturbances.clone(),
+            drive_bandwidth_hz,
             rng: SplitMix64::new(sim.seed),
             valve_tau_s: sim.valve.tau_s,
             valve_rate_limit_pa_s: sim.valve.rate_limit_pa_s,
+            substep_s,
             time_s: 0.0,
         };
-        plant.draw_noise();
+        plant.sample_sensors();
         Ok(plant)
     }
 
@@ -192,22 +210,28 @@ impl Plant {
         self.joints.len()
     }
 
-    /// Advance the plant by dt_s holding `effort` (one per joint, in the joint actuator's effort
-    /// unit: valve pressure setpoint in Pa for `Actuator::PamValve`, torque in N m for
-    /// `Actuator::TorqueDrive`) constant.
+    /// The integration substep this plant uses, s: 0.1 ms for independent joints, the
+    /// control period divided by what the stiffest mode needs for a chain.
+    pub fn substep_s(&self) -> f64 {
+        self.substep_s
+    }
+
+    /// Advance the plant by `dt_s` holding `effort` (one per joint, in the joint actuator's
+    /// effort unit: valve pressure setpoint in Pa for `pam_valve`, pressure difference in Pa
+    /// for `pam_pair`, torque in N m for `torque_drive`) constant.
     ///
-    /// `dt_s` (s) is split into `ceil(dt_s / SUBSTEP_S)` equal substeps. Efforts are clamped to
-    /// the actuator's range ([`Actuator::effort_range`]); a non-finite effort counts as zero,
-    /// and so does a missing one (`effort` shorter than [`joint_count`](Self::joint_count));
+    /// `dt_s` (s) is split into equal substeps of at most [`substep_s`](Self::substep_s).
+    /// Efforts are clamped to the actuator's range; a non-finite effort counts as zero, and
+    /// so does a missing one (`effort` shorter than [`joint_count`](Self::joint_count));
     /// extra entries are ignored, so a `[f64; MAX_JOINTS]` buffer works. A `dt_s` that is not
-    /// finite and positive does nothing. Then the sensor noise for the following
-    /// [`read`](Self::read)s is drawn. Allocates nothing.
+    /// finite and positive does nothing. Then the sensors are sampled for the following
+    /// [`read`](Self::read)s. Allocates nothing.
     pub fn step(&mut self, dt_s: f64, effort: &[f64]) {
         if !(dt_s.is_finite() && dt_s > 0.0) {
             return;
         }
         // NOTE: the 1e-9 keeps 1 ms / 0.1 ms (10.000000000000002 in binary) at 10 substeps.
-        let n = ((dt_s / Self::SUBSTEP_S - 1e-9).ceil() as usize).max(1);
+        let n = ((dt_s / self.substep_s - 1e-9).ceil() as usize).max(1);
         let h = dt_s / n as f64;
         // 1 - exp(-h / tau) without cancellation; tau = 0 gives 1 (the valve follows at once).
         let alpha = -(-h / self.valve_tau_s).exp_m1();
@@ -218,38 +242,55 @@ impl Plant {
         };
         let valve = ValveStep { alpha, max_dp_pa };
         for (i, joint) in self.joints.iter_mut().enumerate() {
-            let command = joint.command(effort.get(i).copied().unwrap_or(0.0));
-            for _ in 0..n {
-                joint.substep(h, valve, command);
+            joint.setpoint = joint
+                .actuator
+                .setpoint(effort.get(i).copied().unwrap_or(0.0));
+            let scheduled: f64 = self
+                .disturbances
+                .iter()
+                .filter(|d| d.joint == i)
+                .map(|d| disturbance_torque_nm(d, self.time_s))
+                .sum();
+            joint.external_nm = joint.injected_nm + scheduled;
+        }
+        for k in 0..n {
+            let t = self.time_s + k as f64 * h;
+            for (joint, &bandwidth) in self.joints.iter_mut().zip(&self.drive_bandwidth_hz) {
+                let motor_alpha = if bandwidth > 0.0 {
+                    -(-h * core::f64::consts::TAU * bandwidth).exp_m1()
+                } else {
+                    1.0
+                };
+                let (setpoint, q) = (joint.setpoint, joint.q_rad);
+                joint.actuator.substep(h, valve, setpoint, q, motor_alpha);
+            }
+            match &self.mechanics {
+                Mechanics::Independent(pendulums) => {
+                    for (pendulum, joint) in pendulums.iter().zip(self.joints.iter_mut()) {
+                        pendulum.substep(joint, h, t);
+                    }
+                }
+                Mechanics::Chain { bare, loaded } => {
+                    let chain = match loaded.as_deref() {
+                        Some((chain, from_s)) if t >= *from_s => chain,
+                        _ => &**bare,
+                    };
+                    chain.substep(&mut self.joints, h, t);
+                }
             }
         }
         self.time_s += dt_s;
-        self.draw_noise();
+        self.sample_sensors();
     }
 
-    /// What the sensors see now: true angle and velocity, measured pressure (valve feedback, with
-    /// noise_pa gaussian noise, clamped to [0, pressure_max]), measured joint torque (actuator
-    /// torque at the joint, with torque_noise_nm noise). Quantisation is NOT done here (the bus's
-    /// device profiles do it).
+    /// What the sensors showed at the end of the last step (or at [`new`](Self::new)).
     ///
     /// Fills `out[i]` for every joint `i` that fits; entries past
     /// [`joint_count`](Self::joint_count) are left untouched, so a `[JointReading; MAX_JOINTS]`
-    /// buffer works. The noise is drawn once per [`step`](Self::step), so reading twice between
-    /// steps gives the same values. Allocates nothing.
+    /// buffer works. Reading twice between steps gives the same values. Allocates nothing.
     pub fn read(&self, out: &mut [JointReading]) {
-        for (joint, reading) in self.joints.iter().zip(out.iter_mut()) {
-            let pressure_pa = match &joint.drive {
-                Drive::Pam(pam) => {
-                    (pam.pressure_pa + joint.pressure_noise_pa).clamp(0.0, pam.pressure_max_pa)
-                }
-                Drive::Torque { .. } => 0.0,
-            };
-            *reading = JointReading {
-                q_rad: joint.q_rad,
-                dq_rad_s: joint.dq_rad_s,
-                pressure_pa,
-                torque_nm: joint.actuator_torque_nm() + joint.torque_noise_nm,
-            };
+        for (reading, slot) in self.readings.iter().zip(out.iter_mut()) {
+            *slot = *reading;
         }
     }
 
@@ -258,47 +299,130 @@ impl Plant {
         self.time_s
     }
 
-    /// Apply an external torque on joint i from now on (N m), e.g. a human or a disturbance;
-    /// default 0. Positive in `+q` (flexion), added to the actuator torque; not seen by the
-    /// joint torque sensor.
+    /// Apply an external torque on joint `joint` from the next step on (N m), e.g. a person
+    /// pushing; default 0. Positive in `+q`, added to the scheduled disturbances; not seen
+    /// by the joint torque sensor.
     ///
     /// # Panics
     ///
     /// If `joint >= joint_count()`.
     pub fn set_external_torque(&mut self, joint: usize, torque_nm: f64) {
-        self.joints[joint].external_torque_nm = torque_nm;
+        self.joints[joint].injected_nm = torque_nm;
+    }
+
+    /// Sets the nominal (co-contraction) pressure `P0` of an antagonistic pair, Pa, clamped
+    /// to the valves' range; the stiffness input of 002_c170167d71e28068.txt eq. (10)-(11).
+    /// Ignored for other actuators.
+    ///
+    /// # Panics
+    ///
+    /// If `joint >= joint_count()`.
+    pub fn set_nominal_pressure(&mut self, joint: usize, pressure_pa: f64) {
+        self.joints[joint].actuator.set_nominal_pressure(pressure_pa);
     }
 
     /// Force the joint state (tests, fault injection): angle `q_rad` (rad) and velocity
-    /// `dq_rad_s` (rad/s). Pressure, commands and time are kept; the muscle's braid friction
-    /// (hysteresis) forgets its history, as if relaxed at the new angle.
+    /// `dq_rad_s` (rad/s). Pressures, commands and time are kept; the muscles' braid friction
+    /// (hysteresis) and the angle sensor's backlash and delay forget their history, as if
+    /// relaxed there; the next [`read`](Self::read) shows the new angle (without angle
+    /// noise) and velocity.
     ///
     /// # Panics
     ///
     /// If `joint >= joint_count()`.
     pub fn set_joint_state(&mut self, joint: usize, q_rad: f64, dq_rad_s: f64) {
-        let joint = &mut self.joints[joint];
-        joint.q_rad = q_rad;
-        joint.dq_rad_s = dq_rad_s;
-        if let Drive::Pam(pam) = &mut joint.drive {
-            pam.reset_friction(q_rad);
+        let j = &mut self.joints[joint];
+        j.q_rad = q_rad;
+        j.dq_rad_s = dq_rad_s;
+        j.actuator.reset_friction(q_rad);
+        let reading = &mut self.readings[joint];
+        reading.q_rad = self.sensors[joint].reset_angle(q_rad);
+        reading.dq_rad_s = dq_rad_s;
+    }
+
+    /// Mechanical energy of the links, J: kinetic, plus the potential of gravity (links,
+    /// payloads) and of the return springs. Muscles, bands, the person and the stops are
+    /// not in it. For tests of the integrators.
+    pub fn energy_j(&self) -> f64 {
+        match &self.mechanics {
+            Mechanics::Independent(pendulums) => pendulums
+                .iter()
+                .zip(&self.joints)
+                .map(|(p, j)| {
+                    0.5 * p.inertia_kg_m2(self.time_s) * j.dq_rad_s * j.dq_rad_s
+                        + p.potential_energy_j(j, self.time_s)
+                })
+                .sum(),
+            Mechanics::Chain { bare, loaded } => {
+                let chain = match loaded.as_deref() {
+                    Some((chain, from_s)) if self.time_s >= *from_s => chain,
+                    _ => &**bare,
+                };
+                let springs: f64 = self
+                    .joints
+                    .iter()
+                    .map(|j| {
+                        j.spring_preload_nm * j.q_rad + 0.5 * j.spring_nm_per_rad * j.q_rad * j.q_rad
+                    })
+                    .sum();
+                chain.energy_j(&self.joints) + springs
+            }
         }
     }
 
-    /// Draws the sensor noise of every joint for the readings until the next step: one
-    /// Box-Muller pair per joint, in joint order, always (the stream does not depend on
-    /// which noises are enabled).
-    fn draw_noise(&mut self) {
-        for joint in &mut self.joints {
-            let (zp, zt) = self.rng.gaussian_pair();
-            joint.pressure_noise_pa = zp * joint.pressure_noise_sd_pa;
-            joint.torque_noise_nm = zt * joint.torque_noise_sd_nm;
+    /// Samples every joint's sensors: three Box-Muller pairs per joint, in joint order,
+    /// always (the stream does not depend on which noises are enabled).
+    fn sample_sensors(&mut self) {
+        for ((joint, sensors), reading) in self
+            .joints
+            .iter()
+            .zip(self.sensors.iter_mut())
+            .zip(self.readings.iter_mut())
+        {
+            let (pressure, torque) = self.rng.gaussian_pair();
+            let (angle, cuff) = self.rng.gaussian_pair();
+            let (f0, f1) = self.rng.gaussian_pair();
+            let z = NoiseDraws {
+                pressure,
+                torque,
+                angle,
+                forces: [f0, f1],
+                cuff,
+            };
+            let (q, dq) = (joint.q_rad, joint.dq_rad_s);
+            let truth = Truth {
+                q_rad: q,
+                pressure_pa: joint.actuator.pressure_pa(),
+                torque_nm: joint.transmitted_torque_nm(q, dq),
+                muscle_forces_n: joint.actuator.muscle_forces_n(q),
+                cuff_force_n: joint
+                    .human
+                    .as_ref()
+                    .map_or(0.0, |h| h.cuff_force_n(q, dq, self.time_s)),
+            };
+            let Measured {
+                q_rad,
+                pressure_pa,
+                torque_nm,
+                muscle_forces_n,
+                cuff_force_n,
+            } = sensors.sample(&truth, &z);
+            *reading = JointReading {
+                q_rad,
+                dq_rad_s: dq,
+                pressure_pa,
+                torque_nm,
+                muscle_force_n: muscle_forces_n,
+                cuff_force_n,
+            };
         }
     }
 }
 
-/// One joint of the plant from its rig entry `joint` (index `i`) and simulated twin `sj`,
-/// validated.
+/// Velocity scale of the Coulomb and Stribeck smoothing, rad/s ([`RigidLink::COULOMB_SMOOTHING_RAD_S`]).
+const SMOOTHING_RAD_S: f64 = RigidLink::COULOMB_SMOOTHING_RAD_S;
+
+/// One joint of the plant from its rig entry `joint` (index `i`) and simulated twin `sj`.
 fn build_joint(
     i: usize,
     joint: &Joint,
@@ -306,146 +430,234 @@ fn build_joint(
     sim: &SimConfig,
     muscle: TonduLopezMuscle,
 ) -> Result<JointPlant, SimError> {
-    let js = || format!("sim.joints[{i}]");
-    check_all(
-        js,
-        &[
-            ("mass_kg", sj.mass_kg, "kg", NON_NEGATIVE),
-            ("com_m", sj.com_m, "m", NON_NEGATIVE),
-            ("inertia_kg_m2", sj.inertia_kg_m2, "kg m^2", NON_NEGATIVE),
-            ("gravity_offset_rad", sj.gravity_offset_rad, "rad", FINITE),
-            (
-                "viscous_nm_s_per_rad",
-                sj.viscous_nm_s_per_rad,
-                "N m s/rad",
-                NON_NEGATIVE,
-            ),
-            ("coulomb_nm", sj.coulomb_nm, "N m", NON_NEGATIVE),
-            (
-                "spring_nm_per_rad",
-                sj.spring_nm_per_rad,
-                "N m/rad",
-                NON_NEGATIVE,
-            ),
-            ("spring_preload_nm", sj.spring_preload_nm, "N m", FINITE),
-            ("start_rad", sj.start_rad, "rad", FINITE),
-            ("torque_noise_nm", sj.torque_noise_nm, "N m", NON_NEGATIVE),
-        ],
-    )?;
-    let limits = || format!("joints[{i}].limits");
-    check_all(
-        limits,
-        &[
-            ("min_rad", joint.limits.min_rad, "rad", FINITE),
-            ("max_rad", joint.limits.max_rad, "rad", FINITE),
-        ],
-    )?;
-    // NOTE: both limits are known finite here, so a plain comparison cannot meet a NaN.
-    if joint.limits.max_rad <= joint.limits.min_rad {
-        return Err(SimError::BadParameter {
-            scope: limits(),
-            field: "max_rad",
-            value: joint.limits.max_rad,
-            unit: "rad",
-            requirement: "must be above min_rad",
+    let margin = sim.end_stops.margin_rad;
+    let stops = Stops {
+        min_rad: joint.limits.min_rad - margin,
+        max_rad: joint.limits.max_rad + margin,
+        stiffness_nm_per_rad: sim.end_stops.stiffness_nm_per_rad,
+        damping_nm_s_per_rad: sim.end_stops.damping_nm_s_per_rad,
+    };
+    let hysteresis = &sim.pam_hysteresis;
+    let new_muscle = |geometry: MuscleGeometry, pressure_max_pa: f64| {
+        let friction = hysteresis.enabled.then(|| {
+            BraidFriction::new(
+                BraidFrictionParams::from(hysteresis),
+                geometry.contraction(sj.start_rad),
+            )
         });
-    }
+        Muscle {
+            model: muscle,
+            geometry,
+            pressure_max_pa,
+            pressure_pa: 0.0,
+            delay: DelayLine::new(0, 0.0),
+            friction,
+            friction_n: 0.0,
+        }
+    };
+    let actuator = match (&joint.actuator, &sj.actuator) {
+        (RigActuator::PamValve(valve), SimActuator::Muscle(m)) => Actuator::Single(new_muscle(
+            MuscleGeometry::Pulley(*m),
+            valve.pressure_max_pa,
+        )),
+        (RigActuator::PamPair(profile), SimActuator::Pair(pair)) => {
+            let side = |flexor| MuscleGeometry::PairSide {
+                pair: *pair,
+                flexor,
+            };
+            let mut flexor = new_muscle(side(true), profile.valve.pressure_max_pa);
+            let mut extensor = new_muscle(side(false), profile.valve.pressure_max_pa);
+            // Both muscles start inflated to the nominal pressure, as the rig is set up.
+            flexor.pressure_pa = profile.nominal_pressure_pa;
+            extensor.pressure_pa = profile.nominal_pressure_pa;
+            Actuator::Pair {
+                flexor,
+                extensor,
+                nominal_pa: profile.nominal_pressure_pa,
+            }
+        }
+        (RigActuator::TorqueDrive(drive), SimActuator::Drive(params)) => Actuator::Motor(Motor {
+            torque_max_nm: drive.torque_max_nm,
+            params: *params,
+            command_nm: 0.0,
+            torque_nm: 0.0,
+        }),
+        _ => return Err(check::actuator_kind_mismatch(i)),
+    };
+    let f = &sj.friction;
+    Ok(JointPlant {
+        actuator,
+        setpoint: Setpoint { value: [0.0; 2] },
+        friction: JointFriction {
+            viscous_nm_s_per_rad: f.viscous_nm_s_per_rad,
+            coulomb_nm: f.coulomb_nm,
+            static_nm: f.static_nm.max(f.coulomb_nm),
+            stribeck_velocity_rad_s: f.stribeck_velocity_rad_s,
+            smoothing_velocity_rad_s: SMOOTHING_RAD_S,
+        },
+        spring_nm_per_rad: sj.spring_nm_per_rad,
+        spring_preload_nm: sj.spring_preload_nm,
+        band: sj.band,
+        human: sj.human.map(|h| Human::new(h, sim.gravity_m_s2)),
+        stops,
+        external_nm: 0.0,
+        injected_nm: 0.0,
+        q_rad: sj.start_rad,
+        dq_rad_s: 0.0,
+    })
+}
 
-    let link = RigidLink::new(sj, sim.gravity_m_s2);
-    let inertia = link.inertia_kg_m2;
+/// Gives every valve of `actuator` a transport delay of `delay_s` in substeps of `substep_s`.
+fn resize_delays(actuator: &mut Actuator, delay_s: f64, substep_s: f64) {
+    // NOTE: rounding keeps 5 ms at 50 substeps despite 5e-3 / 1e-4 = 49.99...
+    let steps = (delay_s / substep_s).round() as usize;
+    let initial = |m: &Muscle| DelayLine::new(steps, m.pressure_pa);
+    match actuator {
+        Actuator::Single(m) => m.delay = initial(m),
+        Actuator::Pair {
+            flexor, extensor, ..
+        } => {
+            flexor.delay = initial(flexor);
+            extensor.delay = initial(extensor);
+        }
+        Actuator::Motor(_) => {}
+    }
+}
+
+/// Largest stiffness the joint can see apart from its link's gravity, N m/rad: stop, spring,
+/// band, the person's segment and the actuator (its torque's slope over the whole stroke at
+/// full pressure, sampled, plus the braid friction's pre-sliding stiffness, or the drive's
+/// ripple).
+fn joint_stiffness(joint: &JointPlant, sim: &SimConfig) -> f64 {
+    let mut k = joint.stops.stiffness_nm_per_rad + joint.spring_nm_per_rad;
+    if let Some(band) = &joint.band {
+        k += band.stiffness_nm_per_rad;
+    }
+    if let Some(human) = &joint.human {
+        k += human.lever_ratio * (human.weight_moment_nm + human.params.stiffness_nm_per_rad);
+    }
+    let (lo, hi) = (joint.stops.min_rad, joint.stops.max_rad);
+    let friction = BraidFrictionParams::from(&sim.pam_hysteresis);
+    let muscle_k = |m: &Muscle| {
+        let full = Muscle {
+            pressure_pa: m.pressure_max_pa,
+            friction: None,
+            friction_n: 0.0,
+            ..m.clone()
+        };
+        let (_, torque_slope) = over_stroke(lo, hi, |q| full.torque_nm(q));
+        let braid = if sim.pam_hysteresis.enabled {
+            // The friction's pre-sliding slope (N per unit contraction) seen at the joint,
+            // through d eps / dq and the lever at their largest over the stroke.
+            let (lever, _) = over_stroke(lo, hi, |q| full.geometry.lever_m(q));
+            let (_, d_eps_dq) = over_stroke(lo, hi, |q| full.geometry.contraction(q));
+            friction.max_stiffness_n(m.pressure_max_pa) * d_eps_dq * lever
+        } else {
+            0.0
+        };
+        torque_slope + braid
+    };
+    k + match &joint.actuator {
+        Actuator::Single(m) => muscle_k(m),
+        Actuator::Pair {
+            flexor, extensor, ..
+        } => muscle_k(flexor) + muscle_k(extensor),
+        Actuator::Motor(motor) => {
+            let p = &motor.params;
+            (motor.torque_max_nm * p.ripple_fraction + p.cogging_nm) * p.ripple_per_rev
+        }
+    }
+}
+
+/// Joint damping of the muscles' viscous braid friction, N m s/rad: `c_v (d eps/dq) lever`
+/// at their largest over the stroke; 0 without hysteresis. The integrators take it
+/// explicitly (its rate is the last substep's), so it bounds the substep like a stiffness.
+fn braid_damping(joint: &JointPlant, sim: &SimConfig) -> f64 {
+    if !sim.pam_hysteresis.enabled {
+        return 0.0;
+    }
+    let (lo, hi) = (joint.stops.min_rad, joint.stops.max_rad);
+    let damping = |m: &Muscle| {
+        let (lever, _) = over_stroke(lo, hi, |q| m.geometry.lever_m(q));
+        let (_, d_eps_dq) = over_stroke(lo, hi, |q| m.geometry.contraction(q));
+        sim.pam_hysteresis.viscous_n_s * d_eps_dq * lever
+    };
+    match &joint.actuator {
+        Actuator::Single(m) => damping(m),
+        Actuator::Pair {
+            flexor, extensor, ..
+        } => damping(flexor) + damping(extensor),
+        Actuator::Motor(_) => 0.0,
+    }
+}
+
+/// Largest `|f|` and largest `|df/dq|` over `[lo, hi]`, sampled at 65 points.
+fn over_stroke(lo: f64, hi: f64, f: impl Fn(f64) -> f64) -> (f64, f64) {
+    const SAMPLES: usize = 64;
+    let dq = (hi - lo) / SAMPLES as f64;
+    let (mut value, mut slope) = (f(lo).abs(), 0.0f64);
+    for s in 0..SAMPLES {
+        let q = lo + s as f64 * dq;
+        let (a, b) = (f(q), f(q + dq));
+        value = value.max(b.abs());
+        slope = slope.max(((b - a) / dq).abs());
+    }
+    (value, slope)
+}
+
+/// The independent link of joint `i`, checked against the 0.1 ms substep.
+fn build_pendulum(
+    i: usize,
+    joint: &Joint,
+    sj: &SimJoint,
+    plant: &JointPlant,
+    stiffness: f64,
+    sim: &SimConfig,
+) -> Result<Pendulum, SimError> {
+    let gravity_m_s2 = sim.gravity_m_s2;
+    let braid_damping = braid_damping(plant, sim);
+    let braid_viscous_n_s = sim.pam_hysteresis.viscous_n_s;
+    let SimLink::Pendulum(p) = &sj.link else {
+        return Err(check::link_kind_mismatch(i));
+    };
+    let link = RigidLink::new(p, sj, gravity_m_s2);
+    let payload = sj.payload.map(|payload| {
+        let [x, y, _] = payload.position_m;
+        let distance = x.hypot(y);
+        PendulumPayload {
+            moment_nm: payload.mass_kg * gravity_m_s2 * distance,
+            angle_rad: y.atan2(x),
+            inertia_kg_m2: payload.mass_kg * distance * distance,
+            from_s: payload.from_s,
+        }
+    });
+    let pendulum = Pendulum {
+        link,
+        payload,
+        human_inertia_kg_m2: plant.human.as_ref().map_or(0.0, Human::inertia_kg_m2),
+    };
+    let inertia = pendulum.inertia_kg_m2(0.0);
     if inertia <= 0.0 {
         return Err(SimError::BadParameter {
-            scope: js(),
+            scope: format!("sim.joints[{i}]"),
             field: "inertia_kg_m2",
-            value: sj.inertia_kg_m2,
+            value: p.inertia_kg_m2,
             unit: "kg m^2",
             requirement: "the inertia about the axis, I_com + m l_c^2, must be > 0",
         });
     }
-    let stop_min_rad = joint.limits.min_rad - Plant::END_STOP_MARGIN_RAD;
-    let stop_max_rad = joint.limits.max_rad + Plant::END_STOP_MARGIN_RAD;
-
-    let actuator = || format!("joints[{i}].actuator");
-    let (drive, pressure_noise_sd_pa, actuator_stiffness) = match &joint.actuator {
-        Actuator::PamValve(valve) => {
-            check_all(
-                actuator,
-                &[("pressure_max_pa", valve.pressure_max_pa, "Pa", POSITIVE)],
-            )?;
-            check_all(
-                js,
-                &[
-                    ("pulley_radius_m", sj.pulley_radius_m, "m", POSITIVE),
-                    ("pam_length_m", sj.pam_length_m, "m", POSITIVE),
-                    ("pam_precontraction", sj.pam_precontraction, "1", FINITE),
-                ],
-            )?;
-            let hysteresis = &sim.pam_hysteresis;
-            let friction_params = BraidFrictionParams::from(hysteresis);
-            let start_contraction =
-                sj.pam_precontraction + sj.pulley_radius_m * sj.start_rad / sj.pam_length_m;
-            let pam = PamDrive {
-                muscle,
-                pressure_max_pa: valve.pressure_max_pa,
-                pulley_radius_m: sj.pulley_radius_m,
-                pam_length_m: sj.pam_length_m,
-                precontraction: sj.pam_precontraction,
-                pressure_pa: 0.0,
-                // NOTE: rounding keeps 5 ms at 50 substeps despite 5e-3 / 1e-4 = 49.99...
-                delay: DelayLine::new((sim.valve.delay_s / Plant::SUBSTEP_S).round() as usize),
-                friction: hysteresis
-                    .enabled
-                    .then(|| BraidFriction::new(friction_params, start_contraction)),
-                friction_n: 0.0,
-            };
-            let lever_sq = sj.pulley_radius_m * sj.pulley_radius_m / sj.pam_length_m;
-            // The viscous braid friction is taken explicitly (its rate is the last
-            // substep's): keep its damping well inside explicit Euler's h c / J < 2.
-            let damping = hysteresis.viscous_n_s * lever_sq;
-            if hysteresis.enabled && Plant::SUBSTEP_S * damping / inertia > 0.5 {
-                return Err(SimError::BadParameter {
-                    scope: "sim.pam.hysteresis".into(),
-                    field: "viscous_n_s",
-                    value: hysteresis.viscous_n_s,
-                    unit: "N s",
-                    requirement: "its joint damping c_v r^2 / L must stay below 0.5 J / 0.1 ms",
-                });
-            }
-            let friction_stiffness = if hysteresis.enabled {
-                friction_params.max_stiffness_n(valve.pressure_max_pa) * lever_sq
-            } else {
-                0.0
-            };
-            // d tau / dq = dF/deps (r / L) r, |dF/deps| <= 2 pi r0^2 p_max a k |1 - k eps|,
-            // largest at the lower stop (least contraction).
-            let eps_low = pam.contraction(stop_min_rad);
-            let lever = (1.0 - muscle.contraction_k * eps_low).abs().max(1.0);
-            let df_deps = 2.0
-                * muscle.area_m2()
-                * valve.pressure_max_pa
-                * muscle.a()
-                * muscle.contraction_k
-                * lever;
-            let stiffness = df_deps * lever_sq + friction_stiffness;
-            (Drive::Pam(pam), sim.valve.noise_pa, stiffness)
-        }
-        Actuator::TorqueDrive(drive) => {
-            check_all(
-                actuator,
-                &[("torque_max_nm", drive.torque_max_nm, "N m", POSITIVE)],
-            )?;
-            let drive = Drive::Torque {
-                torque_max_nm: drive.torque_max_nm,
-                torque_nm: 0.0,
-            };
-            (drive, 0.0, 0.0)
-        }
-    };
-
-    let stiffness = END_STOP_STIFFNESS_NM_PER_RAD
-        + link.spring_nm_per_rad
-        + link.gravity_moment_nm.abs()
-        + actuator_stiffness;
+    // Keep the explicit braid damping well inside explicit Euler's h c / J < 2.
+    if Plant::SUBSTEP_S * braid_damping / inertia > 0.5 {
+        return Err(SimError::BadParameter {
+            scope: "sim.pam.hysteresis".into(),
+            field: "viscous_n_s",
+            value: braid_viscous_n_s,
+            unit: "N s",
+            requirement: "its joint damping c_v (d eps/dq) lever must stay below 0.5 J / 0.1 ms",
+        });
+    }
+    let payload_moment = pendulum.payload.map_or(0.0, |p| p.moment_nm);
+    let stiffness = stiffness + link.gravity_moment_nm.abs() + payload_moment;
     let omega = (stiffness / inertia).sqrt();
     if omega > Plant::MAX_OMEGA_RAD_S {
         return Err(SimError::TooStiff {
@@ -458,46 +670,89 @@ fn build_joint(
             omega_max_rad_s: Plant::MAX_OMEGA_RAD_S,
         });
     }
-
-    Ok(JointPlant {
-        link,
-        drive,
-        stop_min_rad,
-        stop_max_rad,
-        pressure_noise_sd_pa,
-        torque_noise_sd_nm: sj.torque_noise_nm,
-        pressure_noise_pa: 0.0,
-        torque_noise_nm: 0.0,
-        q_rad: sj.start_rad,
-        dq_rad_s: 0.0,
-        external_torque_nm: 0.0,
-    })
+    Ok(pendulum)
 }
 
-/// A predicate on a parameter and the sentence that says it.
-type Rule = (fn(f64) -> bool, &'static str);
-
-const FINITE: Rule = (f64::is_finite, "must be finite");
-const NON_NEGATIVE: Rule = (|v| v.is_finite() && v >= 0.0, "must be finite and >= 0");
-const POSITIVE: Rule = (|v| v.is_finite() && v > 0.0, "must be finite and > 0");
-const DELAY: Rule = (|v| (0.0..=1.0).contains(&v), "must be in [0, 1] s");
-const UNIT_OPEN: Rule = (|v| v > -1.0 && v < 1.0, "must be in (-1, 1)");
-const AT_LEAST_ONE: Rule = (|v| v.is_finite() && v >= 1.0, "must be finite and >= 1");
-
-/// `Err(BadParameter)` for the first `(field, value, unit, rule)` whose rule fails; `scope`
-/// names where the fields sit and is only called on failure.
-fn check_all(
-    scope: impl FnOnce() -> String,
-    fields: &[(&'static str, f64, &'static str, Rule)],
-) -> Result<(), SimError> {
-    match fields.iter().find(|(_, value, _, rule)| !(rule.0)(*value)) {
-        None => Ok(()),
-        Some(&(field, value, unit, (_, requirement))) => Err(SimError::BadParameter {
-            scope: scope(),
-            field,
-            value,
-            unit,
-            requirement,
-        }),
+/// The coupled chain of the rig and the substep its stiffest mode needs.
+fn build_chain(
+    rig: &Rig,
+    sim: &SimConfig,
+    base: &exo_rig::SimChain,
+    joints: &[JointPlant],
+    stiffness: &[f64],
+    period_s: f64,
+) -> Result<(Mechanics, f64), SimError> {
+    let mut links = Vec::with_capacity(sim.joints.len());
+    for (i, (sj, plant)) in sim.joints.iter().zip(joints).enumerate() {
+        let SimLink::Mdh(link) = &sj.link else {
+            return Err(check::link_kind_mismatch(i));
+        };
+        let human_izz = plant.human.as_ref().map_or(0.0, Human::inertia_kg_m2);
+        links.push(chain::model_link(link, human_izz));
     }
+    let bad_chain = |requirement| SimError::BadParameter {
+        scope: "sim.chain".into(),
+        field: "links",
+        value: links.len() as f64,
+        unit: "1",
+        requirement,
+    };
+    let bare = AnyChain::new(&links, base, sim.gravity_m_s2)
+        .ok_or_else(|| bad_chain("a chain has 1 to 8 links"))?;
+    let loaded = match sim.joints.iter().filter_map(|sj| sj.payload).map(|p| p.from_s).reduce(f64::max) {
+        None => None,
+        Some(from_s) => {
+            let with: Vec<_> = links
+                .iter()
+                .zip(&sim.joints)
+                .map(|(link, sj)| match &sj.payload {
+                    Some(payload) => chain::with_payload(*link, payload),
+                    None => *link,
+                })
+                .collect();
+            let loaded = AnyChain::new(&with, base, sim.gravity_m_s2)
+                .ok_or_else(|| bad_chain("a chain has 1 to 8 links"))?;
+            Some((loaded, from_s))
+        }
+    };
+
+    // The stiffest mode at the start pose, with and without the payloads.
+    let mut worst = 1usize;
+    for chain in core::iter::once(&bare).chain(loaded.as_ref().map(|(c, _)| c)) {
+        let mut inverse = vec![0.0; joints.len()];
+        if !chain.inverse_inertia_diagonal(joints, &mut inverse) {
+            return Err(bad_chain(
+                "the mass matrix must be positive definite: give every link mass and inertia",
+            ));
+        }
+        worst = worst.max(chain::substeps_per_period(stiffness, &inverse, period_s));
+        for (joint, m_inv) in joints.iter().zip(&inverse) {
+            // Explicit braid damping: h c / J <= 0.5.
+            let c = braid_damping(joint, sim);
+            worst = worst.max((period_s * c * m_inv / 0.5).ceil() as usize);
+        }
+    }
+    if worst > Plant::MAX_CHAIN_SUBSTEPS {
+        let i = (0..joints.len())
+            .max_by(|&a, &b| stiffness[a].total_cmp(&stiffness[b]))
+            .unwrap_or(0);
+        let substep_s = period_s / Plant::MAX_CHAIN_SUBSTEPS as f64;
+        return Err(SimError::TooStiff {
+            joint: i,
+            name: rig.joints[i].name.clone(),
+            stiffness_nm_per_rad: stiffness[i],
+            inertia_kg_m2: f64::NAN,
+            omega_rad_s: worst as f64 / period_s,
+            substep_s,
+            omega_max_rad_s: 1.0 / substep_s,
+        });
+    }
+    Ok((
+        Mechanics::Chain {
+            bare: Box::new(bare),
+            loaded: loaded.map(Box::new),
+        },
+        period_s / worst as f64,
+    ))
 }
+

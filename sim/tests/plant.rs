@@ -5,7 +5,7 @@ mod common;
 
 use common::{sim_mut, virtual_elbow};
 use exo_model::{RigidLink, TonduLopezMuscle};
-use exo_rig::{Actuator, Rig, TorqueDriveProfile};
+use exo_rig::{Actuator, Rig, SimActuator, SimDrive, SimLink, TorqueDriveProfile};
 use exo_sim::{JointReading, Plant, SimError};
 
 const DT_S: f64 = 0.001; // the rig's 1 kHz period
@@ -28,8 +28,11 @@ fn bisect(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
 /// The elbow's link and muscle, straight from the rig description.
 fn elbow_models(rig: &Rig) -> (RigidLink, TonduLopezMuscle) {
     let sim = rig.sim.as_ref().unwrap();
+    let SimLink::Pendulum(pendulum) = &sim.joints[0].link else {
+        panic!("the elbow is an independent link");
+    };
     (
-        RigidLink::new(&sim.joints[0], sim.gravity_m_s2),
+        RigidLink::new(pendulum, &sim.joints[0], sim.gravity_m_s2),
         TonduLopezMuscle::from(&sim.pam),
     )
 }
@@ -38,16 +41,16 @@ fn elbow_models(rig: &Rig) -> (RigidLink, TonduLopezMuscle) {
 /// gravity and spring (exo-model, independent of the integrator).
 fn elbow_equilibrium_rad(rig: &Rig, pressure_pa: f64) -> f64 {
     let (link, muscle) = elbow_models(rig);
-    let sj = rig.sim.as_ref().unwrap().joints[0];
+    let m = common::muscle(rig, 0);
     let limits = rig.joints[0].limits;
     let net = |q: f64| {
-        let eps = sj.pam_precontraction + sj.pulley_radius_m * q / sj.pam_length_m;
-        muscle.force_n(pressure_pa, eps) * sj.pulley_radius_m - link.static_torque_nm(q)
+        let eps = m.precontraction + m.pulley_radius_m * q / m.pam_length_m;
+        muscle.force_n(pressure_pa, eps) * m.pulley_radius_m - link.static_torque_nm(q)
     };
     bisect(
         net,
-        limits.min_rad - Plant::END_STOP_MARGIN_RAD,
-        limits.max_rad + Plant::END_STOP_MARGIN_RAD,
+        limits.min_rad - exo_rig::SimEndStops::default().margin_rad,
+        limits.max_rad + exo_rig::SimEndStops::default().margin_rad,
     )
 }
 
@@ -187,12 +190,12 @@ fn free_oscillation_decays() {
     let rest = bisect(|q| link.static_torque_nm(q), -1.0, 1.0);
     // Mechanical energy above rest, with what the end stop stores while in contact (the swing
     // from 40 deg through rest at -4 deg reaches the lower stop at -15 deg).
-    let stop_min = rig.joints[0].limits.min_rad - Plant::END_STOP_MARGIN_RAD;
+    let stop_min = rig.joints[0].limits.min_rad - exo_rig::SimEndStops::default().margin_rad;
     let energy = |r: &JointReading| {
         let pen = (stop_min - r.q_rad).max(0.0);
         link.kinetic_energy_j(r.dq_rad_s) + link.potential_energy_j(r.q_rad)
             - link.potential_energy_j(rest)
-            + 0.5 * Plant::END_STOP_STIFFNESS_NM_PER_RAD * pen * pen
+            + 0.5 * exo_rig::SimEndStops::default().stiffness_nm_per_rad * pen * pen
     };
     let mut plant = Plant::new(&rig).unwrap();
     plant.set_joint_state(0, 40f64.to_radians(), 0.0);
@@ -239,8 +242,9 @@ fn undamped_oscillation_keeps_its_energy() {
     // keeps clear of the end stop at -15 deg.
     let mut rig = virtual_elbow();
     let sj = &mut sim_mut(&mut rig).joints[0];
-    sj.viscous_nm_s_per_rad = 0.0;
-    sj.coulomb_nm = 0.0;
+    sj.friction.viscous_nm_s_per_rad = 0.0;
+    sj.friction.coulomb_nm = 0.0;
+    sj.friction.static_nm = 0.0;
     let (link, _) = elbow_models(&rig);
     let rest = bisect(|q| link.static_torque_nm(q), -1.0, 1.0);
     let energy = |r: &JointReading| {
@@ -267,7 +271,7 @@ fn undamped_oscillation_keeps_its_energy() {
         100.0 * worst / e0,
         lowest.to_degrees()
     );
-    assert!(lowest > rig.joints[0].limits.min_rad - Plant::END_STOP_MARGIN_RAD);
+    assert!(lowest > rig.joints[0].limits.min_rad - exo_rig::SimEndStops::default().margin_rad);
     // w = sqrt((5 + 2.207) / 0.04375) = 12.8 rad/s: 2 crossings per period, 41 in 10 s.
     assert!((39..=43).contains(&crossings));
     assert!(worst < 2e-3 * e0);
@@ -299,20 +303,20 @@ fn end_stops_hold_past_the_limits() {
             end.q_rad.to_degrees(),
             limits.min_rad.to_degrees(),
             limits.max_rad.to_degrees(),
-            (limits.min_rad - Plant::END_STOP_MARGIN_RAD).to_degrees(),
-            (limits.max_rad + Plant::END_STOP_MARGIN_RAD).to_degrees(),
+            (limits.min_rad - exo_rig::SimEndStops::default().margin_rad).to_degrees(),
+            (limits.max_rad + exo_rig::SimEndStops::default().margin_rad).to_degrees(),
         );
         if torque > 0.0 {
             assert!(hi > limits.max_rad, "the software limit can be exceeded");
             assert!(hi < limits.max_rad + margin);
             assert!(
-                end.q_rad > limits.max_rad + Plant::END_STOP_MARGIN_RAD,
+                end.q_rad > limits.max_rad + exo_rig::SimEndStops::default().margin_rad,
                 "resting in the stop"
             );
         } else {
             assert!(lo < limits.min_rad);
             assert!(lo > limits.min_rad - margin);
-            assert!(end.q_rad < limits.min_rad - Plant::END_STOP_MARGIN_RAD);
+            assert!(end.q_rad < limits.min_rad - exo_rig::SimEndStops::default().margin_rad);
         }
         assert!(
             end.dq_rad_s.abs() < 1e-3,
@@ -328,7 +332,7 @@ fn same_seed_is_bit_identical_and_seeds_differ_in_noise() {
     sim_mut(&mut other_seed).seed = 2;
     let mut noiseless = rig.clone();
     sim_mut(&mut noiseless).valve.noise_pa = 0.0;
-    sim_mut(&mut noiseless).joints[0].torque_noise_nm = 0.0;
+    sim_mut(&mut noiseless).joints[0].sensors.torque_noise_nm = 0.0;
 
     let mut plants = [
         Plant::new(&rig).unwrap(),
@@ -390,6 +394,7 @@ fn torque_driven_elbow(torque_max_nm: f64) -> Rig {
     let sj = &mut sim_mut(&mut rig).joints[0];
     sj.spring_nm_per_rad = 0.0;
     sj.spring_preload_nm = 0.0;
+    sj.actuator = SimActuator::Drive(SimDrive::default());
     rig
 }
 
@@ -398,7 +403,9 @@ fn torque_drive_holds_against_gravity() {
     // Without Coulomb friction first: the smoothed law would creep the last degree for tens
     // of seconds (see the friction-band check below).
     let mut rig = torque_driven_elbow(5.0);
-    sim_mut(&mut rig).joints[0].coulomb_nm = 0.0;
+    let friction = &mut sim_mut(&mut rig).joints[0].friction;
+    friction.coulomb_nm = 0.0;
+    friction.static_nm = 0.0;
     let mut plant = Plant::new(&rig).unwrap();
     let mut torque_sum = 0.0;
     run(&mut plant, 5.0, &[1.0], |t, r| {
@@ -436,7 +443,7 @@ fn torque_drive_holds_against_gravity() {
     run(&mut saturated, 3.0, &[50.0], |_, r| {
         assert!((r.torque_nm - 5.0).abs() < 0.06)
     });
-    let stop = rig.joints[0].limits.max_rad + Plant::END_STOP_MARGIN_RAD;
+    let stop = rig.joints[0].limits.max_rad + exo_rig::SimEndStops::default().margin_rad;
     let q = reading(&saturated).q_rad;
     // In the stop: (5 - 2.20725 sin 95 deg) / 5000 N m/rad = 5.6e-4 rad = 0.032 deg past it.
     println!(
@@ -526,7 +533,7 @@ fn bad_rigs_are_refused() {
     );
 
     let mut rig = virtual_elbow();
-    sim_mut(&mut rig).joints[0].coulomb_nm = f64::NAN;
+    sim_mut(&mut rig).joints[0].friction.coulomb_nm = f64::NAN;
     assert!(matches!(
         Plant::new(&rig),
         Err(SimError::BadParameter {
@@ -547,9 +554,9 @@ fn bad_rigs_are_refused() {
 
     // 1e-5 kg m^2 on the axis with a 5000 N m/rad stop: w = 22000 rad/s, over 5000.
     let mut rig = virtual_elbow();
-    let sj = &mut sim_mut(&mut rig).joints[0];
-    sj.com_m = 0.0;
-    sj.inertia_kg_m2 = 1e-5;
+    let link = common::pendulum_mut(&mut rig, 0);
+    link.com_m = 0.0;
+    link.inertia_kg_m2 = 1e-5;
     let err = Plant::new(&rig).unwrap_err();
     assert!(matches!(err, SimError::TooStiff { joint: 0, .. }), "{err}");
     println!("{err}");
@@ -567,7 +574,8 @@ fn joints_are_independent_and_read_fills_only_its_joints() {
         counts_per_nm: 1000.0,
     });
     double.joints.push(second);
-    let sj = sim_mut(&mut double).joints[0];
+    let mut sj = sim_mut(&mut double).joints[0].clone();
+    sj.actuator = SimActuator::Drive(SimDrive::default());
     sim_mut(&mut double).joints.push(sj);
 
     let (mut a, mut b) = (Plant::new(&single).unwrap(), Plant::new(&double).unwrap());

@@ -6,7 +6,7 @@ mod common;
 
 use std::path::PathBuf;
 
-use exo_rig::{Rig, SimJoint};
+use exo_rig::{Rig, SimActuator, SimJoint, SimLink};
 use exo_sim::Plant;
 
 fn rig_file(name: &str) -> PathBuf {
@@ -28,43 +28,52 @@ fn same(what: &str, parsed: f64, by_hand: f64) {
     );
 }
 
-fn same_joint(i: usize, p: &SimJoint, h: &SimJoint) {
-    let fields = [
-        ("mass_kg", p.mass_kg, h.mass_kg),
-        ("com_m", p.com_m, h.com_m),
-        ("inertia_kg_m2", p.inertia_kg_m2, h.inertia_kg_m2),
-        (
-            "gravity_offset_rad",
-            p.gravity_offset_rad,
-            h.gravity_offset_rad,
-        ),
-        (
-            "viscous_nm_s_per_rad",
-            p.viscous_nm_s_per_rad,
-            h.viscous_nm_s_per_rad,
-        ),
-        ("coulomb_nm", p.coulomb_nm, h.coulomb_nm),
-        ("pulley_radius_m", p.pulley_radius_m, h.pulley_radius_m),
-        ("pam_length_m", p.pam_length_m, h.pam_length_m),
-        (
-            "pam_precontraction",
-            p.pam_precontraction,
-            h.pam_precontraction,
-        ),
-        (
-            "spring_nm_per_rad",
-            p.spring_nm_per_rad,
-            h.spring_nm_per_rad,
-        ),
-        (
-            "spring_preload_nm",
-            p.spring_preload_nm,
-            h.spring_preload_nm,
-        ),
-        ("start_rad", p.start_rad, h.start_rad),
-        ("torque_noise_nm", p.torque_noise_nm, h.torque_noise_nm),
+/// Every number of a simulated joint, named, in a fixed order (its `Debug` form split at
+/// the numbers would do the same, less readably).
+fn numbers(j: &SimJoint) -> Vec<(&'static str, f64)> {
+    let mut out = vec![
+        ("viscous_nm_s_per_rad", j.friction.viscous_nm_s_per_rad),
+        ("coulomb_nm", j.friction.coulomb_nm),
+        ("static_nm", j.friction.static_nm),
+        ("stribeck_velocity_rad_s", j.friction.stribeck_velocity_rad_s),
+        ("spring_nm_per_rad", j.spring_nm_per_rad),
+        ("spring_preload_nm", j.spring_preload_nm),
+        ("start_rad", j.start_rad),
+        ("torque_noise_nm", j.sensors.torque_noise_nm),
     ];
-    for (field, parsed, by_hand) in fields {
+    if let SimLink::Pendulum(p) = &j.link {
+        out.extend([
+            ("mass_kg", p.mass_kg),
+            ("com_m", p.com_m),
+            ("inertia_kg_m2", p.inertia_kg_m2),
+            ("gravity_offset_rad", p.gravity_offset_rad),
+        ]);
+    }
+    if let SimActuator::Muscle(m) = &j.actuator {
+        out.extend([
+            ("pulley_radius_m", m.pulley_radius_m),
+            ("pam_length_m", m.pam_length_m),
+            ("pam_precontraction", m.precontraction),
+        ]);
+    }
+    out
+}
+
+fn same_joint(i: usize, p: &SimJoint, h: &SimJoint) {
+    assert_eq!(
+        std::mem::discriminant(&p.link),
+        std::mem::discriminant(&h.link)
+    );
+    assert_eq!(
+        std::mem::discriminant(&p.actuator),
+        std::mem::discriminant(&h.actuator)
+    );
+    assert_eq!(
+        (p.human, p.payload, p.band),
+        (h.human, h.payload, h.band),
+        "sim.joints[{i}]"
+    );
+    for ((field, parsed), (_, by_hand)) in numbers(p).into_iter().zip(numbers(h)) {
         same(&format!("sim.joints[{i}].{field}"), parsed, by_hand);
     }
 }
@@ -110,11 +119,25 @@ fn hand_built_virtual_elbow_matches_the_file() {
 
 #[test]
 fn every_rig_file_with_a_sim_section_builds_a_plant() {
-    for name in ["virtual-elbow.toml", "upper-limb-pam-3dof.toml"] {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../config/rigs");
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .expect("config/rigs")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".toml"))
+        .collect();
+    names.sort();
+    assert!(names.len() >= 2, "rig files: {names:?}");
+    for name in &names {
         let rig = load(name);
+        let Some(sim) = &rig.sim else { continue };
+        let margin = sim.end_stops.margin_rad;
         let mut plant = Plant::new(&rig).unwrap_or_else(|err| panic!("{name}: {err}"));
         assert_eq!(plant.joint_count(), rig.joints.len());
-        let effort = [0.3e6; exo_rig::MAX_JOINTS];
+        // A third of each actuator's range: pressure, pressure difference or torque.
+        let mut effort = [0.0; exo_rig::MAX_JOINTS];
+        for (e, joint) in effort.iter_mut().zip(&rig.joints) {
+            *e = joint.actuator.effort_range().1 / 3.0;
+        }
         for _ in 0..1000 {
             plant.step(0.001, &effort);
         }
@@ -122,8 +145,8 @@ fn every_rig_file_with_a_sim_section_builds_a_plant() {
         plant.read(&mut out);
         for (joint, reading) in rig.joints.iter().zip(&out) {
             assert!(
-                reading.q_rad > joint.limits.min_rad - Plant::END_STOP_MARGIN_RAD - 0.05
-                    && reading.q_rad < joint.limits.max_rad + Plant::END_STOP_MARGIN_RAD + 0.05,
+                reading.q_rad > joint.limits.min_rad - margin - 0.05
+                    && reading.q_rad < joint.limits.max_rad + margin + 0.05,
                 "{name}: {} at {} rad",
                 joint.name,
                 reading.q_rad

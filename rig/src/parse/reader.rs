@@ -291,22 +291,13 @@ impl<'a> Table<'a> {
         let Some(node) = self.take(key) else {
             return Some(None);
         };
-        let x = match node.kind {
-            Kind::Float(x) => x,
-            // Integers are fine where floats are expected (`min_deg = 0`); rig values are far
-            // below 2^53, so the conversion is exact.
-            Kind::Integer(i) => i as f64,
-            _ => {
-                self.wrong_type(issues, key, node, "a number");
-                return None;
+        match number(node, range, unit) {
+            Ok(x) => Some(Some(x)),
+            Err(reason) => {
+                self.report(issues, key, reason);
+                None
             }
-        };
-        if !range.contains(x) {
-            let reason = format!("must be {} (got {x})", range.describe(unit));
-            self.report(issues, key, reason);
-            return None;
         }
-        Some(Some(x))
     }
 
     /// A required number in `range`.
@@ -331,6 +322,76 @@ impl<'a> Table<'a> {
         default: f64,
     ) -> Option<f64> {
         self.maybe_f64(issues, key, range, unit)
+            .map(|x| x.unwrap_or(default))
+    }
+
+    /// An array of exactly `N` numbers, each in `range` (`com_xyz_mm = [0, 0, 120]`);
+    /// `Some(None)` when absent. A wrong length is reported at the array, a wrong element at
+    /// the element (`key[1]`), so that a multi-line array points at the right line.
+    pub fn maybe_f64_array<const N: usize>(
+        &mut self,
+        issues: &mut Issues,
+        key: &'static str,
+        range: Range,
+        unit: &str,
+    ) -> Option<Option<[f64; N]>> {
+        let Some(node) = self.take(key) else {
+            return Some(None);
+        };
+        let Kind::Array(items) = &node.kind else {
+            self.wrong_type(issues, key, node, &format!("an array of {N} numbers"));
+            return None;
+        };
+        if items.len() != N {
+            let plural = if items.len() == 1 { "" } else { "s" };
+            let reason = format!(
+                "must be an array of {N} numbers (got {} element{plural})",
+                items.len()
+            );
+            self.report(issues, key, reason);
+            return None;
+        }
+        let path = self.path_of(key);
+        let mut values = [0.0; N];
+        let mut ok = true;
+        for (i, (item, value)) in items.iter().zip(&mut values).enumerate() {
+            match number(item, range, unit) {
+                Ok(x) => *value = x,
+                Err(reason) => {
+                    ok = false;
+                    issues.push(ConfigIssue {
+                        origin: item.origin.clone(),
+                        key_path: format!("{path}[{i}]"),
+                        reason,
+                    });
+                }
+            }
+        }
+        ok.then_some(Some(values))
+    }
+
+    /// A required array of exactly `N` numbers in `range`.
+    pub fn req_f64_array<const N: usize>(
+        &mut self,
+        issues: &mut Issues,
+        key: &'static str,
+        range: Range,
+        unit: &str,
+    ) -> Option<[f64; N]> {
+        let value = self.maybe_f64_array(issues, key, range, unit)?;
+        self.required(issues, key, value)
+    }
+
+    /// An optional array of exactly `N` numbers in `range`, `default` when absent.
+    pub fn opt_f64_array<const N: usize>(
+        &mut self,
+        issues: &mut Issues,
+        key: &'static str,
+        range: Range,
+        unit: &str,
+        default: [f64; N],
+    ) -> Option<[f64; N]> {
+        self.maybe_f64_array(issues, key, range, unit)
             .map(|x| x.unwrap_or(default))
     }
 
@@ -439,6 +500,20 @@ impl<'a> Table<'a> {
         choice
     }
 
+    /// An optional string that must be one of `choices`, `default` when absent.
+    pub fn opt_choice(
+        &mut self,
+        issues: &mut Issues,
+        key: &'static str,
+        choices: &[&'static str],
+        default: &'static str,
+    ) -> Option<&'static str> {
+        if self.take(key).is_none() {
+            return Some(default);
+        }
+        self.req_choice(issues, key, choices)
+    }
+
     /// A sub-table; `Some(None)` when absent.
     pub fn maybe_table(
         &mut self,
@@ -454,6 +529,20 @@ impl<'a> Table<'a> {
             return None;
         }
         Some(table)
+    }
+
+    /// An optional sub-table, read by `read`: `Some(None)` when absent, `None` when it is
+    /// not a table or `read` found a problem in it.
+    pub fn maybe_read<T>(
+        &mut self,
+        issues: &mut Issues,
+        key: &'static str,
+        read: impl FnOnce(&mut Issues, Table<'a>) -> Option<T>,
+    ) -> Option<Option<T>> {
+        match self.maybe_table(issues, key)? {
+            Some(table) => read(issues, table).map(Some),
+            None => Some(None),
+        }
     }
 
     /// A required sub-table.
@@ -564,6 +653,21 @@ impl<'a> Table<'a> {
         }
         value
     }
+}
+
+/// The number `node` holds, if it is one and lies in `range`; else the reason it is refused.
+fn number(node: &Node, range: Range, unit: &str) -> Result<f64, String> {
+    let x = match node.kind {
+        Kind::Float(x) => x,
+        // Integers are fine where floats are expected (`min_deg = 0`); rig values are far
+        // below 2^53, so the conversion is exact.
+        Kind::Integer(i) => i as f64,
+        _ => return Err(format!("expected a number, got {}", node.describe())),
+    };
+    if !range.contains(x) {
+        return Err(format!("must be {} (got {x})", range.describe(unit)));
+    }
+    Ok(x)
 }
 
 #[cfg(test)]

@@ -4,8 +4,8 @@
 //! `[[joints]]`; each of its limits is optional and falls back to that joint's own limit, so
 //! an absent section (or an absent entry) gives the supervisor exactly the in-loop limits.
 
-use super::JointParts;
 use super::reader::{Issues, Range, Table, TableArray};
+use super::{JointParts, unknown_joint_reason};
 use crate::types::{JointLimits, SupervisorConfig, SupervisorHooks};
 
 /// `heartbeat_period_ms` when absent.
@@ -188,18 +188,7 @@ fn match_joint_name(
 ) -> Option<usize> {
     let name = t.req_str(issues, "name")?;
     let Some(index) = joints.iter().position(|j| j.name.as_deref() == Some(name)) else {
-        // With an invalid joint name (reported at the joint) the list of names is incomplete
-        // and "unknown" may be wrong: stay silent, the rig is refused anyway.
-        let names: Option<Vec<&str>> = joints.iter().map(|j| j.name.as_deref()).collect();
-        if let Some(names) = names {
-            let reason = format!(
-                "unknown joint {name:?} (joints: {})",
-                if names.is_empty() {
-                    "none".to_string()
-                } else {
-                    names.join(", ")
-                }
-            );
+        if let Some(reason) = unknown_joint_reason(joints, name) {
             t.report(issues, "name", reason);
         }
         return None;

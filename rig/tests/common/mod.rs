@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use exo_rig::{Rig, RigErrors};
+use exo_rig::{Rig, RigErrors, SimJoint, SimLink, SimPendulum};
 
 /// The shipped one-joint rig.
 pub const ELBOW: &str = concat!(
@@ -68,4 +68,12 @@ pub fn line_of(text: &str, needle: &str) -> usize {
         .position(|line| line.contains(needle))
         .map(|index| index + 1)
         .unwrap_or_else(|| panic!("{needle:?} not in the text"))
+}
+
+/// The pendulum link of a plant of a rig without `[sim.chain]`.
+pub fn pendulum(plant: &SimJoint) -> &SimPendulum {
+    match &plant.link {
+        SimLink::Pendulum(pendulum) => pendulum,
+        other => panic!("expected a pendulum link, got {other:?}"),
+    }
 }

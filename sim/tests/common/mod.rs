@@ -6,7 +6,8 @@ use std::path::PathBuf;
 
 use exo_rig::{
     Actuator, BusConfig, ControlConfig, Encoder, Joint, JointLimits, LawKind, OverrunPolicy,
-    PidGains, Rig, RtSettings, SimConfig, SimJoint, SimPam, SimPamHysteresis, SimValve,
+    PidGains, Rig, RtSettings, SimActuator, SimConfig, SimEndStops, SimFriction, SimJoint, SimLink,
+    SimMuscle, SimPam, SimPamHysteresis, SimPendulum, SimSensors, SimValve,
     StopBehaviour, SupervisorConfig, SupervisorHooks, TorqueSensor, ValveProfile,
 };
 
@@ -90,21 +91,38 @@ pub fn virtual_elbow() -> Rig {
                 contraction_k: 1.45,
             },
             pam_hysteresis: SimPamHysteresis::default(), // [sim.pam.hysteresis] absent
+            end_stops: SimEndStops::default(), // [sim.end_stops] absent
+            chain: None,                        // [sim.chain] absent
             joints: vec![SimJoint {
-                mass_kg: 1.5,
-                com_m: 0.150,
-                inertia_kg_m2: 0.01,
-                gravity_offset_rad: 0.0,
-                viscous_nm_s_per_rad: 0.3,
-                coulomb_nm: 0.1,
-                pulley_radius_m: 0.020,
-                pam_length_m: 0.200,
-                pam_precontraction: 0.02,
+                link: SimLink::Pendulum(SimPendulum {
+                    mass_kg: 1.5,
+                    com_m: 0.150,
+                    inertia_kg_m2: 0.01,
+                    gravity_offset_rad: 0.0,
+                }),
+                friction: SimFriction {
+                    viscous_nm_s_per_rad: 0.3,
+                    coulomb_nm: 0.1,
+                    static_nm: 0.1,                                 // static_nm absent
+                    stribeck_velocity_rad_s: 5.0f64.to_radians(), // stribeck_velocity_deg_s absent
+                },
                 spring_nm_per_rad: 5.4,
                 spring_preload_nm: 0.0,
+                actuator: SimActuator::Muscle(SimMuscle {
+                    pulley_radius_m: 0.020,
+                    pam_length_m: 0.200,
+                    precontraction: 0.02,
+                }),
+                sensors: SimSensors {
+                    torque_noise_nm: 0.01,
+                    ..SimSensors::default()
+                },
+                human: None,
+                payload: None,
+                band: None,
                 start_rad: 0.0,
-                torque_noise_nm: 0.01,
             }],
+            disturbances: vec![],
         }),
     }
 }
@@ -112,4 +130,85 @@ pub fn virtual_elbow() -> Rig {
 /// The `[sim]` section of `rig`, mutably (tests tweak it).
 pub fn sim_mut(rig: &mut Rig) -> &mut SimConfig {
     rig.sim.as_mut().expect("the test rig has a [sim] section")
+}
+
+/// The pendulum link of simulated joint `i`, mutably.
+pub fn pendulum_mut(rig: &mut Rig, i: usize) -> &mut exo_rig::SimPendulum {
+    match &mut sim_mut(rig).joints[i].link {
+        SimLink::Pendulum(p) => p,
+        SimLink::Mdh(_) => panic!("joint {i} is not an independent link"),
+    }
+}
+
+/// The muscle geometry of simulated joint `i`.
+pub fn muscle(rig: &Rig, i: usize) -> SimMuscle {
+    match rig.sim.as_ref().expect("[sim]").joints[i].actuator {
+        SimActuator::Muscle(m) => m,
+        _ => panic!("joint {i} has no single muscle"),
+    }
+}
+
+/// A chain rig of torque-driven joints built from a model chain (links, base rotation,
+/// gravity): every joint of the virtual elbow's kind but with a 50 N m drive, limits of
+/// +/-`limit_deg`, no friction, no spring. For tests of the chain mechanics.
+pub fn chain_rig<const N: usize>(chain: &exo_model::chain::RigidChain<N>, limit_deg: f64) -> Rig {
+    use exo_rig::{SimChain, SimDrive, SimMdhLink};
+    let mut rig = virtual_elbow();
+    let template = rig.joints[0].clone();
+    let sim_template = sim_mut(&mut rig).joints[0].clone();
+    rig.joints.clear();
+    let gravity = chain.gravity_m_s2;
+    let rotation = nalgebra::Rotation3::from_matrix_unchecked(chain.base_rotation);
+    let (roll, pitch, yaw) = rotation.euler_angles();
+    let mut joints = Vec::new();
+    let sim = sim_mut(&mut rig);
+    sim.gravity_m_s2 = gravity.norm();
+    sim.chain = Some(SimChain {
+        base_rotation_rad: [roll, pitch, yaw],
+        gravity_direction: (gravity / gravity.norm()).into(),
+    });
+    sim.joints.clear();
+    for (i, link) in chain.links.iter().enumerate() {
+        let inertia = link.inertia_com_kg_m2;
+        sim.joints.push(SimJoint {
+            link: SimLink::Mdh(SimMdhLink {
+                alpha_rad: link.joint.alpha_rad,
+                a_m: link.joint.a_m,
+                d_m: link.joint.d_m,
+                theta_offset_rad: link.joint.theta_offset_rad,
+                mass_kg: link.mass_kg,
+                com_m: link.com_m.into(),
+                inertia_kg_m2: [
+                    inertia[(0, 0)],
+                    inertia[(1, 1)],
+                    inertia[(2, 2)],
+                    inertia[(0, 1)],
+                    inertia[(0, 2)],
+                    inertia[(1, 2)],
+                ],
+            }),
+            friction: SimFriction::default(),
+            spring_nm_per_rad: 0.0,
+            spring_preload_nm: 0.0,
+            actuator: SimActuator::Drive(SimDrive::default()),
+            sensors: SimSensors::default(),
+            start_rad: 0.0,
+            ..sim_template.clone()
+        });
+        joints.push(Joint {
+            name: format!("j{}", i + 1),
+            limits: JointLimits {
+                min_rad: -limit_deg.to_radians(),
+                max_rad: limit_deg.to_radians(),
+                max_velocity_rad_s: 10.0,
+            },
+            actuator: Actuator::TorqueDrive(exo_rig::TorqueDriveProfile {
+                torque_max_nm: 50.0,
+                counts_per_nm: 1000.0,
+            }),
+            ..template.clone()
+        });
+    }
+    rig.joints = joints;
+    rig
 }
