@@ -85,7 +85,9 @@ impl JointFriction {
         } else {
             (0.0, 0.0)
         };
-        self.viscous_nm_s_per_rad + (self.coulomb_nm + stribeck) * ddirection + dstribeck * direction
+        self.viscous_nm_s_per_rad
+            + (self.coulomb_nm + stribeck) * ddirection
+            + dstribeck * direction
     }
 
     /// Whether every coefficient is zero, so [`JointFriction::torque_nm`] is zero everywhere.

@@ -22,9 +22,9 @@ impl DelayLine {
         }
     }
 
-    /// The delay in pushes.
-    pub(crate) fn len(&self) -> usize {
-        self.ring.len()
+    /// Forgets what is on its way: every slot holds `x`. Allocates nothing.
+    pub(crate) fn fill(&mut self, x: f64) {
+        self.ring.fill(x);
     }
 
     /// Pushes this step's input and returns the one of `len` pushes ago. Allocates nothing.

@@ -170,12 +170,7 @@ fn state<const N: usize>(joints: &[JointPlant]) -> (JointVector<N>, JointVector<
 }
 
 /// One substep of the splitting described in the module docs.
-fn substep<const N: usize>(
-    chain: &RigidChain<N>,
-    joints: &mut [JointPlant],
-    h_s: f64,
-    t_s: f64,
-) {
+fn substep<const N: usize>(chain: &RigidChain<N>, joints: &mut [JointPlant], h_s: f64, t_s: f64) {
     let (q, dq) = state::<N>(joints);
     let mut motion = ChainState { q, dq };
     let joints_ref = &*joints;
@@ -215,7 +210,11 @@ fn substep<const N: usize>(
 /// Substeps per control period `period_s` that keep `h w <= 1` for a chain whose stiffest
 /// joint has stiffness `stiffness[i]` (N m/rad) on effective inertia `1 / inverse_inertia[i]`,
 /// with a factor 2 on `w^2` for the other poses the chain will pass through.
-pub(crate) fn substeps_per_period(stiffness: &[f64], inverse_inertia: &[f64], period_s: f64) -> usize {
+pub(crate) fn substeps_per_period(
+    stiffness: &[f64],
+    inverse_inertia: &[f64],
+    period_s: f64,
+) -> usize {
     let omega_sq = stiffness
         .iter()
         .zip(inverse_inertia)

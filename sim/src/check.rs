@@ -73,15 +73,30 @@ pub(crate) fn sim_section(sim: &SimConfig) -> Result<(), SimError> {
             ("tau_s", sim.valve.tau_s, "s", NON_NEGATIVE),
             ("noise_pa", sim.valve.noise_pa, "Pa", NON_NEGATIVE),
             ("delay_s", sim.valve.delay_s, "s", DELAY),
-            ("rate_limit_pa_s", sim.valve.rate_limit_pa_s, "Pa/s", NON_NEGATIVE),
+            (
+                "rate_limit_pa_s",
+                sim.valve.rate_limit_pa_s,
+                "Pa/s",
+                NON_NEGATIVE,
+            ),
         ],
     )?;
     check_all(
         || "sim.end_stops".into(),
         &[
             ("margin_rad", sim.end_stops.margin_rad, "rad", NON_NEGATIVE),
-            ("stiffness_nm_per_rad", sim.end_stops.stiffness_nm_per_rad, "N m/rad", POSITIVE),
-            ("damping_nm_s_per_rad", sim.end_stops.damping_nm_s_per_rad, "N m s/rad", NON_NEGATIVE),
+            (
+                "stiffness_nm_per_rad",
+                sim.end_stops.stiffness_nm_per_rad,
+                "N m/rad",
+                POSITIVE,
+            ),
+            (
+                "damping_nm_s_per_rad",
+                sim.end_stops.damping_nm_s_per_rad,
+                "N m s/rad",
+                NON_NEGATIVE,
+            ),
         ],
     )?;
     let h = &sim.pam_hysteresis;
@@ -90,9 +105,19 @@ pub(crate) fn sim_section(sim: &SimConfig) -> Result<(), SimError> {
             || "sim.pam.hysteresis".into(),
             &[
                 ("friction_n", h.friction_n, "N", NON_NEGATIVE),
-                ("friction_n_per_pa", h.friction_n_per_pa, "N/Pa", NON_NEGATIVE),
+                (
+                    "friction_n_per_pa",
+                    h.friction_n_per_pa,
+                    "N/Pa",
+                    NON_NEGATIVE,
+                ),
                 ("asymmetry", h.asymmetry, "1", UNIT_OPEN),
-                ("presliding_contraction", h.presliding_contraction, "1", POSITIVE),
+                (
+                    "presliding_contraction",
+                    h.presliding_contraction,
+                    "1",
+                    POSITIVE,
+                ),
                 ("exponent", h.exponent, "1", AT_LEAST_ONE),
                 ("viscous_n_s", h.viscous_n_s, "N s", NON_NEGATIVE),
             ],
@@ -144,11 +169,26 @@ pub(crate) fn joint(i: usize, joint: &Joint, sj: &SimJoint, chain: bool) -> Resu
     check_all(
         js,
         &[
-            ("viscous_nm_s_per_rad", f.viscous_nm_s_per_rad, "N m s/rad", NON_NEGATIVE),
+            (
+                "viscous_nm_s_per_rad",
+                f.viscous_nm_s_per_rad,
+                "N m s/rad",
+                NON_NEGATIVE,
+            ),
             ("coulomb_nm", f.coulomb_nm, "N m", NON_NEGATIVE),
             ("static_nm", f.static_nm, "N m", NON_NEGATIVE),
-            ("stribeck_velocity_rad_s", f.stribeck_velocity_rad_s, "rad/s", NON_NEGATIVE),
-            ("spring_nm_per_rad", sj.spring_nm_per_rad, "N m/rad", NON_NEGATIVE),
+            (
+                "stribeck_velocity_rad_s",
+                f.stribeck_velocity_rad_s,
+                "rad/s",
+                NON_NEGATIVE,
+            ),
+            (
+                "spring_nm_per_rad",
+                sj.spring_nm_per_rad,
+                "N m/rad",
+                NON_NEGATIVE,
+            ),
             ("spring_preload_nm", sj.spring_preload_nm, "N m", FINITE),
             ("start_rad", sj.start_rad, "rad", FINITE),
         ],
@@ -186,20 +226,40 @@ pub(crate) fn joint(i: usize, joint: &Joint, sj: &SimJoint, chain: bool) -> Resu
             ("angle_offset_rad", s.angle_offset_rad, "rad", FINITE),
             ("angle_gain_error", s.angle_gain_error, "1", GAIN_ERROR),
             ("angle_noise_rad", s.angle_noise_rad, "rad", NON_NEGATIVE),
-            ("angle_resolution_rad", s.angle_resolution_rad, "rad", NON_NEGATIVE),
+            (
+                "angle_resolution_rad",
+                s.angle_resolution_rad,
+                "rad",
+                NON_NEGATIVE,
+            ),
             ("angle_delay_s", s.angle_delay_s, "s", DELAY),
             ("backlash_rad", s.backlash_rad, "rad", NON_NEGATIVE),
             ("torque_offset_nm", s.torque_offset_nm, "N m", FINITE),
             ("torque_gain_error", s.torque_gain_error, "1", GAIN_ERROR),
             ("torque_noise_nm", s.torque_noise_nm, "N m", NON_NEGATIVE),
-            ("torque_bandwidth_hz", s.torque_bandwidth_hz, "Hz", NON_NEGATIVE),
+            (
+                "torque_bandwidth_hz",
+                s.torque_bandwidth_hz,
+                "Hz",
+                NON_NEGATIVE,
+            ),
             ("torque_delay_s", s.torque_delay_s, "s", DELAY),
             ("pressure_offset_pa", s.pressure_offset_pa, "Pa", FINITE),
-            ("pressure_gain_error", s.pressure_gain_error, "1", GAIN_ERROR),
+            (
+                "pressure_gain_error",
+                s.pressure_gain_error,
+                "1",
+                GAIN_ERROR,
+            ),
             ("force_offset_n", s.force_offset_n, "N", FINITE),
             ("force_gain_error", s.force_gain_error, "1", GAIN_ERROR),
             ("force_noise_n", s.force_noise_n, "N", NON_NEGATIVE),
-            ("force_resolution_n", s.force_resolution_n, "N", NON_NEGATIVE),
+            (
+                "force_resolution_n",
+                s.force_resolution_n,
+                "N",
+                NON_NEGATIVE,
+            ),
         ],
     )?;
     if let Some(h) = &sj.human {
@@ -208,13 +268,33 @@ pub(crate) fn joint(i: usize, joint: &Joint, sj: &SimJoint, chain: bool) -> Resu
             &[
                 ("mass_kg", h.mass_kg, "kg", NON_NEGATIVE),
                 ("com_m", h.com_m, "m", NON_NEGATIVE),
-                ("misalignment_rad", h.misalignment_rad, "rad", (|v| v.abs() < 1.0, "must be within +/-1 rad")),
+                (
+                    "misalignment_rad",
+                    h.misalignment_rad,
+                    "rad",
+                    (|v| v.abs() < 1.0, "must be within +/-1 rad"),
+                ),
                 ("cuff_human_m", h.cuff_human_m, "m", POSITIVE),
                 ("cuff_robot_m", h.cuff_robot_m, "m", POSITIVE),
-                ("stiffness_nm_per_rad", h.stiffness_nm_per_rad, "N m/rad", NON_NEGATIVE),
-                ("damping_nm_s_per_rad", h.damping_nm_s_per_rad, "N m s/rad", NON_NEGATIVE),
+                (
+                    "stiffness_nm_per_rad",
+                    h.stiffness_nm_per_rad,
+                    "N m/rad",
+                    NON_NEGATIVE,
+                ),
+                (
+                    "damping_nm_s_per_rad",
+                    h.damping_nm_s_per_rad,
+                    "N m s/rad",
+                    NON_NEGATIVE,
+                ),
                 ("intent_amplitude_nm", h.intent_amplitude_nm, "N m", FINITE),
-                ("intent_frequency_hz", h.intent_frequency_hz, "Hz", NON_NEGATIVE),
+                (
+                    "intent_frequency_hz",
+                    h.intent_frequency_hz,
+                    "Hz",
+                    NON_NEGATIVE,
+                ),
                 ("intent_bias_nm", h.intent_bias_nm, "N m", FINITE),
             ],
         )?;
@@ -246,7 +326,12 @@ pub(crate) fn joint(i: usize, joint: &Joint, sj: &SimJoint, chain: bool) -> Resu
                 || format!("sim.joints[{i}].pair"),
                 &[
                     ("disk_radius_m", g.disk_radius_m, "m", POSITIVE),
-                    ("anchor_distance_m", g.anchor_distance_m - g.disk_radius_m, "m", (|v| v.is_finite() && v > 0.0, "must exceed disk_radius_m")),
+                    (
+                        "anchor_distance_m",
+                        g.anchor_distance_m - g.disk_radius_m,
+                        "m",
+                        (|v| v.is_finite() && v > 0.0, "must exceed disk_radius_m"),
+                    ),
                     ("alpha_rad", g.alpha_rad, "rad", FINITE),
                     ("gamma_rad", g.gamma_rad, "rad", FINITE),
                     ("rest_length_m", g.rest_length_m, "m", POSITIVE),
@@ -264,7 +349,12 @@ pub(crate) fn joint(i: usize, joint: &Joint, sj: &SimJoint, chain: bool) -> Resu
                     ("ripple_fraction", p.ripple_fraction, "1", NON_NEGATIVE),
                     ("cogging_nm", p.cogging_nm, "N m", NON_NEGATIVE),
                     ("ripple_per_rev", p.ripple_per_rev, "1", NON_NEGATIVE),
-                    ("load_friction_fraction", p.load_friction_fraction, "1", NON_NEGATIVE),
+                    (
+                        "load_friction_fraction",
+                        p.load_friction_fraction,
+                        "1",
+                        NON_NEGATIVE,
+                    ),
                     ("bandwidth_hz", p.bandwidth_hz, "Hz", NON_NEGATIVE),
                 ],
             )?;

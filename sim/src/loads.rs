@@ -70,8 +70,7 @@ impl Human {
     /// Force the segment presses on the cuff, normal to the link, N (positive pushes `+q`).
     pub(crate) fn cuff_force_n(&self, q_rad: f64, dq_rad_s: f64, t_s: f64) -> f64 {
         let p = &self.params;
-        let tau_h =
-            self.torque_without_damping_nm(q_rad, t_s) - p.damping_nm_s_per_rad * dq_rad_s;
+        let tau_h = self.torque_without_damping_nm(q_rad, t_s) - p.damping_nm_s_per_rad * dq_rad_s;
         tau_h / (p.cuff_human_m * p.misalignment_rad.cos())
     }
 

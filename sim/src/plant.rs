@@ -5,8 +5,7 @@ use exo_model::friction::JointFriction;
 use exo_model::hysteresis::{BraidFriction, BraidFrictionParams};
 use exo_model::{RigidLink, TonduLopezMuscle};
 use exo_rig::{
-    Actuator as RigActuator, Joint, Rig, SimActuator, SimConfig, SimDisturbance, SimJoint,
-    SimLink,
+    Actuator as RigActuator, Joint, Rig, SimActuator, SimConfig, SimDisturbance, SimJoint, SimLink,
 };
 
 use crate::actuator::{Actuator, DelayLine, Motor, Muscle, MuscleGeometry, Setpoint, ValveStep};
@@ -146,7 +145,11 @@ impl Plant {
                 RigActuator::PamPair(p) => (-p.valve.pressure_max_pa, p.valve.pressure_max_pa),
                 RigActuator::TorqueDrive(_) => (0.0, 0.0),
             };
-            let noise = if range.1 > 0.0 { sim.valve.noise_pa } else { 0.0 };
+            let noise = if range.1 > 0.0 {
+                sim.valve.noise_pa
+            } else {
+                0.0
+            };
             sensors.push(SensorChain::new(
                 sj.sensors,
                 noise,
@@ -318,7 +321,9 @@ impl Plant {
     ///
     /// If `joint >= joint_count()`.
     pub fn set_nominal_pressure(&mut self, joint: usize, pressure_pa: f64) {
-        self.joints[joint].actuator.set_nominal_pressure(pressure_pa);
+        self.joints[joint]
+            .actuator
+            .set_nominal_pressure(pressure_pa);
     }
 
     /// Force the joint state (tests, fault injection): angle `q_rad` (rad) and velocity
@@ -362,7 +367,8 @@ impl Plant {
                     .joints
                     .iter()
                     .map(|j| {
-                        j.spring_preload_nm * j.q_rad + 0.5 * j.spring_nm_per_rad * j.q_rad * j.q_rad
+                        j.spring_preload_nm * j.q_rad
+                            + 0.5 * j.spring_nm_per_rad * j.q_rad * j.q_rad
                     })
                     .sum();
                 chain.energy_j(&self.joints) + springs
@@ -699,7 +705,13 @@ fn build_chain(
     };
     let bare = AnyChain::new(&links, base, sim.gravity_m_s2)
         .ok_or_else(|| bad_chain("a chain has 1 to 8 links"))?;
-    let loaded = match sim.joints.iter().filter_map(|sj| sj.payload).map(|p| p.from_s).reduce(f64::max) {
+    let loaded = match sim
+        .joints
+        .iter()
+        .filter_map(|sj| sj.payload)
+        .map(|p| p.from_s)
+        .reduce(f64::max)
+    {
         None => None,
         Some(from_s) => {
             let with: Vec<_> = links
@@ -755,4 +767,3 @@ fn build_chain(
         period_s / worst as f64,
     ))
 }
-

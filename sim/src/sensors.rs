@@ -135,8 +135,7 @@ impl SensorChain {
         let p = &self.params;
         self.play_rad = q_rad;
         let shown = (1.0 + p.angle_gain_error) * q_rad + p.angle_offset_rad;
-        let steps = self.angle_delay.len();
-        self.angle_delay = DelayLine::new(steps, shown);
+        self.angle_delay.fill(shown);
         quantise(shown, p.angle_resolution_rad)
     }
 }

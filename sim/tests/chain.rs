@@ -120,7 +120,11 @@ fn the_first_step_accelerates_as_the_forward_dynamics_says() {
     let q0 = JointVector::<5>::from([0.2, 0.5, -0.3, 1.1, 0.4]);
     let tau = [1.0, -2.0, 0.5, 0.8, -0.1];
     let ddq = arm
-        .forward_dynamics(&q0, &JointVector::<5>::zeros(), &JointVector::<5>::from(tau))
+        .forward_dynamics(
+            &q0,
+            &JointVector::<5>::zeros(),
+            &JointVector::<5>::from(tau),
+        )
         .unwrap();
     let mut plant = Plant::new(&rig).unwrap();
     start(&mut plant, q0.as_slice(), &[0.0; 5]);
@@ -147,7 +151,11 @@ fn friction_only_removes_energy_and_stops_hold() {
         sj.friction.stribeck_velocity_rad_s = 0.1;
     }
     let mut plant = Plant::new(&rig).unwrap();
-    start(&mut plant, &[0.4, -0.6, 0.8, 1.0, -0.5], &[1.5, -1.0, 2.0, -2.5, 3.0]);
+    start(
+        &mut plant,
+        &[0.4, -0.6, 0.8, 1.0, -0.5],
+        &[1.5, -1.0, 2.0, -2.5, 3.0],
+    );
     let (mut prev, mut rise) = (plant.energy_j(), 0.0f64);
     let e0 = prev;
     let stop = (60.0f64 + 10.0).to_radians();
@@ -162,7 +170,11 @@ fn friction_only_removes_energy_and_stops_hold() {
             rise = rise.max(e - prev);
             prev = e;
         }
-        deepest = deepest.max(s.iter().map(|r| r.q_rad.abs() - stop).fold(f64::MIN, f64::max));
+        deepest = deepest.max(
+            s.iter()
+                .map(|r| r.q_rad.abs() - stop)
+                .fold(f64::MIN, f64::max),
+        );
     }
     let kinetic = |plant: &Plant| {
         let s = state(plant);
@@ -182,7 +194,11 @@ fn friction_only_removes_energy_and_stops_hold() {
         deepest.to_degrees()
     );
     assert!(rise < 1e-6 * e0.abs().max(1.0), "energy rose {rise} J");
-    assert!(deepest.to_degrees() < 5.0, "{} deg into a stop", deepest.to_degrees());
+    assert!(
+        deepest.to_degrees() < 5.0,
+        "{} deg into a stop",
+        deepest.to_degrees()
+    );
     // Some joints still glide towards a stop under gravity, slowed by friction.
     assert!(ke < 1e-2 * ke0, "kinetic energy {ke} J of {ke0} J left");
 }
@@ -206,7 +222,10 @@ fn a_payload_needs_its_weight_held_from_when_it_is_put_on() {
         plant.step(DT_S, hold.as_slice());
     }
     let before = state(&plant)[0].q_rad;
-    assert!((before - q0[0]).abs() < 1e-9, "held before the payload: {before}");
+    assert!(
+        (before - q0[0]).abs() < 1e-9,
+        "held before the payload: {before}"
+    );
     // With the payload, the hip needs m g x cos(q1) more: 5 * 9.81 * 0.2 * cos(-0.5).
     let extra = 5.0 * leg.gravity_m_s2.norm() * 0.2 * q0[0].cos();
     let mut plant_loaded = plant.clone();
@@ -215,13 +234,22 @@ fn a_payload_needs_its_weight_held_from_when_it_is_put_on() {
         plant_loaded.step(DT_S, &held);
     }
     let after = state(&plant_loaded)[0].q_rad;
-    println!("payload on: hip held at {after:.6} rad with {:.3} N m more", extra);
-    assert!((after - q0[0]).abs() < 1e-6, "held with the payload: {after}");
+    println!(
+        "payload on: hip held at {after:.6} rad with {:.3} N m more",
+        extra
+    );
+    assert!(
+        (after - q0[0]).abs() < 1e-6,
+        "held with the payload: {after}"
+    );
     held[0] = hold[0];
     for _ in 0..200 {
         plant.step(DT_S, &held);
     }
-    assert!(state(&plant)[0].q_rad < q0[0] - 0.01, "the unheld payload pulls the hip down");
+    assert!(
+        state(&plant)[0].q_rad < q0[0] - 0.01,
+        "the unheld payload pulls the hip down"
+    );
 }
 
 #[test]
@@ -239,7 +267,11 @@ fn chain_runs_are_bit_identical() {
         for k in 0..2000 {
             let t = k as f64 * DT_S;
             plant.step(DT_S, &[3.0 * t.sin(), -2.0, 1.0, 0.5 * t.cos(), 0.1]);
-            trace.extend(state(&plant).iter().map(|r| (r.q_rad.to_bits(), r.torque_nm.to_bits())));
+            trace.extend(
+                state(&plant)
+                    .iter()
+                    .map(|r| (r.q_rad.to_bits(), r.torque_nm.to_bits())),
+            );
         }
         trace
     };

@@ -35,7 +35,10 @@ fn numbers(j: &SimJoint) -> Vec<(&'static str, f64)> {
         ("viscous_nm_s_per_rad", j.friction.viscous_nm_s_per_rad),
         ("coulomb_nm", j.friction.coulomb_nm),
         ("static_nm", j.friction.static_nm),
-        ("stribeck_velocity_rad_s", j.friction.stribeck_velocity_rad_s),
+        (
+            "stribeck_velocity_rad_s",
+            j.friction.stribeck_velocity_rad_s,
+        ),
         ("spring_nm_per_rad", j.spring_nm_per_rad),
         ("spring_preload_nm", j.spring_preload_nm),
         ("start_rad", j.start_rad),

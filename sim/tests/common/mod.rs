@@ -7,8 +7,8 @@ use std::path::PathBuf;
 use exo_rig::{
     Actuator, BusConfig, ControlConfig, Encoder, Joint, JointLimits, LawKind, OverrunPolicy,
     PidGains, Rig, RtSettings, SimActuator, SimConfig, SimEndStops, SimFriction, SimJoint, SimLink,
-    SimMuscle, SimPam, SimPamHysteresis, SimPendulum, SimSensors, SimValve,
-    StopBehaviour, SupervisorConfig, SupervisorHooks, TorqueSensor, ValveProfile,
+    SimMuscle, SimPam, SimPamHysteresis, SimPendulum, SimSensors, SimValve, StopBehaviour,
+    SupervisorConfig, SupervisorHooks, TorqueSensor, ValveProfile,
 };
 
 /// config/rigs/virtual-elbow.toml, converted to SI by hand (deg -> rad, mm -> m, MPa -> Pa,
@@ -91,8 +91,8 @@ pub fn virtual_elbow() -> Rig {
                 contraction_k: 1.45,
             },
             pam_hysteresis: SimPamHysteresis::default(), // [sim.pam.hysteresis] absent
-            end_stops: SimEndStops::default(), // [sim.end_stops] absent
-            chain: None,                        // [sim.chain] absent
+            end_stops: SimEndStops::default(),           // [sim.end_stops] absent
+            chain: None,                                 // [sim.chain] absent
             joints: vec![SimJoint {
                 link: SimLink::Pendulum(SimPendulum {
                     mass_kg: 1.5,
@@ -103,7 +103,7 @@ pub fn virtual_elbow() -> Rig {
                 friction: SimFriction {
                     viscous_nm_s_per_rad: 0.3,
                     coulomb_nm: 0.1,
-                    static_nm: 0.1,                                 // static_nm absent
+                    static_nm: 0.1,                               // static_nm absent
                     stribeck_velocity_rad_s: 5.0f64.to_radians(), // stribeck_velocity_deg_s absent
                 },
                 spring_nm_per_rad: 5.4,
