@@ -112,8 +112,12 @@ fn three_dof_rig_loads_its_joints_in_order() {
     assert!(rig.joints.iter().all(|j| j.torque_sensor.is_none()));
     let sim = rig.sim.expect("the virtual bus has a [sim]");
     assert_eq!(sim.joints.len(), 3);
-    assert_eq!(pendulum(&sim.joints[0]).mass_kg, 2.5);
-    assert_eq!(pendulum(&sim.joints[2]).mass_kg, 1.5);
+    // One coupled chain: the elbow's MDH row puts it 300 mm down the upper arm.
+    assert!(sim.chain.is_some());
+    let exo_rig::SimLink::Mdh(elbow) = sim.joints[2].link else {
+        panic!("a chain has MDH links, got {:?}", sim.joints[2].link);
+    };
+    assert_eq!((elbow.mass_kg, elbow.a_m), (1.5, 0.3));
     // `[sim.joints.sensors]` is absent from this file: perfect sensors.
     assert_eq!(sim.joints[0].sensors, SimSensors::default());
 }

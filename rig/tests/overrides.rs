@@ -47,9 +47,12 @@ fn joint_name_selects_the_array_entry() {
         .expect("sim")
         .joints
         .iter()
-        .map(|j| pendulum(j).mass_kg)
+        .map(|j| match j.link {
+            exo_rig::SimLink::Mdh(link) => link.mass_kg,
+            exo_rig::SimLink::Pendulum(p) => p.mass_kg,
+        })
         .collect();
-    assert_eq!(mass, [2.5, 3.5, 1.5]);
+    assert_eq!(mass, [0.4, 3.5, 1.5]);
 }
 
 #[test]
