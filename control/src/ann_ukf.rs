@@ -45,6 +45,22 @@
 //! neuron `j` has slope 4 / 80 deg^-1 (split equally on `theta_d` and `theta_d_prev`) and
 //! centre `80 (j + 0.5) / 7` deg. [`AnnUkfConfig::paper`] keeps the literal zero weights.
 //!
+//! # Robust default on the rig
+//!
+//! With the paper's `Q`, `R`, `eta` and `P_0 = I` the law oscillates between the end stops
+//! of the simulated rig (`upper-limb-pam-3dof`: RMSE 13-35 deg per period, as does
+//! `P_0`, `Q` scaled by 1e-4 alone: 10-30 deg from the third period on). The filter is, in
+//! effect, an integrator of the error whose gain `S / (S + R) eta` per step (`S` the
+//! predicted output variance) the covariances set; the paper's values give ~40 V/(deg s),
+//! two orders above what a loop with ~0.1 s of valve and link lag tolerates.
+//! [`AnnUkfConfig::rig_default`], the default of [`AnnUkfLaw`], keeps the structure, `R`,
+//! `eta` and the ratios of `Q`, and adds, each documented at its field of [`AnnUkfConfig`]
+//! and each off in [`AnnUkfConfig::paper`]: `Q` and `P_0` scaled to the loop
+//! (`angle_scale_deg` for the hidden weights of the angle inputs), a ceiling on the diagonal
+//! of `P` (no covariance windup), a leak of `xi` into the network, a bound on the error in
+//! the innovation (start transient), a ceiling on the gain, and a rate neuron among the
+//! initial hidden weights. `control/examples/ann_ukf_on_sim.rs` measures it against the PID.
+//!
 //! # Departures for safety, all documented at the item
 //!
 //! * Anti-windup: when the command is saturated and the innovation would push it further
@@ -77,13 +93,14 @@ pub struct AnnUkfConfig {
     /// Estimate and add the approximation error `xi` (eq. (3), (9)); `false` is the ablation
     /// of Fig. 11 (`ann-ukf-noxi`, 28 states).
     pub with_xi: bool,
-    /// Process noise of each hidden weight `a_ij` per step, 1/deg^2 (`Q`, eq. (5)).
+    /// Process noise of each hidden weight `a_ij` per step (`Q`, eq. (5)), per unit of
+    /// pre-activation: 1/deg^2 for the angle inputs when `angle_scale_deg` = 1.
     pub q_a: f64,
     /// Process noise of each output weight `b_j` per step, V^2.
     pub q_b: f64,
     /// Process noise of `xi` per step, V^2.
     pub q_xi: f64,
-    /// Initial variance of each hidden weight, 1/deg^2 (`P_0`).
+    /// Initial variance of each hidden weight (`P_0`), same unit as `q_a`.
     pub p0_a: f64,
     /// Initial variance of each output weight, V^2.
     pub p0_b: f64,
@@ -100,6 +117,61 @@ pub struct AnnUkfConfig {
     /// Initial hidden weights `A[i][j]` (input `i`, neuron `j`), 1/deg for the angle inputs and
     /// 1 for the constant input. `B` and `xi` always start at 0.
     pub initial_a: [[f64; HIDDEN]; INPUTS],
+    /// Angle unit of the hidden weights' noise, deg (paper: 1, i.e. `Q`, `P_0` in 1/deg^2).
+    ///
+    /// Not in the paper. `q_a` and `p0_a` are read per unit of pre-activation change over
+    /// `angle_scale_deg`: the variances of the weights of the two angle inputs are
+    /// `q_a / angle_scale_deg^2` and `p0_a / angle_scale_deg^2`, those of the constant input
+    /// `q_a` and `p0_a`. With the paper's 1 a 1/deg^2 variance on `a_1j` moves the
+    /// pre-activation by +-80 over the 0-80 deg range, so every sigma point saturates `tanh`;
+    /// with `angle_scale_deg = theta_max = 80` a unit variance means a unit of
+    /// pre-activation over the whole range, as for the bias weight `a_3j`.
+    pub angle_scale_deg: f64,
+    /// Ceiling of the diagonal of `P` as a multiple of `P_0 + Q` (paper: infinite, none).
+    ///
+    /// Not in the paper. With `F = I` and `Q > 0`, `P` grows without bound in every direction
+    /// the regressor does not excite (neurons saturated or inactive over the present angle
+    /// range, the differential weights `a_1j - a_2j`): the covariance windup of recursive
+    /// least squares. When the trajectory later reaches such a direction, the filter's gain
+    /// there is far above what the loop tolerates. After each prediction and update, a
+    /// diagonal entry above its ceiling is brought back to it by the congruence `P <- S P S`
+    /// (`S` diagonal, `S_ii = sqrt(ceiling_i / P_ii)` where exceeded, 1 elsewhere), which
+    /// keeps `P` symmetric positive definite and its correlations unchanged.
+    pub p_ceiling: f64,
+    /// Time constant of a leak of `xi` towards 0, steps (paper: infinite, no leak).
+    ///
+    /// Not in the paper. `xi` and the network are redundant for a constant offset: with
+    /// `F = I` whatever `xi` holds at a reversal or a new angle stays there, and the network
+    /// learns only the share of each correction its covariance gives it. A leak `F_xi =
+    /// exp(-1 / xi_leak_steps)` towards the value a bumpless reset gave `xi` (0 from new; an
+    /// affine `F`, so the prediction stays exact: `P <- F P F^T + Q`) hands the steady part of the command over to the weights, where it
+    /// is remembered per angle, and leaves `xi` the transient error of sec. III-B ("especially
+    /// in the very beginning of motion"; Fig. 12 shows `xi` decreasing as the weights converge).
+    pub xi_leak_steps: f64,
+    /// Bound of the tracking error the innovation is made of, deg (paper: infinite).
+    ///
+    /// Not in the paper. The innovation `eta (theta_d - theta)` is a surrogate measurement:
+    /// the angle answers a command change only after the valve's delay and lag and the
+    /// link's response (~0.1 s here), so a large error, e.g. at the start (reference at
+    /// 17.5 deg, arm hanging at 0) or after a push, persists for ~100 steps after the command
+    /// is already right, and an unbounded innovation integrates all of it into the weights
+    /// (integrator windup, a large overshoot). The error is clipped to
+    /// `+-innovation_max_deg` before scaling by `eta` (a Huber-type bounded-influence
+    /// update): small errors, the ones the filter's Gaussian model is about, are used as they
+    /// are.
+    pub innovation_max_deg: f64,
+    /// Ceiling of the command's change per step per degree of error, V/deg (paper: infinite).
+    ///
+    /// Not in the paper. A step's update changes the command by `(S / (S + R)) eta e`, where
+    /// `S` is the predicted variance of the output (eq. (6) `P_Y - R`): the law is an
+    /// integrator of the error whose gain `S / (S + R) eta / dt` the filter sets from `P`.
+    /// The loop around it (valve delay and lag, the link, the muscle's steeper unloading
+    /// branch) tolerates only a bounded integral gain; above it the loop oscillates, as the
+    /// paper's `Q`, `R`, `P_0` do here. When `S / (S + R) eta` would exceed this ceiling, the
+    /// update uses `R_eff = S (eta / gain_max - 1)` instead of `R`: a Kalman update with a
+    /// larger measurement variance, so `P` stays symmetric positive definite and is reduced
+    /// less, never more, than with `R`.
+    pub gain_max_v_per_deg: f64,
 }
 
 impl AnnUkfConfig {
@@ -119,13 +191,17 @@ impl AnnUkfConfig {
             u_max: 10.0,
             kappa: 1.0,
             initial_a: [[0.0; HIDDEN]; INPUTS],
+            angle_scale_deg: 1.0,
+            p_ceiling: f64::INFINITY,
+            xi_leak_steps: f64::INFINITY,
+            innovation_max_deg: f64::INFINITY,
+            gain_max_v_per_deg: f64::INFINITY,
         }
     }
 
     /// The paper's parameters with the hidden weights spread so that the network can learn:
     /// neuron `j` gets slope `s = 4 / 80` deg^-1 (half on `theta_d`, half on `theta_d_prev`)
     /// and centre `c_j = 80 (j + 0.5) / 7` deg, i.e. `a_1j = a_2j = s / 2`, `a_3j = -s c_j`.
-    /// This is the default of [`AnnUkfLaw`].
     pub fn spread_hidden_weights(with_xi: bool) -> AnnUkfConfig {
         let theta_max_deg = 80.0;
         let slope = 4.0 / theta_max_deg;
@@ -140,6 +216,71 @@ impl AnnUkfConfig {
         AnnUkfConfig {
             initial_a,
             ..AnnUkfConfig::paper(with_xi)
+        }
+    }
+
+    /// The default of [`AnnUkfLaw`]: the paper's structure, `R`, `eta` and ratios of `Q`,
+    /// made robust on the simulated 3-DOF rig (30 ms valve lag, 5 ms delay, coupled chain,
+    /// braid hysteresis) and its +-30 % variations. Each departure is documented at its field:
+    ///
+    /// * `Q = 1e-4 Q_paper` (same ratios 1 : 10 : 100). With `F = I` the filter is an
+    ///   integrator of the error; its gain in steady state is `~ sqrt(q / R) eta / dt`, for
+    ///   `xi` `sqrt(0.1 / 1) 0.125 / 1 ms = 40 V/(deg s)` with the paper's `Q`: crossover
+    ///   `~400 rad/s` on a `~10 deg/V` joint, far beyond a loop with ~0.1 s of lag. `1e-4`
+    ///   gives `~0.4 V/(deg s)` for `xi`, twice the paper's PID `ki`.
+    /// * `P_0`: `8e-3 V^2` for `b_j` and `xi` (the order of the steady state `sqrt(q R)`), and
+    ///   `2e-4` per unit of pre-activation for `A` (`angle_scale_deg = 80`): the first
+    ///   updates have the gain of the steady state rather than a 1000 times larger one.
+    /// * `p_ceiling = 1`: `P <= P_0 + Q` on the diagonal (no covariance windup).
+    /// * `xi_leak_steps = 2000` (2 s): the network, not `xi`, keeps the map.
+    /// * `innovation_max_deg = 3`: bounded influence of the start transient's error.
+    /// * `gain_max_v_per_deg = 0.002` (`2 V/(deg s)`): a guard, not active at these `Q`, `P_0`
+    ///   on the rig (measured: no change of any RMSE), that keeps the gain bounded whatever
+    ///   `set_param` does to `Q` and `R`.
+    /// * Hidden weights: six neurons spread over 0-80 deg as in
+    ///   [`Self::spread_hidden_weights`] (slope 4/80 deg^-1, centres `80 (j + 0.5) / 6` deg), and
+    ///   one rate neuron `a_17 = -a_27 = 100` deg^-1, `a_37 = 0`: `tanh(100 (theta_d -
+    ///   theta_d_prev))` (0.39 at the 3.9 deg/s of the 0.05 Hz sine). This is the "local
+    ///   memory" of `theta_d_prev` of sec. III-A: with the position neurons' `a_1j = a_2j` the
+    ///   1 ms difference (< 0.01 deg) would never reach the output, and the network could not
+    ///   lead the valve's lag (~0.1 s). A sharp rate neuron (`k = 1000-4000`, a hysteresis
+    ///   switch) was tried and rejected: it jumps the command at the triangle's corners
+    ///   (RMSE ratio 0.80 instead of 0.50 against PID).
+    pub fn rig_default(with_xi: bool) -> AnnUkfConfig {
+        let theta_max_deg = 80.0;
+        // Q = 1e-4 Q_paper (see above).
+        let c = 1e-4;
+        let mut initial_a = [[0.0; HIDDEN]; INPUTS];
+        let position = HIDDEN - 1;
+        let slope = 4.0 / theta_max_deg;
+        let [theta_d, theta_d_prev, one] = &mut initial_a;
+        for j in 0..position {
+            let centre = theta_max_deg * (j as f64 + 0.5) / position as f64;
+            theta_d[j] = slope / 2.0;
+            theta_d_prev[j] = slope / 2.0;
+            one[j] = -slope * centre;
+        }
+        // The rate neuron: tanh(100 deg^-1 (theta_d - theta_d_prev)).
+        theta_d[HIDDEN - 1] = 100.0;
+        theta_d_prev[HIDDEN - 1] = -100.0;
+        AnnUkfConfig {
+            with_xi,
+            q_a: 0.001 * c,
+            q_b: 0.01 * c,
+            q_xi: 0.1 * c,
+            p0_a: 2e-4,
+            p0_b: 8e-3,
+            p0_xi: 8e-3,
+            r: 1.0,
+            eta: 10.0 / 80.0,
+            u_max: 10.0,
+            kappa: 1.0,
+            initial_a,
+            angle_scale_deg: theta_max_deg,
+            p_ceiling: 1.0,
+            xi_leak_steps: 2000.0,
+            innovation_max_deg: 3.0,
+            gain_max_v_per_deg: 0.002,
         }
     }
 }
@@ -157,6 +298,12 @@ struct Ukf<const N: usize> {
     p: SMatrix<f64, N, N>,
     p0: SVector<f64, N>,
     q: SVector<f64, N>,
+    /// Ceiling of the diagonal of `P` ([`AnnUkfConfig::p_ceiling`]).
+    p_max: SVector<f64, N>,
+    /// `F` of `xi` per step ([`AnnUkfConfig::xi_leak_steps`]); 1 without a leak.
+    xi_decay: f64,
+    /// The value `xi` leaks towards, V: 0, or what a bumpless reset set it to.
+    xi_rest: f64,
     kappa: f64,
     numerical_resets: u64,
     gain: SVector<f64, N>,
@@ -177,6 +324,9 @@ impl<const N: usize> Ukf<N> {
             p: SMatrix::zeros(),
             p0: SVector::zeros(),
             q: SVector::zeros(),
+            p_max: SVector::zeros(),
+            xi_decay: 1.0,
+            xi_rest: 0.0,
             kappa: cfg.kappa,
             numerical_resets: 0,
             gain: SVector::zeros(),
@@ -190,8 +340,13 @@ impl<const N: usize> Ukf<N> {
     fn configure(&mut self, cfg: &AnnUkfConfig) {
         // 000_e3691d2c67c97e6f.txt sec. IV-A: Q = 0.001 diag(1 10 ... 10 100), read by groups
         // (A, b_1..b_7, xi).
+        // The weights of the two angle inputs (rows 0 and 1 of A) per unit of pre-activation
+        // over `angle_scale_deg` (AnnUkfConfig::angle_scale_deg).
+        let angle = 1.0 / (cfg.angle_scale_deg * cfg.angle_scale_deg);
         for i in 0..N {
-            let (q, p0) = if i < B0 {
+            let (q, p0) = if i < 2 * HIDDEN {
+                (cfg.q_a * angle, cfg.p0_a * angle)
+            } else if i < B0 {
                 (cfg.q_a, cfg.p0_a)
             } else if i < WEIGHTS {
                 (cfg.q_b, cfg.p0_b)
@@ -200,7 +355,13 @@ impl<const N: usize> Ukf<N> {
             };
             self.q[i] = q;
             self.p0[i] = p0;
+            self.p_max[i] = cfg.p_ceiling * (p0 + q);
         }
+        self.xi_decay = if cfg.xi_leak_steps.is_finite() && cfg.xi_leak_steps > 0.0 {
+            (-1.0 / cfg.xi_leak_steps).exp()
+        } else {
+            1.0
+        };
         self.kappa = cfg.kappa;
     }
 
@@ -213,12 +374,51 @@ impl<const N: usize> Ukf<N> {
         nn(input, &self.x) + self.xi()
     }
 
-    /// Prediction with `F = 1`, eq. (5): the mean is kept, `P += Q`.
+    /// Prediction, eq. (5): `F = 1` for the weights, `F_xi` (1, or the leak of
+    /// [`AnnUkfConfig::xi_leak_steps`]) for `xi`; `P <- F P F^T + Q`, then the ceiling of
+    /// [`AnnUkfConfig::p_ceiling`].
     fn predict(&mut self) {
         // 000_e3691d2c67c97e6f.txt eq. (5) with F = 1: the unscented transform of the
-        // identity is exact, P_{k|k-1} = P_{k-1|k-1} + Q.
+        // identity (of any linear F) is exact, P_{k|k-1} = F P_{k-1|k-1} F^T + Q.
+        if Self::HAS_XI && self.xi_decay != 1.0 {
+            let f = self.xi_decay;
+            self.x[N - 1] = self.xi_rest + f * (self.x[N - 1] - self.xi_rest);
+            for i in 0..N {
+                self.p[(i, N - 1)] *= f;
+                self.p[(N - 1, i)] *= f;
+            }
+        }
         for i in 0..N {
             self.p[(i, i)] += self.q[i];
+        }
+        self.apply_ceiling();
+    }
+
+    /// `P <- S P S` with `S_ii = sqrt(p_max_i / P_ii)` where `P_ii > p_max_i`, else 1
+    /// ([`AnnUkfConfig::p_ceiling`]): a congruence, so `P` stays symmetric positive definite.
+    fn apply_ceiling(&mut self) {
+        let mut scale = [1.0; N];
+        let mut any = false;
+        for (i, s) in scale.iter_mut().enumerate() {
+            let p = self.p[(i, i)];
+            if p > self.p_max[i] {
+                *s = (self.p_max[i] / p).sqrt();
+                any = true;
+            }
+        }
+        if !any {
+            return;
+        }
+        for c in 0..N {
+            for r in 0..N {
+                self.p[(r, c)] *= scale[r] * scale[c];
+            }
+        }
+        // Exactly on the ceiling (the product above can be off by an ulp).
+        for (i, s) in scale.iter().enumerate() {
+            if *s != 1.0 {
+                self.p[(i, i)] = self.p_max[i];
+            }
         }
     }
 
@@ -247,7 +447,14 @@ impl<const N: usize> Ukf<N> {
 
     /// Measurement update with the innovation `innovation_v` (V), eq. (6)-(8).
     /// Returns false (and leaves the state as it was, `P` reset) on a non-finite result.
-    fn update(&mut self, input: &[f64; INPUTS], innovation_v: f64, r: f64) -> bool {
+    fn update(
+        &mut self,
+        input: &[f64; INPUTS],
+        innovation_v: f64,
+        r: f64,
+        eta: f64,
+        gain_max: f64,
+    ) -> bool {
         // 000_e3691d2c67c97e6f.txt eq. (4): sigma points X, X +- sqrt((n + kappa) P)_i.
         let l = self.sigma_root();
         let scale = N as f64 + self.kappa;
@@ -295,13 +502,21 @@ impl<const N: usize> Ukf<N> {
             y_minus[c] = ym;
         }
         let y_mean = w0 * y0 + wi * (0..N).map(|c| y_plus[c] + y_minus[c]).sum::<f64>();
-        let mut p_y = w0 * (y0 - y_mean).powi(2) + r;
+        // S = P_Y - R, the predicted variance of the output.
+        let mut s = w0 * (y0 - y_mean).powi(2);
         let mut p_xy = SVector::<f64, N>::zeros();
         for c in 0..N {
-            p_y += wi * ((y_plus[c] - y_mean).powi(2) + (y_minus[c] - y_mean).powi(2));
+            s += wi * ((y_plus[c] - y_mean).powi(2) + (y_minus[c] - y_mean).powi(2));
             // The deviations of the pair are +L_c and -L_c (the mean of the points is X).
             p_xy.axpy(wi * (y_plus[c] - y_minus[c]), &l.column(c), 1.0);
         }
+        // AnnUkfConfig::gain_max_v_per_deg: S / (S + R_eff) eta <= gain_max.
+        let r = if gain_max.is_finite() && eta > gain_max && gain_max > 0.0 {
+            r.max(s * (eta / gain_max - 1.0))
+        } else {
+            r
+        };
+        let p_y = s + r;
         if !(p_y.is_finite() && p_y > 0.0) || p_xy.iter().any(|v| !v.is_finite()) {
             self.numerical_resets += 1;
             self.p = SMatrix::from_diagonal(&(self.p0 + self.q));
@@ -445,6 +660,9 @@ impl AnnUkfAxis {
             Filter::WithXi(u) => {
                 let nn_v = nn(&input, &u.x);
                 u.x[STATES - 1] = effort - nn_v;
+                // The leak (AnnUkfConfig::xi_leak_steps) pulls towards this value, so the
+                // transfer stays bumpless after the first step too.
+                u.xi_rest = effort - nn_v;
                 self.bias_v = 0.0;
             }
             Filter::NoXi(u) => self.bias_v = effort - nn(&input, &u.x),
@@ -471,14 +689,16 @@ impl AnnUkfAxis {
         }
         let input = [theta_d_deg, self.theta_d_prev_deg, 1.0];
         // 000_e3691d2c67c97e6f.txt eq. (7)-(8): innovation eta (theta_d - theta), in V.
-        let innovation_v = self.cfg.eta * (theta_d_deg - theta_deg);
+        let error_deg = (theta_d_deg - theta_deg)
+            .clamp(-self.cfg.innovation_max_deg, self.cfg.innovation_max_deg);
+        let innovation_v = self.cfg.eta * error_deg;
         // Anti-windup (not in the paper): no update that pushes a saturated command further.
         let winding_up = (self.unclamped_v >= self.cfg.u_max && innovation_v > 0.0)
             || (self.unclamped_v <= 0.0 && innovation_v < 0.0);
-        let r = self.cfg.r;
+        let (r, eta, gain_max) = (self.cfg.r, self.cfg.eta, self.cfg.gain_max_v_per_deg);
         let (ok, u) = with_ukf!(&mut self.filter, f => {
             f.predict();
-            let ok = winding_up || f.update(&input, innovation_v, r);
+            let ok = winding_up || f.update(&input, innovation_v, r, eta, gain_max);
             // 000_e3691d2c67c97e6f.txt eq. (9): U = f_NN(x, A_k|k, B_k|k) + xi_k|k.
             (ok, f.output(&input))
         });
@@ -596,9 +816,9 @@ pub struct AnnUkfLaw {
 }
 
 impl AnnUkfLaw {
-    /// One axis per joint of `rig`, with [`AnnUkfConfig::spread_hidden_weights`]`(with_xi)`.
+    /// One axis per joint of `rig`, with [`AnnUkfConfig::rig_default`]`(with_xi)`.
     pub fn new(rig: &Rig, with_xi: bool) -> AnnUkfLaw {
-        AnnUkfLaw::with_config(rig, AnnUkfConfig::spread_hidden_weights(with_xi))
+        AnnUkfLaw::with_config(rig, AnnUkfConfig::rig_default(with_xi))
     }
 
     /// One axis per joint of `rig`, all with `cfg`.
@@ -787,6 +1007,118 @@ mod tests {
         ukf.sigma_root();
         assert_eq!(ukf.numerical_resets, 0);
         assert!(ukf.p[(0, 0)] > 0.0);
+    }
+
+    #[test]
+    fn ceiling_is_a_congruence_onto_p0_plus_q() {
+        let cfg = AnnUkfConfig {
+            p_ceiling: 1.0,
+            ..AnnUkfConfig::paper(true)
+        };
+        let mut ukf = Ukf::<STATES>::new(&cfg);
+        // Correlated 2x2 block on (0, 28): variances 4 and 0.5, covariance 0.6.
+        ukf.p[(0, 0)] = 4.0;
+        ukf.p[(STATES - 1, STATES - 1)] = 0.5;
+        ukf.p[(0, STATES - 1)] = 0.6;
+        ukf.p[(STATES - 1, 0)] = 0.6;
+        let before = ukf.p;
+        ukf.predict();
+        // P_00 = 4.001 > 1.001: scaled by s = sqrt(1.001 / 4.001); P_xi = 0.6 < 1.1: kept.
+        let s0 = (1.001f64 / 4.001).sqrt();
+        assert_eq!(ukf.p[(0, 0)], 1.001);
+        assert!((ukf.p[(STATES - 1, STATES - 1)] - 0.6).abs() < 1e-15);
+        assert!((ukf.p[(0, STATES - 1)] - 0.6 * s0).abs() < 1e-15);
+        assert_eq!(ukf.p[(0, STATES - 1)], ukf.p[(STATES - 1, 0)]);
+        // The correlation coefficient is unchanged: 0.6 / sqrt(4.001 * 0.6).
+        let rho = |p: &SMatrix<f64, STATES, STATES>| {
+            p[(0, STATES - 1)] / (p[(0, 0)] * p[(STATES - 1, STATES - 1)]).sqrt()
+        };
+        let mut predicted = before;
+        predicted[(0, 0)] += 0.001;
+        predicted[(STATES - 1, STATES - 1)] += 0.1;
+        assert!((rho(&ukf.p) - rho(&predicted)).abs() < 1e-14);
+        // Untouched entries stay as they were.
+        assert_eq!(ukf.p[(1, 1)], 1.001);
+        assert!(Cholesky::new(ukf.p).is_some());
+    }
+
+    #[test]
+    fn xi_leak_is_a_linear_prediction() {
+        let cfg = AnnUkfConfig {
+            xi_leak_steps: 1000.0,
+            ..AnnUkfConfig::paper(true)
+        };
+        let mut ukf = Ukf::<STATES>::new(&cfg);
+        ukf.x[STATES - 1] = 2.0;
+        ukf.p[(0, STATES - 1)] = 0.3;
+        ukf.p[(STATES - 1, 0)] = 0.3;
+        ukf.predict();
+        let f = (-1e-3f64).exp();
+        assert!((ukf.x[STATES - 1] - 2.0 * f).abs() < 1e-15);
+        // P <- F P F^T + Q: f^2 * 1 + 0.1 on xi, f * 0.3 across, weights untouched.
+        assert!((ukf.p[(STATES - 1, STATES - 1)] - (f * f + 0.1)).abs() < 1e-15);
+        assert!((ukf.p[(0, STATES - 1)] - 0.3 * f).abs() < 1e-15);
+        assert_eq!(ukf.p[(0, 0)], 1.001);
+        // Without xi there is nothing to leak.
+        let mut ukf = Ukf::<STATES_NO_XI>::new(&cfg);
+        ukf.predict();
+        assert_eq!(ukf.p[(B0, B0)], 1.01);
+    }
+
+    #[test]
+    fn innovation_bound_and_gain_ceiling_on_the_scalar_xi_update() {
+        // Zero weights: the update is the scalar Kalman update of xi (see above),
+        // S = P^- = 1.1 V^2, R = 1 V^2.
+        // A 4 deg error clipped to 2 deg: xi = (1.1 / 2.1) 0.125 V/deg 2 deg.
+        let mut axis = AnnUkfAxis::new(AnnUkfConfig {
+            innovation_max_deg: 2.0,
+            ..AnnUkfConfig::paper(true)
+        });
+        let u = axis.step(20.0, 16.0);
+        assert!((u - 1.1 / 2.1 * 0.125 * 2.0).abs() < 1e-15, "{u}");
+        // Gain ceiling 0.01 V/deg: R_eff = 1.1 (0.125 / 0.01 - 1) = 12.65 V^2,
+        // K = 1.1 / 13.75 = 0.08, so the command moves by exactly 0.01 V/deg * 4 deg.
+        let mut axis = AnnUkfAxis::new(AnnUkfConfig {
+            gain_max_v_per_deg: 0.01,
+            ..AnnUkfConfig::paper(true)
+        });
+        let u = axis.step(20.0, 16.0);
+        assert!((u - 0.04).abs() < 1e-15, "{u}");
+        assert!((axis.gain()[STATES - 1] - 0.08).abs() < 1e-15);
+        // P_xi = 1.1 - 1.1^2 / 13.75 = 1.012: reduced less than with R (0.5238).
+        let p = axis.covariance();
+        assert!((p[(STATES - 1, STATES - 1)] - (1.1 - 1.1 * 1.1 / 13.75)).abs() < 1e-14);
+        // A ceiling above the filter's own gain changes nothing: 0.125 * 1.1 / 2.1 = 0.0655.
+        let mut axis = AnnUkfAxis::new(AnnUkfConfig {
+            gain_max_v_per_deg: 0.07,
+            ..AnnUkfConfig::paper(true)
+        });
+        assert!((axis.step(20.0, 16.0) - 1.1 / 2.1 * 0.125 * 4.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn rig_default_scales_the_angle_weights_and_starts_at_zero() {
+        let cfg = AnnUkfConfig::rig_default(true);
+        let ukf = Ukf::<STATES>::new(&cfg);
+        // P_0 + Q ceiling per group: angle rows / 80^2, the bias row as is.
+        let angle = 1.0 / 6400.0;
+        assert!((ukf.p[(0, 0)] - 2e-4 * angle).abs() < 1e-20);
+        assert!((ukf.p[(HIDDEN, HIDDEN)] - 2e-4 * angle).abs() < 1e-20);
+        assert_eq!(ukf.p[(2 * HIDDEN, 2 * HIDDEN)], 2e-4);
+        assert_eq!(ukf.p[(B0, B0)], 8e-3);
+        assert_eq!(ukf.p[(STATES - 1, STATES - 1)], 8e-3);
+        assert!((ukf.q[0] - 1e-7 * angle).abs() < 1e-22);
+        assert!((ukf.q[STATES - 1] - 1e-5).abs() < 1e-20);
+        assert!((ukf.p_max[B0] - (8e-3 + 1e-6)).abs() < 1e-18);
+        // The rate neuron sees the 1 ms difference; the output starts at 0 V.
+        let a = &cfg.initial_a;
+        assert_eq!((a[0][HIDDEN - 1], a[1][HIDDEN - 1]), (100.0, -100.0));
+        let mut axis = AnnUkfAxis::new(cfg);
+        assert_eq!(axis.step(20.0, 20.0), 0.0);
+        // The first correction of a 2 deg error: a small positive command, far below the
+        // paper's (0.0655 V/deg), inside the gain ceiling 0.002 V/deg.
+        let u = axis.step(20.0, 18.0);
+        assert!(u > 0.0 && u <= 0.002 * 2.0 + 1e-12, "{u}");
     }
 
     #[test]

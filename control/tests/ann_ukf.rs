@@ -53,11 +53,15 @@ impl Plant {
 
 /// The paper's slow sine (sec. IV-A): 0.05 Hz, amplitude 12.5 deg, offset 17.5 deg.
 fn reference(t: f64) -> f64 {
-    17.5 + 12.5 * (2.0 * std::f64::consts::PI * 0.05 * t).sin()
+    sine(0.05, t)
+}
+
+/// 17.5 +- 12.5 deg at `f` Hz.
+fn sine(f: f64, t: f64) -> f64 {
+    17.5 + 12.5 * (2.0 * std::f64::consts::PI * f * t).sin()
 }
 
 const DT: f64 = 0.001;
-const PERIOD_STEPS: usize = 20_000;
 
 struct Run {
     /// RMSE per 20 s period, eq. (10), deg.
@@ -68,30 +72,71 @@ struct Run {
 }
 
 fn run(cfg: AnnUkfConfig, periods: usize) -> Run {
+    run_on(cfg, periods, 0.002, 0.05)
+}
+
+/// `periods` periods of the `frequency_hz` sine on the toy plant with lag `tau_s`.
+fn run_on(cfg: AnnUkfConfig, periods: usize, tau_s: f64, frequency_hz: f64) -> Run {
+    let period_steps = (1.0 / frequency_hz / DT).round() as usize;
     let mut axis = AnnUkfAxis::new(cfg);
-    let mut plant = Plant::new(0.002);
+    let mut plant = Plant::new(tau_s);
     let mut rmse = Vec::new();
     let mut sum = 0.0;
     let mut overshoot: f64 = 0.0;
     let mut crossed = false;
     let mut theta = plant.theta_deg;
-    for k in 0..periods * PERIOD_STEPS {
+    for k in 0..periods * period_steps {
         let t = k as f64 * DT;
-        let u = axis.step(reference(t), theta);
+        let u = axis.step(sine(frequency_hz, t), theta);
         theta = plant.step(u, DT);
-        let e = theta - reference(t + DT);
+        let e = theta - sine(frequency_hz, t + DT);
         sum += e * e;
         crossed |= e > 0.0;
-        if crossed && k < PERIOD_STEPS {
+        if crossed && k < period_steps {
             overshoot = overshoot.max(e);
         }
-        if (k + 1) % PERIOD_STEPS == 0 {
-            rmse.push((sum / PERIOD_STEPS as f64).sqrt());
+        if (k + 1) % period_steps == 0 {
+            rmse.push((sum / period_steps as f64).sqrt());
             sum = 0.0;
         }
     }
     assert!(!axis.fault());
     Run { rmse, overshoot }
+}
+
+#[test]
+fn rig_default_is_stable_behind_a_50_ms_lag() {
+    // The paper's Q, R and P_0 (with spread hidden weights) limit-cycle behind a 50 ms lag
+    // (module docs of this file); the rig default, designed for ~0.1 s of lag, converges.
+    // 0.2 Hz (5 s periods) keeps the debug build fast.
+    let (paper, robust, noxi) = std::thread::scope(|s| {
+        let paper = s.spawn(|| run_on(AnnUkfConfig::spread_hidden_weights(true), 4, 0.05, 0.2));
+        let noxi = s.spawn(|| run_on(AnnUkfConfig::rig_default(false), 4, 0.05, 0.2));
+        let robust = run_on(AnnUkfConfig::rig_default(true), 4, 0.05, 0.2);
+        (paper.join().unwrap(), robust, noxi.join().unwrap())
+    });
+    println!(
+        "50 ms lag, 0.2 Hz: paper RMSE {:?}, rig default {:?} (overshoot {:.3}), no xi {:?} \
+         (overshoot {:.3}) deg",
+        paper.rmse, robust.rmse, robust.overshoot, noxi.rmse, noxi.overshoot
+    );
+    // Measured (release and debug alike): paper 1.67 / 1.24 / 1.24 / 1.24 deg, a limit cycle;
+    // rig default 6.71 / 1.06 / 0.80 / 0.72 deg, still learning; no xi 7.92 / 1.15 / 0.91 /
+    // 0.84 deg with overshoot 6.0 against 4.2 deg.
+    assert!(paper.rmse[3] > 0.95 * paper.rmse[1], "{:?}", paper.rmse);
+    assert!(
+        robust.rmse[3] < robust.rmse[2] && robust.rmse[2] < robust.rmse[1],
+        "{:?}",
+        robust.rmse
+    );
+    assert!(
+        robust.rmse[3] < 0.65 * paper.rmse[3],
+        "{:?} vs {:?}",
+        robust.rmse,
+        paper.rmse
+    );
+    assert!(noxi.overshoot > robust.overshoot + 1.0);
+    assert!(noxi.rmse[3] > robust.rmse[3]);
 }
 
 #[test]
