@@ -50,13 +50,15 @@ pub enum ActuatorKind {
     PamValve,
     /// Torque-controlled drive; effort in N m.
     TorqueDrive,
+    /// Antagonistic pair of muscles on two valves; effort is the pressure difference, Pa.
+    PamPair,
 }
 
 impl ActuatorKind {
     /// The unit exoctl shows efforts in: `MPa` for a valve, `N m` for a drive.
     pub fn effort_unit(self) -> &'static str {
         match self {
-            ActuatorKind::PamValve => "MPa",
+            ActuatorKind::PamValve | ActuatorKind::PamPair => "MPa",
             ActuatorKind::TorqueDrive => "N m",
         }
     }
@@ -64,7 +66,7 @@ impl ActuatorKind {
     /// An effort as sent in a sample (Pa or N m), in [`ActuatorKind::effort_unit`].
     pub fn effort_in_unit(self, effort_si: f64) -> f64 {
         match self {
-            ActuatorKind::PamValve => effort_si / 1e6,
+            ActuatorKind::PamValve | ActuatorKind::PamPair => effort_si / 1e6,
             ActuatorKind::TorqueDrive => effort_si,
         }
     }

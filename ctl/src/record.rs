@@ -41,6 +41,11 @@ pub fn header(describe: &Describe) -> String {
                 columns.push(format!("{j}.valve_setpoint_mpa"));
                 columns.push(format!("{j}.pressure_mpa"));
             }
+            // The pair's effort and feedback are the flexor-minus-extensor difference.
+            ActuatorKind::PamPair => {
+                columns.push(format!("{j}.pressure_difference_cmd_mpa"));
+                columns.push(format!("{j}.pressure_difference_mpa"));
+            }
             ActuatorKind::TorqueDrive => columns.push(format!("{j}.torque_cmd_nm")),
         }
     }
@@ -154,7 +159,7 @@ impl<W: Write> Recorder<W> {
                 j.torque_nm
             );
             match actuator {
-                ActuatorKind::PamValve => {
+                ActuatorKind::PamValve | ActuatorKind::PamPair => {
                     let _ = write!(line, ",{},{}", j.effort_command / 1e6, j.pressure_pa / 1e6);
                 }
                 ActuatorKind::TorqueDrive => {

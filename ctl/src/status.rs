@@ -226,6 +226,7 @@ impl StatusReport {
         for j in &self.joints {
             let measured = match j.actuator {
                 ActuatorKind::PamValve => format!("p {:.3} MPa", j.pressure_mpa),
+                ActuatorKind::PamPair => format!("dp {:+.3} MPa", j.pressure_mpa),
                 ActuatorKind::TorqueDrive => format!("torque {:.2} N m", j.torque_nm),
             };
             let _ = writeln!(
