@@ -90,6 +90,9 @@ pub struct Cycle {
     devices: Devices,
     laws: Vec<Box<dyn ControlLaw>>,
     active_law: usize,
+    /// The active law must be reset (bumplessly, from the present effort) once this
+    /// cycle's references are known: after an enable or a change of law.
+    law_reset_pending: bool,
     velocity: [VelocityFilter; MAX_JOINTS],
     trajectories: [Option<(Trajectory, u64)>; MAX_JOINTS],
     table: Option<(Box<ReferenceTable>, u64)>,
@@ -146,6 +149,7 @@ impl Cycle {
             devices: Devices::new(rig),
             laws,
             active_law,
+            law_reset_pending: false,
             velocity: [VelocityFilter::new(VELOCITY_CUTOFF_HZ, period_s); MAX_JOINTS],
             trajectories: [None; MAX_JOINTS],
             table: None,
@@ -291,6 +295,14 @@ impl Cycle {
             };
         }
 
+        // A new law, or an enable, starts from this cycle's references and the present
+        // effort: no step in the command, whatever the previous cycle's reference was.
+        if self.law_reset_pending {
+            self.law_reset_pending = false;
+            self.law_output.effort = self.effort;
+            self.laws[self.active_law].reset(&self.law_input, &self.law_output);
+        }
+
         // End of a planned run: start the stop so it completes in the last cycle.
         if let RunLength::Cycles(total) = self.run_length
             && !self.exit_requested
@@ -376,9 +388,8 @@ impl Cycle {
         match command {
             Command::Mode(index) => {
                 if index != self.active_law && index < self.laws.len() {
-                    self.law_output.effort = self.effort;
-                    self.laws[index].reset(&self.law_input, &self.law_output);
                     self.active_law = index;
+                    self.law_reset_pending = true;
                 }
                 Outcome::Done
             }
@@ -403,8 +414,7 @@ impl Cycle {
                     }
                 }
                 if self.interlock.state() != StopState::Enabled && self.interlock.enable() {
-                    self.law_output.effort = self.effort;
-                    self.laws[self.active_law].reset(&self.law_input, &self.law_output);
+                    self.law_reset_pending = true;
                 }
                 Outcome::Done
             }

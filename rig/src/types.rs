@@ -564,7 +564,8 @@ pub struct SimMuscle {
 
 /// Geometry of an antagonistic pair, 002_c170167d71e28068.txt Fig. 2 and eq. (5)-(9): each
 /// muscle runs from an anchor at distance `r` from the joint centre to a point on the disk of
-/// radius `R`; `phi = pi - alpha - gamma -/+ theta` for the flexor/extensor.
+/// radius `R`; `phi = pi - alpha - gamma -/+ theta` for the flexor/extensor, with
+/// `theta = q - neutral`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimPamPair {
     /// Disk (rotation) radius `R_i` (`disk_radius_mm`, (0, 500]), m.
@@ -579,6 +580,10 @@ pub struct SimPamPair {
     /// Length of each muscle unpressurised and unstretched (`rest_length_mm`), m: contraction
     /// is `1 - L / rest_length` with `L` from eq. (6).
     pub rest_length_m: f64,
+    /// Joint angle at which the two sides mirror each other, `theta = q - neutral` in
+    /// eq. (5) (`neutral_deg`, [-180, 180], default 0), rad: puts the pair's symmetric pose
+    /// where the joint's range needs it (mid-range of a knee that bends 0-90 deg).
+    pub neutral_rad: f64,
 }
 
 /// Servo drive and gear imperfections of a torque-mode joint (001_39357a64c1087311.txt).

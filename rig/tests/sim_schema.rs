@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{THREE_DOF, edit, elbow_with, issues, line_of, parse_ok, pendulum, text_of};
+use common::{THREE_DOF, edit, elbow_with, issues, line_of, parse_ok, text_of};
 use exo_rig::{
     Actuator, SimActuator, SimBand, SimChain, SimDisturbance, SimDrive, SimEndStops, SimHuman,
     SimLink, SimMdhLink, SimPamPair, SimPayload, SimSensors,
@@ -250,6 +250,7 @@ fn pam_pair_joint_loads_with_its_pair_geometry() {
             alpha_rad: 10f64.to_radians(),
             gamma_rad: 70f64.to_radians(),
             rest_length_m: 0.200,
+            neutral_rad: 0.0,
         })
     );
 }
@@ -598,7 +599,10 @@ fn overrides_reach_the_new_keys() {
     assert_eq!(sim.joints[0].friction.static_nm, 0.4);
     assert_eq!(sim.disturbances[0].joint, 2);
     assert_eq!(sim.disturbances[0].ramp_s, 0.0);
-    assert_eq!(pendulum(&sim.joints[1]).mass_kg, 2.5);
+    let SimLink::Mdh(upper_arm) = sim.joints[1].link else {
+        panic!("the 3-DOF rig is a chain");
+    };
+    assert_eq!(upper_arm.mass_kg, 1.8, "untouched by the overrides");
 }
 
 #[test]

@@ -72,8 +72,10 @@ impl MuscleGeometry {
             MuscleGeometry::PairSide { pair, flexor } => {
                 let (big_r, r) = (pair.disk_radius_m, pair.anchor_distance_m);
                 let sign = if flexor { 1.0 } else { -1.0 };
-                // eq. (5): phi = pi - alpha - gamma - theta (mirrored for the extensor).
-                let phi = core::f64::consts::PI - pair.alpha_rad - pair.gamma_rad - sign * q_rad;
+                // eq. (5): phi = pi - alpha - gamma - theta (mirrored for the extensor), with
+                // theta measured from the pair's neutral angle.
+                let theta = q_rad - pair.neutral_rad;
+                let phi = core::f64::consts::PI - pair.alpha_rad - pair.gamma_rad - sign * theta;
                 // eq. (6): the muscle spans the anchor and the point on the disk.
                 let length = (big_r * big_r + r * r - 2.0 * big_r * r * phi.cos()).sqrt();
                 // eq. (8) gives beta by the law of cosines; R sin(beta) is the perpendicular

@@ -76,6 +76,7 @@ const PAIR: SimPamPair = SimPamPair {
     alpha_rad: 0.5,
     gamma_rad: core::f64::consts::FRAC_PI_2 - 0.5,
     rest_length_m: 0.336,
+    neutral_rad: 0.0,
 };
 const NOMINAL_PA: f64 = 0.25e6;
 
@@ -417,4 +418,21 @@ fn sensor_offset_gain_delay_and_backlash() {
     println!("torque sensor at 16 ms of a 1 N m step: {at_tau:.3} N m");
     assert!((at_tau - (1.0 - (-16.0f64 / 15.915).exp())).abs() < 0.01);
     assert!(noisy.iter().all(|r| r.cuff_force_n == 0.0));
+}
+
+#[test]
+fn a_pairs_neutral_angle_moves_its_symmetric_pose() {
+    // With neutral 0.4 rad the pair at equal pressures balances at 0.4 rad, not at 0.
+    let mut rig = pair_elbow(0.4);
+    if let SimActuator::Pair(pair) = &mut sim_mut(&mut rig).joints[0].actuator {
+        pair.neutral_rad = 0.4;
+    }
+    let plant = Plant::new(&rig).unwrap();
+    let r = reading(&plant);
+    assert!(
+        r.torque_nm.abs() < 1e-9,
+        "balanced at the neutral angle: {}",
+        r.torque_nm
+    );
+    assert!((r.muscle_force_n[0] - r.muscle_force_n[1]).abs() < 1e-9);
 }

@@ -345,6 +345,13 @@ fn read_pair(issues: &mut Issues, mut t: Table) -> Option<SimPamPair> {
     let alpha = t.req_f64(issues, "alpha_deg", Range::FINITE, "deg");
     let gamma = t.req_f64(issues, "gamma_deg", Range::FINITE, "deg");
     let rest = t.req_f64(issues, "rest_length_mm", Range::above(0.0), "mm");
+    let neutral = t.opt_f64(
+        issues,
+        "neutral_deg",
+        Range::closed(-180.0, 180.0),
+        "deg",
+        0.0,
+    );
     t.finish(issues);
     Some(SimPamPair {
         disk_radius_m: disk? / 1000.0,
@@ -352,6 +359,7 @@ fn read_pair(issues: &mut Issues, mut t: Table) -> Option<SimPamPair> {
         alpha_rad: alpha?.to_radians(),
         gamma_rad: gamma?.to_radians(),
         rest_length_m: rest? / 1000.0,
+        neutral_rad: neutral?.to_radians(),
     })
 }
 
