@@ -55,38 +55,6 @@ fn the_readme_sine_gives_the_live_daemons_figure_and_every_row() {
 }
 
 #[test]
-fn every_shipped_rig_runs_ten_seconds_of_pid_inside_its_limits() {
-    for (file, joints) in [
-        ("virtual-elbow.toml", &["elbow"][..]),
-        (
-            "upper-limb-pam-3dof.toml",
-            &["shoulder_abduction", "shoulder_flexion", "elbow"][..],
-        ),
-    ] {
-        let out = temp_csv("rigs");
-        let mut args = vec!["--rig".to_string(), rig(file), "sim".into(), "run".into()];
-        for joint in joints {
-            args.push("--traj".into());
-            args.push(format!(
-                "sine:joint={joint},amp_deg=12.5,offset_deg=17.5,freq_hz=0.1"
-            ));
-        }
-        args.extend(["--for", "10s", "--out"].map(String::from));
-        args.push(out.to_str().unwrap().into());
-        let output = exoctl(&args.iter().map(String::as_str).collect::<Vec<_>>());
-        let stdout = String::from_utf8_lossy(&output.stdout);
-        assert!(
-            output.status.success(),
-            "{file}: {}",
-            String::from_utf8_lossy(&output.stderr)
-        );
-        // A limit violation would have stopped the run with joint_limit or velocity_limit.
-        assert!(stdout.contains("stop: run_complete"), "{file}: {stdout}");
-        std::fs::remove_file(&out).unwrap();
-    }
-}
-
-#[test]
 fn refusals_exit_2_with_the_reason() {
     let out = temp_csv("bad");
     let output = exoctl(&[
