@@ -7,7 +7,7 @@ use std::hint::black_box;
 use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use exo_control::{AnnUkfAxis, AnnUkfConfig, AnnUkfLaw, LawInput, LawOutput};
+use exo_control::{AnnUkfAxis, AnnUkfConfig, AnnUkfLaw, ControlLaw, LawInput, LawOutput};
 
 fn reference_deg(k: u64) -> f64 {
     17.5 + 12.5 * (2.0 * std::f64::consts::PI * 0.05 * k as f64 * 1e-3).sin()

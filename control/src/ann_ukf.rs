@@ -69,10 +69,10 @@
 //!   retried with a jitter, then `P` is reset to `P_0` (counted in `numerical_resets`).
 //! * A non-finite input or result keeps the previous command and latches a fault flag.
 
-use exo_rig::{Actuator, MAX_JOINTS, Rig};
+use exo_rig::{Actuator, AnnUkfSettings, HiddenInit, LawKind, MAX_JOINTS, Rig};
 use nalgebra::{Cholesky, DMatrix, SMatrix, SVector};
 
-use crate::law::{LawInput, LawOutput, ParamSpec};
+use crate::law::{ControlLaw, LawInput, LawOutput, ParamSpec};
 
 /// Inputs of the network: `theta_d`, `theta_d_prev` (deg), and the constant 1 (eq. (2)).
 pub const INPUTS: usize = 3;
@@ -199,22 +199,35 @@ impl AnnUkfConfig {
         }
     }
 
+    /// The configuration a rig file's `[control.ann_ukf]` describes, with or without `xi`.
+    pub fn from_settings(s: &AnnUkfSettings, with_xi: bool) -> AnnUkfConfig {
+        AnnUkfConfig {
+            with_xi,
+            q_a: s.q_hidden,
+            q_b: s.q_output_v2,
+            q_xi: s.q_xi_v2,
+            p0_a: s.p0_hidden,
+            p0_b: s.p0_output_v2,
+            p0_xi: s.p0_xi_v2,
+            r: s.r_v2,
+            eta: s.eta_v_per_deg,
+            u_max: s.u_max_v,
+            kappa: 1.0,
+            initial_a: initial_hidden(s.initial_hidden),
+            angle_scale_deg: s.angle_scale_deg,
+            p_ceiling: s.p_ceiling,
+            xi_leak_steps: s.xi_leak_steps,
+            innovation_max_deg: s.innovation_max_deg,
+            gain_max_v_per_deg: s.gain_max_v_per_deg,
+        }
+    }
+
     /// The paper's parameters with the hidden weights spread so that the network can learn:
     /// neuron `j` gets slope `s = 4 / 80` deg^-1 (half on `theta_d`, half on `theta_d_prev`)
     /// and centre `c_j = 80 (j + 0.5) / 7` deg, i.e. `a_1j = a_2j = s / 2`, `a_3j = -s c_j`.
     pub fn spread_hidden_weights(with_xi: bool) -> AnnUkfConfig {
-        let theta_max_deg = 80.0;
-        let slope = 4.0 / theta_max_deg;
-        let mut initial_a = [[0.0; HIDDEN]; INPUTS];
-        let [theta_d, theta_d_prev, one] = &mut initial_a;
-        for j in 0..HIDDEN {
-            let centre = theta_max_deg * (j as f64 + 0.5) / HIDDEN as f64;
-            theta_d[j] = slope / 2.0;
-            theta_d_prev[j] = slope / 2.0;
-            one[j] = -slope * centre;
-        }
         AnnUkfConfig {
-            initial_a,
+            initial_a: initial_hidden(HiddenInit::Spread),
             ..AnnUkfConfig::paper(with_xi)
         }
     }
@@ -248,26 +261,13 @@ impl AnnUkfConfig {
     ///   (RMSE ratio 0.80 instead of 0.50 against PID).
     pub fn rig_default(with_xi: bool) -> AnnUkfConfig {
         let theta_max_deg = 80.0;
-        // Q = 1e-4 Q_paper (see above).
-        let c = 1e-4;
-        let mut initial_a = [[0.0; HIDDEN]; INPUTS];
-        let position = HIDDEN - 1;
-        let slope = 4.0 / theta_max_deg;
-        let [theta_d, theta_d_prev, one] = &mut initial_a;
-        for j in 0..position {
-            let centre = theta_max_deg * (j as f64 + 0.5) / position as f64;
-            theta_d[j] = slope / 2.0;
-            theta_d_prev[j] = slope / 2.0;
-            one[j] = -slope * centre;
-        }
-        // The rate neuron: tanh(100 deg^-1 (theta_d - theta_d_prev)).
-        theta_d[HIDDEN - 1] = 100.0;
-        theta_d_prev[HIDDEN - 1] = -100.0;
+        let initial_a = initial_hidden(HiddenInit::SpreadWithRate);
         AnnUkfConfig {
             with_xi,
-            q_a: 0.001 * c,
-            q_b: 0.01 * c,
-            q_xi: 0.1 * c,
+            // Q = 1e-4 Q_paper (see above), written out so that a rig file can say it exactly.
+            q_a: 1e-7,
+            q_b: 1e-6,
+            q_xi: 1e-5,
             p0_a: 2e-4,
             p0_b: 8e-3,
             p0_xi: 8e-3,
@@ -283,6 +283,34 @@ impl AnnUkfConfig {
             gain_max_v_per_deg: 0.002,
         }
     }
+}
+
+/// Initial hidden weights `A[i][j]` (input `i`, neuron `j`) of `init` over the angle range
+/// 0-80 deg (`theta_max` of 000_e3691d2c67c97e6f.txt sec. IV-A). A spread neuron `j` of `m`
+/// has slope `s = 4 / 80` deg^-1, half on `theta_d` and half on `theta_d_prev`, and centre
+/// `c_j = 80 (j + 0.5) / m` deg: `a_1j = a_2j = s / 2`, `a_3j = -s c_j`. The rate neuron is
+/// `a_17 = -a_27 = 100` deg^-1, `a_37 = 0`.
+fn initial_hidden(init: HiddenInit) -> [[f64; HIDDEN]; INPUTS] {
+    let theta_max_deg = 80.0;
+    let slope = 4.0 / theta_max_deg;
+    let mut a = [[0.0; HIDDEN]; INPUTS];
+    let spread = match init {
+        HiddenInit::Zero => return a,
+        HiddenInit::Spread => HIDDEN,
+        HiddenInit::SpreadWithRate => HIDDEN - 1,
+    };
+    let [theta_d, theta_d_prev, one] = &mut a;
+    for j in 0..spread {
+        let centre = theta_max_deg * (j as f64 + 0.5) / spread as f64;
+        theta_d[j] = slope / 2.0;
+        theta_d_prev[j] = slope / 2.0;
+        one[j] = -slope * centre;
+    }
+    if init == HiddenInit::SpreadWithRate {
+        theta_d[HIDDEN - 1] = 100.0;
+        theta_d_prev[HIDDEN - 1] = -100.0;
+    }
+    a
 }
 
 /// `tanh` activation of the hidden layer, eq. (1).
@@ -804,9 +832,8 @@ pub const ANN_UKF_PARAMS: [ParamSpec; 6] = [
 /// to the actuator's range. Meant for valve joints; a torque joint maps `[0, u_max]` V onto
 /// `[0, torque_max]` N m.
 ///
-/// `reset`, `step`, `param` and `set_param` have the signatures of
-/// [`ControlLaw`](crate::ControlLaw): to be wired into `ControlLaw` once `LawKind` has
-/// `AnnUkf`.
+/// The modes `ann-ukf` and `ann-ukf-noxi` ([`ControlLaw`]); the parameters come from the rig
+/// file's `[control.ann_ukf]`.
 #[derive(Debug, Clone)]
 pub struct AnnUkfLaw {
     axes: [AnnUkfAxis; MAX_JOINTS],
@@ -816,9 +843,13 @@ pub struct AnnUkfLaw {
 }
 
 impl AnnUkfLaw {
-    /// One axis per joint of `rig`, with [`AnnUkfConfig::rig_default`]`(with_xi)`.
+    /// One axis per joint of `rig`, with the rig file's `[control.ann_ukf]` (the paper's
+    /// values where it says nothing), with or without `xi`.
     pub fn new(rig: &Rig, with_xi: bool) -> AnnUkfLaw {
-        AnnUkfLaw::with_config(rig, AnnUkfConfig::rig_default(with_xi))
+        AnnUkfLaw::with_config(
+            rig,
+            AnnUkfConfig::from_settings(&rig.control.ann_ukf, with_xi),
+        )
     }
 
     /// One axis per joint of `rig`, all with `cfg`.
@@ -852,20 +883,28 @@ impl AnnUkfLaw {
     pub fn fault(&self) -> bool {
         self.axes[..self.joint_count].iter().any(AnnUkfAxis::fault)
     }
+}
 
-    /// Bumpless start, [`ControlLaw::reset`](crate::ControlLaw::reset) (to be wired into
-    /// `ControlLaw` once `LawKind` has `AnnUkf`): each axis continues from `effort_now`.
-    pub fn reset(&mut self, input: &LawInput, effort_now: &LawOutput) {
+impl ControlLaw for AnnUkfLaw {
+    fn kind(&self) -> LawKind {
+        if self.axes[0].config().with_xi {
+            LawKind::AnnUkf
+        } else {
+            LawKind::AnnUkfNoXi
+        }
+    }
+
+    /// Bumpless start: each axis continues from `effort_now`.
+    fn reset(&mut self, input: &LawInput, effort_now: &LawOutput) {
         for j in 0..self.joint_count.min(input.joint_count) {
             let v = effort_now.effort[j] / self.effort_per_v[j];
             self.axes[j].reset(input.reference[j].q_rad.to_degrees(), v);
         }
     }
 
-    /// One control period, [`ControlLaw::step`](crate::ControlLaw::step) (to be wired into
-    /// `ControlLaw` once `LawKind` has `AnnUkf`). Allocation-free. The filter's noise is per
-    /// step; the paper's values are for a 1 ms period.
-    pub fn step(&mut self, input: &LawInput, output: &mut LawOutput) {
+    /// One control period. Allocation-free. The filter's noise is per step; the paper's
+    /// values are for a 1 ms period.
+    fn step(&mut self, input: &LawInput, output: &mut LawOutput) {
         for j in 0..self.joint_count.min(input.joint_count) {
             let v = self.axes[j].step(
                 input.reference[j].q_rad.to_degrees(),
@@ -876,10 +915,8 @@ impl AnnUkfLaw {
         }
     }
 
-    /// Value of parameter `param` (index into [`ANN_UKF_PARAMS`]) of `joint`,
-    /// [`ControlLaw::param`](crate::ControlLaw::param) (to be wired into `ControlLaw` once
-    /// `LawKind` has `AnnUkf`).
-    pub fn param(&self, joint: usize, param: usize) -> f64 {
+    /// Value of parameter `param` (index into [`ANN_UKF_PARAMS`]) of `joint`.
+    fn param(&self, joint: usize, param: usize) -> f64 {
         let c = self.axes[joint].config();
         match param {
             0 => c.q_a,
@@ -891,10 +928,8 @@ impl AnnUkfLaw {
         }
     }
 
-    /// Sets parameter `param` of `joint` (the caller has checked [`ParamSpec::allows`]),
-    /// [`ControlLaw::set_param`](crate::ControlLaw::set_param) (to be wired into `ControlLaw`
-    /// once `LawKind` has `AnnUkf`).
-    pub fn set_param(&mut self, joint: usize, param: usize, value: f64) {
+    /// Sets parameter `param` of `joint` (the caller has checked [`ParamSpec::allows`]).
+    fn set_param(&mut self, joint: usize, param: usize, value: f64) {
         let mut c = *self.axes[joint].config();
         match param {
             0 => c.q_a = value,

@@ -102,6 +102,7 @@ pub trait ControlLaw: Send {
 pub fn law_params(kind: LawKind) -> &'static [ParamSpec] {
     match kind {
         LawKind::Pid => &crate::pid::PID_PARAMS,
+        LawKind::AnnUkf | LawKind::AnnUkfNoXi => &crate::ann_ukf::ANN_UKF_PARAMS,
     }
 }
 
@@ -109,5 +110,7 @@ pub fn law_params(kind: LawKind) -> &'static [ParamSpec] {
 pub fn build_law(kind: LawKind, rig: &Rig) -> Box<dyn ControlLaw> {
     match kind {
         LawKind::Pid => Box::new(PidLaw::new(rig)),
+        LawKind::AnnUkf => Box::new(crate::ann_ukf::AnnUkfLaw::new(rig, true)),
+        LawKind::AnnUkfNoXi => Box::new(crate::ann_ukf::AnnUkfLaw::new(rig, false)),
     }
 }

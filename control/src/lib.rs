@@ -6,6 +6,7 @@
 
 pub mod ann_ukf;
 pub mod law;
+pub mod metrics;
 pub mod pid;
 pub mod table;
 pub mod trajectory;
@@ -15,6 +16,7 @@ pub use ann_ukf::{AnnUkfAxis, AnnUkfConfig, AnnUkfLaw};
 pub use law::{
     ControlLaw, JointReference, JointState, LawInput, LawOutput, ParamSpec, build_law, law_params,
 };
+pub use metrics::TrackingMetrics;
 pub use pid::{Pid, PidLaw};
 pub use table::{ReferenceTable, TableError};
 pub use trajectory::{Trajectory, TrajectorySpec, TrajectorySpecError};

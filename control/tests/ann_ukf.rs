@@ -7,7 +7,7 @@
 
 use std::path::Path;
 
-use exo_control::{AnnUkfAxis, AnnUkfConfig, AnnUkfLaw, LawInput, LawOutput};
+use exo_control::{AnnUkfAxis, AnnUkfConfig, AnnUkfLaw, ControlLaw, LawInput, LawOutput};
 use exo_tests::alloc::{CountingAllocator, allocations_during, counter_works};
 
 #[global_allocator]
@@ -317,4 +317,29 @@ fn law_converts_units_and_resets_bumplessly() {
     assert_eq!(law.param(0, 3), 1.0);
     assert_eq!(law.param(0, 4), 0.125);
     assert!(!law.fault());
+}
+
+#[test]
+fn the_pam_rig_files_carry_the_rig_default() {
+    for file in ["upper-limb-pam-3dof.toml", "virtual-elbow.toml"] {
+        let rig = exo_rig::Rig::load(
+            &Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../config/rigs")
+                .join(file),
+            &[],
+        )
+        .expect("rig file");
+        for with_xi in [true, false] {
+            assert_eq!(
+                AnnUkfConfig::from_settings(&rig.control.ann_ukf, with_xi),
+                AnnUkfConfig::rig_default(with_xi),
+                "{file}"
+            );
+        }
+    }
+    // Without [control.ann_ukf] a rig gets the paper's values and its zero weights.
+    assert_eq!(
+        AnnUkfConfig::from_settings(&exo_rig::AnnUkfSettings::default(), true),
+        AnnUkfConfig::paper(true)
+    );
 }

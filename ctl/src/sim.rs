@@ -93,11 +93,17 @@ pub fn run(run: &SimRun) -> Result<String, CtlError> {
     );
     for (joint, tracking) in rig.joints.iter().zip(cycle.tracking()) {
         if tracking.samples > 0 {
+            let metrics = tracking.metrics();
+            // R^2 is undefined for a constant reference.
+            let r_squared = metrics
+                .r_squared()
+                .map_or_else(|| "n/a".to_string(), |r2| format!("{r2:.4}"));
             text.push_str(&format!(
-                "{}: tracking RMSE {:.3} deg, max error {:.3} deg\n",
+                "{}: tracking RMSE {:.3} deg, max error {:.3} deg, MAE {:.3} deg, R^2 {r_squared}\n",
                 joint.name,
                 tracking.rmse_rad().to_degrees(),
-                tracking.max_abs_rad.to_degrees()
+                tracking.max_abs_rad.to_degrees(),
+                metrics.mae().to_degrees(),
             ));
         }
     }

@@ -8,8 +8,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use exo_control::{
-    ControlLaw, JointState, LawInput, LawOutput, ReferenceTable, Trajectory, VelocityFilter,
-    build_law,
+    ControlLaw, JointState, LawInput, LawOutput, ReferenceTable, TrackingMetrics, Trajectory,
+    VelocityFilter, build_law,
 };
 use exo_drivers::{Bus, Devices, InputImage, JointMeasurement, OutputImage};
 use exo_ipc::{JointSample, LAYOUT_VERSION, LoopStats, StateSample, StopCause, StopState};
@@ -29,31 +29,40 @@ const VELOCITY_CUTOFF_HZ: f64 = 20.0;
 /// Consecutive cycles without a fresh process image that latch a `BusStale` stop.
 const BUS_STALE_LIMIT: u32 = 3;
 
-/// Tracking error statistics of one joint while enabled and following a trajectory.
+/// Tracking error statistics of one joint while enabled and following a trajectory: the
+/// [`TrackingMetrics`] of its reference and measured angle, in rad and s, with the `t` of
+/// ITAE measured from the joint's first tracked cycle (cycles not tracked in between, e.g.
+/// while disabled, still advance `t`; each tracked cycle counts for one period).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct TrackingStats {
-    /// Cycles counted.
+    /// Cycles counted (the same as `metrics().samples()`).
     pub samples: u64,
-    /// Sum of squared errors, rad^2.
-    pub sum_sq_rad2: f64,
-    /// Largest absolute error, rad.
+    /// Largest absolute error, rad (the same as `metrics().max_abs()`).
     pub max_abs_rad: f64,
+    metrics: TrackingMetrics,
+    /// Sequence number of the first tracked cycle, the `t = 0` of ITAE.
+    first_cycle: Option<u64>,
 }
 
 impl TrackingStats {
-    fn add(&mut self, error_rad: f64) {
-        self.samples += 1;
-        self.sum_sq_rad2 += error_rad * error_rad;
-        self.max_abs_rad = self.max_abs_rad.max(error_rad.abs());
+    /// Counts cycle `cycle` (a sequence number) of `period_s` seconds.
+    fn add(&mut self, cycle: u64, period_s: f64, reference_rad: f64, measured_rad: f64) {
+        let first = *self.first_cycle.get_or_insert(cycle);
+        let t_s = (cycle - first) as f64 * period_s;
+        self.metrics
+            .push(t_s, reference_rad, measured_rad, period_s);
+        self.samples = self.metrics.samples();
+        self.max_abs_rad = self.metrics.max_abs();
     }
 
     /// Root-mean-square error, rad (000_e3691d2c67c97e6f.txt eq. (10)); 0 with no samples.
     pub fn rmse_rad(&self) -> f64 {
-        if self.samples == 0 {
-            0.0
-        } else {
-            (self.sum_sq_rad2 / self.samples as f64).sqrt()
-        }
+        self.metrics.rmse()
+    }
+
+    /// All the metrics (RMSE, MAE, max, R^2, IAE, ITAE, ISE), in rad and s.
+    pub fn metrics(&self) -> &TrackingMetrics {
+        &self.metrics
     }
 }
 
@@ -508,7 +517,7 @@ impl Cycle {
             let reference = self.law_input.reference[j].q_rad;
             let error_rad = reference - state.q_rad;
             if enabled && self.trajectories[j].is_some() {
-                self.tracking[j].add(error_rad);
+                self.tracking[j].add(self.sequence, self.period_s, reference, state.q_rad);
             }
             self.sample.joints[j] = JointSample {
                 q_rad: state.q_rad,

@@ -9,6 +9,9 @@ use crate::cycle::Cycle;
 use crate::histogram::Histogram;
 use crate::rt::RtStatus;
 
+/// Degrees per radian (ISE scales with its square).
+const DEG_PER_RAD: f64 = 180.0 / std::f64::consts::PI;
+
 /// Quantiles of a duration distribution, us.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Quantiles {
@@ -70,6 +73,19 @@ pub struct JointSummary {
     pub rmse_deg: f64,
     /// Largest absolute tracking error, deg.
     pub max_error_deg: f64,
+    /// Mean absolute tracking error, deg (001_39357a64c1087311.txt eq. (13)).
+    pub mae_deg: f64,
+    /// Coefficient of determination of the measured angle against the reference,
+    /// `1 - SS_res / SS_tot` with `SS_tot` the reference's squared deviations about its mean
+    /// (see [`exo_control::metrics`]); `null` with no tracked cycles or a constant reference.
+    pub r_squared: Option<f64>,
+    /// Integral of the absolute error, deg s (004_1d319cf167602594.txt sec. 4).
+    pub iae_deg_s: f64,
+    /// Integral of time times the absolute error, deg s^2, with `t` from the joint's first
+    /// tracked cycle (004_1d319cf167602594.txt sec. 4).
+    pub itae_deg_s2: f64,
+    /// Integral of the squared error, deg^2 s (004_1d319cf167602594.txt sec. 4).
+    pub ise_deg2_s: f64,
     /// Position in the last cycle, deg.
     pub final_q_deg: f64,
     /// Last commanded valve pressure, MPa (valve joints only).
@@ -128,11 +144,17 @@ impl Summary {
             .zip(cycle.interlock().effort_at_trip())
             .map(|(((joint, tracking), sample), &at_stop)| {
                 let is_valve = joint.actuator.valve().is_some();
+                let metrics = tracking.metrics();
                 JointSummary {
                     name: joint.name.clone(),
                     tracked_cycles: tracking.samples,
                     rmse_deg: tracking.rmse_rad().to_degrees(),
                     max_error_deg: tracking.max_abs_rad.to_degrees(),
+                    mae_deg: metrics.mae().to_degrees(),
+                    r_squared: metrics.r_squared(),
+                    iae_deg_s: metrics.iae().to_degrees(),
+                    itae_deg_s2: metrics.itae().to_degrees(),
+                    ise_deg2_s: metrics.ise() * DEG_PER_RAD * DEG_PER_RAD,
                     final_q_deg: sample.q_rad.to_degrees(),
                     final_valve_setpoint_mpa: is_valve.then_some(sample.effort_command * 1e-6),
                     valve_setpoint_at_stop_mpa: is_valve.then_some(at_stop * 1e-6),

@@ -18,9 +18,9 @@ use tree::Node;
 
 use crate::errors::{ConfigIssue, Origin, RigErrors};
 use crate::types::{
-    Actuator, BusConfig, ControlConfig, Encoder, Joint, JointLimits, LawKind, MAX_JOINTS,
-    OverrunPolicy, PamPairProfile, PidGains, Rig, RtSettings, StopBehaviour, TorqueDriveProfile,
-    TorqueSensor, ValveProfile,
+    Actuator, AnnUkfSettings, BusConfig, ControlConfig, Encoder, HiddenInit, Joint, JointLimits,
+    LawKind, MAX_JOINTS, OverrunPolicy, PamPairProfile, PidGains, Rig, RtSettings, StopBehaviour,
+    TorqueDriveProfile, TorqueSensor, ValveProfile,
 };
 
 impl Rig {
@@ -212,8 +212,93 @@ fn read_control(issues: &mut Issues, mut t: Table) -> Option<ControlConfig> {
         let reason = format!("unknown control law {name:?} (valid: {})", valid.join(", "));
         t.report(issues, "law", reason);
     }
+    let ann_ukf = match t.maybe_table(issues, "ann_ukf") {
+        Some(Some(a)) => read_ann_ukf(issues, a),
+        Some(None) => Some(AnnUkfSettings::default()),
+        None => None,
+    };
     t.finish(issues);
-    Some(ControlConfig { law: law? })
+    Some(ControlConfig {
+        law: law?,
+        ann_ukf: ann_ukf?,
+    })
+}
+
+/// `[control.ann_ukf]`: every key optional, the paper's value by default.
+fn read_ann_ukf(issues: &mut Issues, mut t: Table) -> Option<AnnUkfSettings> {
+    let d = AnnUkfSettings::default();
+    let variance = Range::closed(0.0, 1e6);
+    let mut f = |t: &mut Table, key: &'static str, range: Range, unit: &str, default: f64| {
+        t.opt_f64(issues, key, range, unit, default)
+    };
+    let q_hidden = f(&mut t, "q_hidden", variance, "", d.q_hidden);
+    let q_output = f(&mut t, "q_output_v2", variance, "V^2", d.q_output_v2);
+    let q_xi = f(&mut t, "q_xi_v2", variance, "V^2", d.q_xi_v2);
+    let p0_hidden = f(&mut t, "p0_hidden", variance, "", d.p0_hidden);
+    let p0_output = f(&mut t, "p0_output_v2", variance, "V^2", d.p0_output_v2);
+    let p0_xi = f(&mut t, "p0_xi_v2", variance, "V^2", d.p0_xi_v2);
+    let r = f(&mut t, "r_v2", Range::open_closed(0.0, 1e6), "V^2", d.r_v2);
+    let eta = f(
+        &mut t,
+        "eta_v_per_deg",
+        Range::open_closed(0.0, 1e3),
+        "V/deg",
+        d.eta_v_per_deg,
+    );
+    let u_max = f(
+        &mut t,
+        "u_max_v",
+        Range::open_closed(0.0, 10.0),
+        "V",
+        d.u_max_v,
+    );
+    let scale = f(
+        &mut t,
+        "angle_scale_deg",
+        Range::open_closed(0.0, 360.0),
+        "deg",
+        d.angle_scale_deg,
+    );
+    // The robustness measures: absent means off (infinite); a value must be positive.
+    let mut measure = |t: &mut Table, key: &'static str, unit: &str| {
+        if t.has(key) {
+            t.opt_f64(issues, key, Range::above(0.0), unit, f64::INFINITY)
+        } else {
+            Some(f64::INFINITY)
+        }
+    };
+    let p_ceiling = measure(&mut t, "p_ceiling", "");
+    let leak = measure(&mut t, "xi_leak_steps", "steps");
+    let innovation = measure(&mut t, "innovation_max_deg", "deg");
+    let gain = measure(&mut t, "gain_max_v_per_deg", "V/deg");
+    let init = t.opt_choice(
+        issues,
+        "initial_hidden",
+        &["zero", "spread", "spread_with_rate"],
+        "zero",
+    );
+    t.finish(issues);
+    Some(AnnUkfSettings {
+        q_hidden: q_hidden?,
+        q_output_v2: q_output?,
+        q_xi_v2: q_xi?,
+        p0_hidden: p0_hidden?,
+        p0_output_v2: p0_output?,
+        p0_xi_v2: p0_xi?,
+        r_v2: r?,
+        eta_v_per_deg: eta?,
+        u_max_v: u_max?,
+        initial_hidden: match init? {
+            "spread" => HiddenInit::Spread,
+            "spread_with_rate" => HiddenInit::SpreadWithRate,
+            _ => HiddenInit::Zero,
+        },
+        angle_scale_deg: scale?,
+        p_ceiling: p_ceiling?,
+        xi_leak_steps: leak?,
+        innovation_max_deg: innovation?,
+        gain_max_v_per_deg: gain?,
+    })
 }
 
 fn read_stop(issues: &mut Issues, mut t: Table) -> Option<StopBehaviour> {

@@ -96,11 +96,90 @@ pub enum BusConfig {
     },
 }
 
-/// Control-law selection.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Control-law selection and the parameters of the laws that are not per joint.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ControlConfig {
     /// Law selected at start (`law`).
     pub law: LawKind,
+    /// Parameters of `ann-ukf` and `ann-ukf-noxi` (`[control.ann_ukf]`, optional; every key
+    /// defaults to the value of 000_e3691d2c67c97e6f.txt sec. IV-A).
+    pub ann_ukf: AnnUkfSettings,
+}
+
+/// How the hidden weights of the `ann-ukf` network start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HiddenInit {
+    /// All zero, as in 000_e3691d2c67c97e6f.txt sec. IV-A (`"zero"`). The hidden layer then
+    /// never learns (every neuron sees the same gradient); only `xi` and the output bias do.
+    Zero,
+    /// Seven neurons with their centres spread over 0-80 deg (`"spread"`).
+    Spread,
+    /// Six spread neurons and one on the reference's rate, `tanh(100 (theta_d - theta_d_prev))`
+    /// (`"spread_with_rate"`): lets the network lead the valve's lag.
+    SpreadWithRate,
+}
+
+/// Parameters of the active neural network law (000_e3691d2c67c97e6f.txt eq. (1)-(9)), in
+/// the paper's units: degrees in, volts of valve command out, per 1 ms step. The defaults
+/// are the paper's; the last five keys are the robustness measures documented in
+/// `exo_control::AnnUkfConfig`, off by default.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AnnUkfSettings {
+    /// Process noise of each hidden weight per step (`q_hidden`, default 0.001), per unit of
+    /// pre-activation.
+    pub q_hidden: f64,
+    /// Process noise of each output weight per step (`q_output_v2`, default 0.01), V^2.
+    pub q_output_v2: f64,
+    /// Process noise of `xi` per step (`q_xi_v2`, default 0.1), V^2.
+    pub q_xi_v2: f64,
+    /// Initial variance of each hidden weight (`p0_hidden`, default 1).
+    pub p0_hidden: f64,
+    /// Initial variance of each output weight (`p0_output_v2`, default 1), V^2.
+    pub p0_output_v2: f64,
+    /// Initial variance of `xi` (`p0_xi_v2`, default 1), V^2.
+    pub p0_xi_v2: f64,
+    /// Measurement noise variance `R` (`r_v2`, default 1), V^2.
+    pub r_v2: f64,
+    /// Innovation scale `eta = u_max / theta_max` (`eta_v_per_deg`, default 0.125), V/deg.
+    pub eta_v_per_deg: f64,
+    /// Largest command (`u_max_v`, default 10), V.
+    pub u_max_v: f64,
+    /// How the hidden weights start (`initial_hidden`, default `"zero"`).
+    pub initial_hidden: HiddenInit,
+    /// Angle unit of the hidden weights' noise (`angle_scale_deg`, default 1), deg.
+    pub angle_scale_deg: f64,
+    /// Ceiling of the covariance diagonal as a multiple of `P0 + Q` (`p_ceiling`, default
+    /// infinite: none).
+    pub p_ceiling: f64,
+    /// Leak time constant of `xi` (`xi_leak_steps`, default infinite: none), steps.
+    pub xi_leak_steps: f64,
+    /// Bound of the error in the innovation (`innovation_max_deg`, default infinite), deg.
+    pub innovation_max_deg: f64,
+    /// Ceiling of the update gain (`gain_max_v_per_deg`, default infinite), V/deg.
+    pub gain_max_v_per_deg: f64,
+}
+
+impl Default for AnnUkfSettings {
+    /// The values of 000_e3691d2c67c97e6f.txt sec. IV-A, no robustness measure.
+    fn default() -> Self {
+        AnnUkfSettings {
+            q_hidden: 0.001,
+            q_output_v2: 0.01,
+            q_xi_v2: 0.1,
+            p0_hidden: 1.0,
+            p0_output_v2: 1.0,
+            p0_xi_v2: 1.0,
+            r_v2: 1.0,
+            eta_v_per_deg: 10.0 / 80.0,
+            u_max_v: 10.0,
+            initial_hidden: HiddenInit::Zero,
+            angle_scale_deg: 1.0,
+            p_ceiling: f64::INFINITY,
+            xi_leak_steps: f64::INFINITY,
+            innovation_max_deg: f64::INFINITY,
+            gain_max_v_per_deg: f64::INFINITY,
+        }
+    }
 }
 
 /// The control laws a rig file may select.
@@ -108,16 +187,24 @@ pub struct ControlConfig {
 pub enum LawKind {
     /// Per-joint PID (`"pid"`), baseline of 000_e3691d2c67c97e6f.txt.
     Pid,
+    /// Active neural network with an unscented Kalman filter (`"ann-ukf"`),
+    /// 000_e3691d2c67c97e6f.txt eq. (1)-(9).
+    AnnUkf,
+    /// The same without the approximation error `xi` (`"ann-ukf-noxi"`), the ablation of
+    /// 000_e3691d2c67c97e6f.txt Fig. 11.
+    AnnUkfNoXi,
 }
 
 impl LawKind {
     /// Every law, in the order `list-modes` shows them.
-    pub const ALL: [LawKind; 1] = [LawKind::Pid];
+    pub const ALL: [LawKind; 3] = [LawKind::Pid, LawKind::AnnUkf, LawKind::AnnUkfNoXi];
 
     /// The name used in rig files and on the command line.
     pub fn name(self) -> &'static str {
         match self {
             LawKind::Pid => "pid",
+            LawKind::AnnUkf => "ann-ukf",
+            LawKind::AnnUkfNoXi => "ann-ukf-noxi",
         }
     }
 

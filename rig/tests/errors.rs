@@ -310,7 +310,7 @@ fn invalid_law_lists_the_valid_names() {
         [at(
             &text,
             "law",
-            "control.law: unknown control law \"lqr\" (valid: pid)"
+            "control.law: unknown control law \"lqr\" (valid: pid, ann-ukf, ann-ukf-noxi)"
         )]
     );
 }

@@ -179,10 +179,19 @@ fn exoctl_drives_the_rig_and_every_refusal_says_why() {
 
     rig.refused(
         &["mode", "nonsense"],
-        "unknown mode 'nonsense' (valid: pid)",
+        "unknown mode 'nonsense' (valid: pid, ann-ukf, ann-ukf-noxi)",
     );
+    assert_eq!(
+        rig.ok(&["list-modes"])
+            .trim()
+            .split(',')
+            .collect::<Vec<_>>(),
+        ["pid", "ann-ukf", "ann-ukf-noxi"]
+    );
+    rig.ok(&["mode", "ann-ukf"]);
+    assert_eq!(rig.status()["mode"], "ann-ukf");
     rig.ok(&["mode", "pid"]);
-    assert!(rig.ok(&["list-modes"]).contains("pid"));
+    assert_eq!(rig.status()["mode"], "pid");
     rig.refused(
         &[
             "traj",

@@ -25,7 +25,10 @@ pub fn virtual_elbow() -> Rig {
             lock_memory: true,
         },
         bus: BusConfig::Virtual,
-        control: ControlConfig { law: LawKind::Pid },
+        control: ControlConfig {
+            law: LawKind::Pid,
+            ann_ukf: exo_rig::AnnUkfSettings::default(),
+        },
         stop: StopBehaviour::Ramp { duration_s: 0.100 }, // ramp_ms = 100
         overrun: OverrunPolicy {
             max_consecutive: 20,
