@@ -15,6 +15,7 @@ direction a muscle pulls; every torque a function here returns is named for whet
 `+q` or resists it.
 "#]
 
+pub mod any_chain;
 pub mod chain;
 pub mod friction;
 pub mod hysteresis;

@@ -23,131 +23,58 @@
 //! The chain's size is a const generic in `exo_model`; [`AnyChain`] holds the one of the rig
 //! (1 to 8 joints) so that everything stays on the stack and nothing allocates.
 
+pub(crate) use exo_model::any_chain::AnyChain;
+use exo_model::any_chain::{revolute_link, with_point_mass};
 use exo_model::chain::{JointMatrix, JointVector, Link, RigidChain};
 use exo_model::integrate::{ChainState, rk4_substep};
-use exo_model::mdh::MdhJoint;
+use exo_model::with_chain;
 use exo_rig::{SimChain, SimMdhLink, SimPayload};
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
 use crate::joint::JointPlant;
 
-/// The rig's chain, whatever its length.
-#[derive(Debug, Clone)]
-pub(crate) enum AnyChain {
-    C1(RigidChain<1>),
-    C2(RigidChain<2>),
-    C3(RigidChain<3>),
-    C4(RigidChain<4>),
-    C5(RigidChain<5>),
-    C6(RigidChain<6>),
-    C7(RigidChain<7>),
-    C8(RigidChain<8>),
-}
-
-/// Runs `$body` with `$c` bound to the `RigidChain<N>` inside an [`AnyChain`].
-macro_rules! with_chain {
-    ($any:expr, $c:ident => $body:expr) => {
-        match $any {
-            AnyChain::C1($c) => $body,
-            AnyChain::C2($c) => $body,
-            AnyChain::C3($c) => $body,
-            AnyChain::C4($c) => $body,
-            AnyChain::C5($c) => $body,
-            AnyChain::C6($c) => $body,
-            AnyChain::C7($c) => $body,
-            AnyChain::C8($c) => $body,
-        }
-    };
-}
-
-/// `|r|^2 E - r r^T`: the parallel-axis term (per kg) of a point at `r`, m^2.
-fn parallel_axis(r: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::identity() * r.norm_squared() - r * r.transpose()
-}
-
 /// The model link of a rig file's MDH link, with `extra_izz_kg_m2` added about its joint
 /// axis (the person's segment).
 pub(crate) fn model_link(link: &SimMdhLink, extra_izz_kg_m2: f64) -> Link {
-    let i = link.inertia_kg_m2;
-    let mut inertia = Matrix3::new(i[0], i[3], i[4], i[3], i[1], i[5], i[4], i[5], i[2]);
-    inertia[(2, 2)] += extra_izz_kg_m2;
-    Link {
-        joint: MdhJoint {
-            alpha_rad: link.alpha_rad,
-            a_m: link.a_m,
-            d_m: link.d_m,
-            theta_offset_rad: link.theta_offset_rad,
-            revolute: true,
-        },
-        mass_kg: link.mass_kg,
-        com_m: Vector3::from(link.com_m),
-        inertia_com_kg_m2: inertia,
-    }
+    let mut inertia = link.inertia_kg_m2;
+    inertia[2] += extra_izz_kg_m2;
+    revolute_link(
+        [link.alpha_rad, link.a_m, link.d_m, link.theta_offset_rad],
+        link.mass_kg,
+        link.com_m,
+        inertia,
+    )
 }
 
-/// `link` carrying the point mass `payload` rigidly: combined mass, centre of mass and
-/// inertia about the new centre (parallel-axis theorem).
+/// `link` carrying `payload` rigidly.
 pub(crate) fn with_payload(link: Link, payload: &SimPayload) -> Link {
-    let mass = link.mass_kg + payload.mass_kg;
-    if mass <= 0.0 {
-        return link;
-    }
-    let p = Vector3::from(payload.position_m);
-    let com = (link.mass_kg * link.com_m + payload.mass_kg * p) / mass;
-    let inertia = link.inertia_com_kg_m2
-        + link.mass_kg * parallel_axis(&(link.com_m - com))
-        + payload.mass_kg * parallel_axis(&(p - com));
-    Link {
-        mass_kg: mass,
-        com_m: com,
-        inertia_com_kg_m2: inertia,
-        ..link
-    }
+    with_point_mass(link, payload.mass_kg, payload.position_m)
 }
 
-impl AnyChain {
-    /// The chain of `links` on the base `base` with gravity `gravity_m_s2` along its
-    /// direction; `None` for more than 8 or no links.
-    pub(crate) fn new(links: &[Link], base: &SimChain, gravity_m_s2: f64) -> Option<AnyChain> {
-        let [roll, pitch, yaw] = base.base_rotation_rad;
-        let rotation = Rotation3::from_euler_angles(roll, pitch, yaw).into_inner();
-        let gravity = Vector3::from(base.gravity_direction).normalize() * gravity_m_s2;
-        fn build<const N: usize>(
-            links: &[Link],
-            rotation: Matrix3<f64>,
-            gravity: Vector3<f64>,
-        ) -> RigidChain<N> {
-            RigidChain::new(core::array::from_fn(|i| links[i]), rotation, gravity)
-        }
-        Some(match links.len() {
-            1 => AnyChain::C1(build(links, rotation, gravity)),
-            2 => AnyChain::C2(build(links, rotation, gravity)),
-            3 => AnyChain::C3(build(links, rotation, gravity)),
-            4 => AnyChain::C4(build(links, rotation, gravity)),
-            5 => AnyChain::C5(build(links, rotation, gravity)),
-            6 => AnyChain::C6(build(links, rotation, gravity)),
-            7 => AnyChain::C7(build(links, rotation, gravity)),
-            8 => AnyChain::C8(build(links, rotation, gravity)),
-            _ => return None,
-        })
-    }
-
+/// The sim's uses of the rig's chain: one substep, the energy, the effective inertias.
+pub(crate) trait ChainMechanics {
     /// Advances `joints` (one per link) by one substep `h_s` from time `t_s`.
-    pub(crate) fn substep(&self, joints: &mut [JointPlant], h_s: f64, t_s: f64) {
+    fn substep(&self, joints: &mut [JointPlant], h_s: f64, t_s: f64);
+    /// Kinetic plus gravitational potential energy of the links, J.
+    fn energy_j(&self, joints: &[JointPlant]) -> f64;
+    /// Diagonal of `M(q)^-1` at the joints' angles: the inverse of each joint's effective
+    /// inertia with the others free, 1/(kg m^2); `false` if `M` is not positive definite.
+    fn inverse_inertia_diagonal(&self, joints: &[JointPlant], out: &mut [f64]) -> bool;
+}
+
+impl ChainMechanics for AnyChain {
+    fn substep(&self, joints: &mut [JointPlant], h_s: f64, t_s: f64) {
         with_chain!(self, c => substep(c, joints, h_s, t_s))
     }
 
-    /// Kinetic plus gravitational potential energy of the links, J.
-    pub(crate) fn energy_j(&self, joints: &[JointPlant]) -> f64 {
+    fn energy_j(&self, joints: &[JointPlant]) -> f64 {
         with_chain!(self, c => {
             let (q, dq) = state(joints);
             c.total_energy(&q, &dq)
         })
     }
 
-    /// Diagonal of `M(q)^-1` at the joints' angles: the inverse of each joint's effective
-    /// inertia with the others free, 1/(kg m^2); `None` if `M` is not positive definite.
-    pub(crate) fn inverse_inertia_diagonal(&self, joints: &[JointPlant], out: &mut [f64]) -> bool {
+    fn inverse_inertia_diagonal(&self, joints: &[JointPlant], out: &mut [f64]) -> bool {
         with_chain!(self, c => {
             let (q, _) = state(joints);
             let Some(inverse) = c.mass_matrix(&q).cholesky().map(|ch| ch.inverse()) else {
@@ -159,6 +86,22 @@ impl AnyChain {
             true
         })
     }
+}
+
+/// The chain of the rig's `[sim.chain]` base from `links`; `None` for more than 8 or no
+/// links.
+pub(crate) fn rig_chain(links: &[Link], base: &SimChain, gravity_m_s2: f64) -> Option<AnyChain> {
+    AnyChain::new(
+        links,
+        &base_rotation(base),
+        &(Vector3::from(base.gravity_direction).normalize() * gravity_m_s2),
+    )
+}
+
+/// The rotation of MDH frame 0 in the base frame: `Rz(yaw) Ry(pitch) Rx(roll)`.
+fn base_rotation(base: &SimChain) -> Matrix3<f64> {
+    let [roll, pitch, yaw] = base.base_rotation_rad;
+    Rotation3::from_euler_angles(roll, pitch, yaw).into_inner()
 }
 
 /// The joints' angles and velocities as chain vectors.

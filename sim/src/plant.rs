@@ -9,7 +9,7 @@ use exo_rig::{
 };
 
 use crate::actuator::{Actuator, DelayLine, Motor, Muscle, MuscleGeometry, Setpoint, ValveStep};
-use crate::chain::{self, AnyChain};
+use crate::chain::{self, AnyChain, ChainMechanics};
 use crate::check;
 use crate::error::SimError;
 use crate::joint::{JointPlant, Stops};
@@ -703,7 +703,7 @@ fn build_chain(
         unit: "1",
         requirement,
     };
-    let bare = AnyChain::new(&links, base, sim.gravity_m_s2)
+    let bare = chain::rig_chain(&links, base, sim.gravity_m_s2)
         .ok_or_else(|| bad_chain("a chain has 1 to 8 links"))?;
     let loaded = match sim
         .joints
@@ -722,7 +722,7 @@ fn build_chain(
                     None => *link,
                 })
                 .collect();
-            let loaded = AnyChain::new(&with, base, sim.gravity_m_s2)
+            let loaded = chain::rig_chain(&with, base, sim.gravity_m_s2)
                 .ok_or_else(|| bad_chain("a chain has 1 to 8 links"))?;
             Some((loaded, from_s))
         }

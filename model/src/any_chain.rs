@@ -1,0 +1,161 @@
+//! A [`RigidChain`] of whatever length a rig has (1 to 8 links), for code that learns the
+//! length only from a rig file: the simulator's plant and the model-based control laws.
+//!
+//! The length is a const generic of [`RigidChain`], so every vector and matrix stays on the
+//! stack; [`AnyChain`] holds the one of the rig, and [`with_chain!`](crate::with_chain) runs
+//! a generic body on it. The slice-based methods here copy in and out of `[f64]`, which is
+//! all a caller with a runtime joint count needs. Nothing allocates.
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::chain::{JointVector, Link, RigidChain};
+use crate::mdh::MdhJoint;
+
+/// A serial chain of 1 to 8 links.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AnyChain {
+    /// 1 link.
+    C1(RigidChain<1>),
+    /// 2 links.
+    C2(RigidChain<2>),
+    /// 3 links.
+    C3(RigidChain<3>),
+    /// 4 links.
+    C4(RigidChain<4>),
+    /// 5 links.
+    C5(RigidChain<5>),
+    /// 6 links.
+    C6(RigidChain<6>),
+    /// 7 links.
+    C7(RigidChain<7>),
+    /// 8 links.
+    C8(RigidChain<8>),
+}
+
+/// Runs `$body` with `$c` bound to the `RigidChain<N>` inside an [`AnyChain`].
+#[macro_export]
+macro_rules! with_chain {
+    ($any:expr, $c:ident => $body:expr) => {
+        match $any {
+            $crate::any_chain::AnyChain::C1($c) => $body,
+            $crate::any_chain::AnyChain::C2($c) => $body,
+            $crate::any_chain::AnyChain::C3($c) => $body,
+            $crate::any_chain::AnyChain::C4($c) => $body,
+            $crate::any_chain::AnyChain::C5($c) => $body,
+            $crate::any_chain::AnyChain::C6($c) => $body,
+            $crate::any_chain::AnyChain::C7($c) => $body,
+            $crate::any_chain::AnyChain::C8($c) => $body,
+        }
+    };
+}
+
+impl AnyChain {
+    /// The chain of `links` (base outwards) with frame 0 at `base_rotation` in the base frame
+    /// and gravity `gravity_m_s2` (base frame, m/s^2); `None` for no or more than 8 links.
+    pub fn new(
+        links: &[Link],
+        base_rotation: &Matrix3<f64>,
+        gravity_m_s2: &Vector3<f64>,
+    ) -> Option<AnyChain> {
+        fn build<const N: usize>(
+            links: &[Link],
+            rotation: &Matrix3<f64>,
+            gravity: &Vector3<f64>,
+        ) -> RigidChain<N> {
+            RigidChain::new(core::array::from_fn(|i| links[i]), *rotation, *gravity)
+        }
+        let (r, g) = (base_rotation, gravity_m_s2);
+        Some(match links.len() {
+            1 => AnyChain::C1(build(links, r, g)),
+            2 => AnyChain::C2(build(links, r, g)),
+            3 => AnyChain::C3(build(links, r, g)),
+            4 => AnyChain::C4(build(links, r, g)),
+            5 => AnyChain::C5(build(links, r, g)),
+            6 => AnyChain::C6(build(links, r, g)),
+            7 => AnyChain::C7(build(links, r, g)),
+            8 => AnyChain::C8(build(links, r, g)),
+            _ => return None,
+        })
+    }
+
+    /// Number of links (joints).
+    pub fn len(&self) -> usize {
+        with_chain!(self, c => c.links.len())
+    }
+
+    /// Never empty: a chain has at least one link.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// `G(q)` into `out`: the joint torques that hold the chain still at `q` (rad) against
+    /// gravity, N m. `q` and `out` need at least [`len`](Self::len) entries.
+    pub fn gravity_into(&self, q: &[f64], out: &mut [f64]) {
+        with_chain!(self, c => {
+            let g = c.gravity(&JointVector::from_fn(|i, _| q[i]));
+            out[..g.len()].copy_from_slice(g.as_slice());
+        })
+    }
+
+    /// `M(q)` into the top-left `len x len` block of `out` (row-major), kg m^2.
+    pub fn mass_matrix_into<const M: usize>(&self, q: &[f64], out: &mut [[f64; M]; M]) {
+        with_chain!(self, c => {
+            let m = c.mass_matrix(&JointVector::from_fn(|i, _| q[i]));
+            for (i, row) in out.iter_mut().enumerate().take(m.nrows()) {
+                for (j, slot) in row.iter_mut().enumerate().take(m.ncols()) {
+                    *slot = m[(i, j)];
+                }
+            }
+        })
+    }
+}
+
+/// `|r|^2 E - r r^T`: the parallel-axis term (per kg) of a point at `r`, m^2.
+pub fn parallel_axis(r: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::identity() * r.norm_squared() - r * r.transpose()
+}
+
+/// A revolute MDH link from its table row (`alpha`, `a`, `d`, `theta` offset, rad and m) and
+/// inertial parameters: mass (kg), centre of mass in the link frame (m), and the inertia
+/// tensor about it as `[ixx, iyy, izz, ixy, ixz, iyz]` (tensor elements, kg m^2).
+pub fn revolute_link(
+    mdh: [f64; 4],
+    mass_kg: f64,
+    com_m: [f64; 3],
+    inertia_kg_m2: [f64; 6],
+) -> Link {
+    let [alpha_rad, a_m, d_m, theta_offset_rad] = mdh;
+    let i = inertia_kg_m2;
+    Link {
+        joint: MdhJoint {
+            alpha_rad,
+            a_m,
+            d_m,
+            theta_offset_rad,
+            revolute: true,
+        },
+        mass_kg,
+        com_m: Vector3::from(com_m),
+        inertia_com_kg_m2: Matrix3::new(i[0], i[3], i[4], i[3], i[1], i[5], i[4], i[5], i[2]),
+    }
+}
+
+/// `link` carrying a point mass `mass_kg` at `position_m` (link frame) rigidly: combined
+/// mass, centre of mass and inertia about the new centre (parallel-axis theorem).
+pub fn with_point_mass(link: Link, mass_kg: f64, position_m: [f64; 3]) -> Link {
+    let mass = link.mass_kg + mass_kg;
+    if mass <= 0.0 {
+        return link;
+    }
+    let p = Vector3::from(position_m);
+    let com = (link.mass_kg * link.com_m + mass_kg * p) / mass;
+    let inertia = link.inertia_com_kg_m2
+        + link.mass_kg * parallel_axis(&(link.com_m - com))
+        + mass_kg * parallel_axis(&(p - com));
+    Link {
+        mass_kg: mass,
+        com_m: com,
+        inertia_com_kg_m2: inertia,
+        ..link
+    }
+}
