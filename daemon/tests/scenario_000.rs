@@ -9,6 +9,9 @@
 //! - Fig. 11: in the first period, the ablation without `xi` overshoots more.
 //! - Switching `pid` -> `ann-ukf` -> `pid` in mid-motion moves the valve command by less than
 //!   a bound (bumpless transfer).
+//! - The disturbance around the 55th second (sec. V): `ann-ukf` deviates less than `pid`.
+//! - The ordering of Group 1 holds with the plant's hysteresis, valve time constant and link
+//!   masses each at -30 % and +30 %.
 
 use std::path::Path;
 
@@ -19,10 +22,11 @@ const AXES: [&str; 3] = ["shoulder_abduction", "shoulder_flexion", "elbow"];
 const PERIOD_S: f64 = 20.0; // 0.05 Hz
 const DT_S: f64 = 0.001;
 
-fn rig() -> Rig {
+/// The rig file with `--set` style `overrides`.
+fn rig_with(overrides: &[String]) -> Rig {
     let path =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/rigs/upper-limb-pam-3dof.toml");
-    Rig::load(&path, &[]).expect("upper-limb-pam-3dof.toml")
+    Rig::load(&path, overrides).expect("upper-limb-pam-3dof.toml")
 }
 
 /// `kind` (sine or triangle) of amplitude `amp` about `offset` at 0.05 Hz on every axis.
@@ -58,10 +62,20 @@ impl Trace {
 /// Runs `law` for `seconds` along `trajectories`, switching to `switches[k].1` at cycle
 /// `switches[k].0`.
 fn run(law: LawKind, trajectories: &[String], seconds: f64, switches: &[(u64, LawKind)]) -> Trace {
+    run_on(&rig_with(&[]), law, trajectories, seconds, switches)
+}
+
+/// [`run`] on `rig`.
+fn run_on(
+    rig: &Rig,
+    law: LawKind,
+    trajectories: &[String],
+    seconds: f64,
+    switches: &[(u64, LawKind)],
+) -> Trace {
     let specs: Vec<&str> = trajectories.iter().map(String::as_str).collect();
     let cycles = (seconds / DT_S).round() as u64;
-    let mut offline =
-        Offline::new(&rig(), law, RunLength::Cycles(cycles), &specs).expect("offline");
+    let mut offline = Offline::new(rig, law, RunLength::Cycles(cycles), &specs).expect("offline");
     let mut samples = Vec::with_capacity(cycles as usize);
     for k in 0..cycles {
         if let Some((_, to)) = switches.iter().find(|(at, _)| *at == k) {
@@ -165,6 +179,127 @@ fn switching_laws_in_mid_motion_is_bumpless() {
                 "{axis}: {jump} Pa at the switch to {}",
                 to.name()
             );
+        }
+    }
+}
+
+#[test]
+fn the_push_at_55_s_moves_ann_ukf_less_than_pid() {
+    // The file's disturbance, switched on: 2 N m on the elbow for 200 ms from 55 s (000 gives
+    // neither its kind nor its size; see the rig file).
+    let push = r#"sim.disturbances=[{joint="elbow", at_s=55.0, duration_ms=200, torque_nm=2.0, ramp_ms=20}]"#;
+    let (quiet, pushed) = (rig_with(&[]), rig_with(&[push.to_string()]));
+    let trajectories = trajectories("sine", 12.5, 17.5);
+    let runs: Vec<Trace> = std::thread::scope(|scope| {
+        let handles: Vec<_> = [
+            (&quiet, LawKind::Pid),
+            (&pushed, LawKind::Pid),
+            (&quiet, LawKind::AnnUkf),
+            (&pushed, LawKind::AnnUkf),
+        ]
+        .map(|(rig, law)| {
+            let trajectories = &trajectories;
+            scope.spawn(move || run_on(rig, law, trajectories, 60.0, &[]))
+        })
+        .into_iter()
+        .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    // The deviation the push causes: the largest difference of the elbow's angle from the
+    // same law's run without it, from the push to 3 s after.
+    let elbow = 2;
+    let deviation = |quiet: &Trace, pushed: &Trace| {
+        let (a, b) = ((55.0 / DT_S) as usize, (58.0 / DT_S) as usize);
+        (a..b)
+            .map(|k| (pushed.samples[k][elbow].1 - quiet.samples[k][elbow].1).abs())
+            .fold(0.0, f64::max)
+    };
+    let (pid, ann) = (deviation(&runs[0], &runs[1]), deviation(&runs[2], &runs[3]));
+    println!("push at 55 s: elbow deviation pid {pid:.2} deg, ann-ukf {ann:.2} deg");
+    assert!(pid > 0.5, "the push is felt: {pid} deg");
+    assert!(ann < pid, "ann-ukf {ann} deg, pid {pid} deg");
+}
+
+#[test]
+fn group_1_ordering_survives_the_plant_at_minus_and_plus_30_percent() {
+    let nominal = rig_with(&[]);
+    let sim = nominal.sim.as_ref().unwrap();
+    let h = &sim.pam_hysteresis;
+    let perturbations = |k: f64| -> Vec<(String, Vec<String>)> {
+        let masses = sim
+            .joints
+            .iter()
+            .zip(&nominal.joints)
+            .flat_map(|(sj, joint)| {
+                let exo_rig::SimLink::Mdh(link) = sj.link else {
+                    panic!("a chain rig")
+                };
+                let inertia: Vec<String> = link
+                    .inertia_kg_m2
+                    .iter()
+                    .map(|i| (i * k).to_string())
+                    .collect();
+                [
+                    format!("sim.joints[{}].mass_kg={}", joint.name, link.mass_kg * k),
+                    format!(
+                        "sim.joints[{}].inertia_kg_m2=[{}]",
+                        joint.name,
+                        inertia.join(",")
+                    ),
+                ]
+            })
+            .collect();
+        vec![
+            (
+                format!("hysteresis x{k}"),
+                vec![
+                    format!("sim.pam.hysteresis.friction_n={}", h.friction_n * k),
+                    format!(
+                        "sim.pam.hysteresis.friction_n_per_mpa={}",
+                        h.friction_n_per_pa * 1e6 * k
+                    ),
+                    format!("sim.pam.hysteresis.viscous_n_s={}", h.viscous_n_s * k),
+                ],
+            ),
+            (
+                format!("valve tau x{k}"),
+                vec![format!("sim.valve.tau_ms={}", sim.valve.tau_s * 1e3 * k)],
+            ),
+            (format!("link masses x{k}"), masses),
+        ]
+    };
+    let cases: Vec<(String, Vec<String>)> =
+        [0.7, 1.3].into_iter().flat_map(perturbations).collect();
+    let trajectories = trajectories("sine", 12.5, 17.5);
+    let results: Vec<(String, Trace, Trace)> = std::thread::scope(|scope| {
+        let handles: Vec<_> = cases
+            .iter()
+            .map(|(name, overrides)| {
+                let rig = rig_with(overrides);
+                let trajectories = &trajectories;
+                scope.spawn(move || {
+                    let pid = run_on(&rig, LawKind::Pid, trajectories, 5.0 * PERIOD_S, &[]);
+                    let ann = run_on(&rig, LawKind::AnnUkf, trajectories, 5.0 * PERIOD_S, &[]);
+                    (name.clone(), pid, ann)
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("run"))
+            .collect()
+    });
+    for (name, pid, ann) in &results {
+        for (j, axis) in AXES.iter().enumerate() {
+            let (p, a) = (
+                pid.rmse(j, 2.0 * PERIOD_S, 5.0 * PERIOD_S),
+                ann.rmse(j, 2.0 * PERIOD_S, 5.0 * PERIOD_S),
+            );
+            println!(
+                "{name}, {axis}: pid {p:.3} deg, ann-ukf {a:.3} deg (ratio {:.2})",
+                a / p
+            );
+            assert!(a <= 0.5 * p, "{name} {axis}: ann-ukf {a} vs pid {p}");
         }
     }
 }
