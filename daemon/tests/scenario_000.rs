@@ -303,3 +303,45 @@ fn group_1_ordering_survives_the_plant_at_minus_and_plus_30_percent() {
         }
     }
 }
+
+#[test]
+fn group_2_ordering_holds_at_0_1_hz_and_on_the_swept_sine() {
+    // 000 Group 2: the 0.1 Hz sine on all axes, and the varying trajectory, a 0.05-0.1 Hz
+    // swept sine on axis 2 (shoulder flexion) with the others on the 0.05 Hz sine. RMSE over
+    // 40-100 s. (The paper's +-1 deg band after the second period is not met here: see
+    // NOTES.md, "ANN-UKF on the simulated rigs".)
+    let fast: Vec<String> = AXES
+        .iter()
+        .map(|j| format!("sine:joint={j},amp_deg=12.5,offset_deg=17.5,freq_hz=0.1"))
+        .collect();
+    let mut swept = trajectories("sine", 12.5, 17.5);
+    swept[1] = "swept:joint=shoulder_flexion,amp_deg=12.5,offset_deg=17.5,start_hz=0.05,end_hz=0.1,sweep_s=100"
+        .to_string();
+    let cases = [("sine 0.1 Hz", fast), ("swept sine on axis 2", swept)];
+    let results: Vec<(&str, Trace, Trace)> = std::thread::scope(|scope| {
+        let handles: Vec<_> = cases
+            .iter()
+            .map(|(name, trajectories)| {
+                scope.spawn(move || {
+                    let pid = run(LawKind::Pid, trajectories, 100.0, &[]);
+                    let ann = run(LawKind::AnnUkf, trajectories, 100.0, &[]);
+                    (*name, pid, ann)
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("run"))
+            .collect()
+    });
+    for (name, pid, ann) in &results {
+        for (j, axis) in AXES.iter().enumerate() {
+            let (p, a) = (pid.rmse(j, 40.0, 100.0), ann.rmse(j, 40.0, 100.0));
+            println!(
+                "{name}, {axis}: RMSE 40-100 s pid {p:.3} deg, ann-ukf {a:.3} deg (ratio {:.2})",
+                a / p
+            );
+            assert!(a <= 0.5 * p, "{name} {axis}: ann-ukf {a} vs pid {p}");
+        }
+    }
+}
