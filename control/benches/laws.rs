@@ -2,12 +2,18 @@
 //!
 //! The budget for the ANN-UKF law (000_e3691d2c67c97e6f.txt) is < 30 us per cycle for
 //! three axes; the paper reports 113 us mean on its Speedgoat target (Remark 3).
+//!
+//! The PD family of 004_1d319cf167602594.txt runs on `lift-3dof-pam` (three joints, its
+//! declared model and actuator maps): `pd/<mode>_step_3_joints`.
 
 use std::hint::black_box;
 use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use exo_control::{AnnUkfAxis, AnnUkfConfig, AnnUkfLaw, ControlLaw, LawInput, LawOutput};
+use exo_control::{
+    AnnUkfAxis, AnnUkfConfig, AnnUkfLaw, ControlLaw, LawInput, LawOutput, build_law,
+};
+use exo_rig::LawKind;
 
 fn reference_deg(k: u64) -> f64 {
     17.5 + 12.5 * (2.0 * std::f64::consts::PI * 0.05 * k as f64 * 1e-3).sin()
@@ -60,5 +66,40 @@ fn ann_ukf(c: &mut Criterion) {
     assert!(!law.fault());
 }
 
-criterion_group!(benches, ann_ukf);
+/// One step of each PD law along a lift (hip 0-70 deg, 8 s), the joints 0.5 deg behind.
+fn pd_family(c: &mut Criterion) {
+    let rig = exo_rig::Rig::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/rigs/lift-3dof-pam.toml"),
+        &[],
+    )
+    .expect("rig file");
+    for kind in [
+        LawKind::Pd,
+        LawKind::PdGravity,
+        LawKind::PdRobust,
+        LawKind::PdAdaptiveGravity,
+    ] {
+        let mut law = build_law(kind, &rig).expect("the rig declares a model");
+        let mut input = LawInput::new(rig.joints.len(), 0.005);
+        let mut output = LawOutput::default();
+        law.reset(&input, &output);
+        let mut k = 0u64;
+        c.bench_function(&format!("pd/{}_step_3_joints", kind.name()), |b| {
+            b.iter(|| {
+                k += 1;
+                let phase = 2.0 * std::f64::consts::PI * (k % 1600) as f64 / 1600.0;
+                let hip = 35f64.to_radians() * (1.0 - phase.cos());
+                input.reference[2].q_rad = hip;
+                input.reference[2].dq_rad_s = 35f64.to_radians() * phase.sin() * 0.785;
+                for j in 0..3 {
+                    input.state[j].q_rad = input.reference[j].q_rad - 0.5f64.to_radians();
+                }
+                law.step(black_box(&input), &mut output);
+            })
+        });
+        black_box(output);
+    }
+}
+
+criterion_group!(benches, ann_ukf, pd_family);
 criterion_main!(benches);

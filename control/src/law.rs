@@ -103,14 +103,27 @@ pub fn law_params(kind: LawKind) -> &'static [ParamSpec] {
     match kind {
         LawKind::Pid => &crate::pid::PID_PARAMS,
         LawKind::AnnUkf | LawKind::AnnUkfNoXi => &crate::ann_ukf::ANN_UKF_PARAMS,
+        LawKind::Pd | LawKind::PdGravity => &crate::pd::PD_PARAMS,
+        LawKind::PdRobust => &crate::pd::PD_ROBUST_PARAMS,
+        LawKind::PdAdaptiveGravity => &crate::pd::PD_ADAPTIVE_PARAMS,
     }
 }
 
-/// Builds the law `kind` for `rig`, allocating everything it will need.
-pub fn build_law(kind: LawKind, rig: &Rig) -> Box<dyn ControlLaw> {
-    match kind {
+/// Whether law `kind` can run on `rig`: the PD family needs the rig's declared model
+/// (`[model]`, see [`LawKind::needs_model`]); the others run on every rig.
+pub fn law_available(kind: LawKind, rig: &Rig) -> bool {
+    !kind.needs_model() || rig.model.is_some()
+}
+
+/// Builds the law `kind` for `rig`, allocating everything it will need; `None` when the law
+/// cannot run on the rig ([`law_available`]).
+pub fn build_law(kind: LawKind, rig: &Rig) -> Option<Box<dyn ControlLaw>> {
+    Some(match kind {
         LawKind::Pid => Box::new(PidLaw::new(rig)),
         LawKind::AnnUkf => Box::new(crate::ann_ukf::AnnUkfLaw::new(rig, true)),
         LawKind::AnnUkfNoXi => Box::new(crate::ann_ukf::AnnUkfLaw::new(rig, false)),
-    }
+        LawKind::Pd | LawKind::PdGravity | LawKind::PdRobust | LawKind::PdAdaptiveGravity => {
+            Box::new(crate::pd::PdLaw::new(kind, rig)?)
+        }
+    })
 }

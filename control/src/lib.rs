@@ -7,6 +7,7 @@
 pub mod ann_ukf;
 pub mod law;
 pub mod metrics;
+pub mod pd;
 pub mod pid;
 pub mod table;
 pub mod trajectory;
@@ -14,9 +15,11 @@ pub mod velocity;
 
 pub use ann_ukf::{AnnUkfAxis, AnnUkfConfig, AnnUkfLaw};
 pub use law::{
-    ControlLaw, JointReference, JointState, LawInput, LawOutput, ParamSpec, build_law, law_params,
+    ControlLaw, JointReference, JointState, LawInput, LawOutput, ParamSpec, build_law,
+    law_available, law_params,
 };
 pub use metrics::TrackingMetrics;
+pub use pd::PdLaw;
 pub use pid::{Pid, PidLaw};
 pub use table::{ReferenceTable, TableError};
 pub use trajectory::{Trajectory, TrajectorySpec, TrajectorySpecError};

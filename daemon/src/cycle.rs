@@ -97,7 +97,9 @@ pub struct Cycle {
     joint_count: usize,
     bus: Box<dyn Bus>,
     devices: Devices,
-    laws: Vec<Box<dyn ControlLaw>>,
+    /// One slot per law of [`LawKind::ALL`]; `None` for a law the rig cannot run (the PD
+    /// family without `[model]`).
+    laws: Vec<Option<Box<dyn ControlLaw>>>,
     active_law: usize,
     /// The active law must be reset (bumplessly, from the present effort) once this
     /// cycle's references are known: after an enable or a change of law.
@@ -135,7 +137,10 @@ pub struct Cycle {
 
 impl Cycle {
     /// Builds the loop for `rig` on `bus`, allocating everything it will ever need.
-    /// Every law of [`LawKind::ALL`] is built here so that switching later allocates nothing.
+    /// Every law of [`LawKind::ALL`] the rig can run is built here so that switching later
+    /// allocates nothing. A `law` the rig cannot run is refused as a start-up command would
+    /// be: the loop starts with the rig file's `control.law` (which the parser made sure it
+    /// can run) and a refusal with token 0 waits on `link.replies`.
     pub fn new(
         rig: &Rig,
         bus: Box<dyn Bus>,
@@ -145,11 +150,23 @@ impl Cycle {
     ) -> Cycle {
         let period_s = rig.period_ns as f64 * 1e-9;
         let joint_count = rig.joints.len();
-        let laws: Vec<Box<dyn ControlLaw>> = LawKind::ALL
+        let laws: Vec<Option<Box<dyn ControlLaw>>> = LawKind::ALL
             .iter()
             .map(|&kind| build_law(kind, rig))
             .collect();
-        let active_law = LawKind::ALL.iter().position(|&k| k == law).unwrap_or(0);
+        let index_of = |kind: LawKind| LawKind::ALL.iter().position(|&k| k == kind);
+        let active_law = match index_of(law) {
+            Some(index) if laws[index].is_some() => index,
+            _ => {
+                let _ = link.replies.push(Reply {
+                    token: 0,
+                    outcome: Outcome::Refused(Refusal::LawUnavailable(law)),
+                });
+                index_of(rig.control.law)
+                    .filter(|&index| laws[index].is_some())
+                    .unwrap_or(0)
+            }
+        };
         Cycle {
             period_ns: rig.period_ns,
             period_s,
@@ -309,7 +326,9 @@ impl Cycle {
         if self.law_reset_pending {
             self.law_reset_pending = false;
             self.law_output.effort = self.effort;
-            self.laws[self.active_law].reset(&self.law_input, &self.law_output);
+            if let Some(law) = &mut self.laws[self.active_law] {
+                law.reset(&self.law_input, &self.law_output);
+            }
         }
 
         // End of a planned run: start the stop so it completes in the last cycle.
@@ -322,8 +341,10 @@ impl Cycle {
         }
 
         // 6. law (it runs while enabled; otherwise its output is replaced anyway).
-        if self.interlock.state() == StopState::Enabled {
-            self.laws[self.active_law].step(&self.law_input, &mut self.law_output);
+        if self.interlock.state() == StopState::Enabled
+            && let Some(law) = &mut self.laws[self.active_law]
+        {
+            law.step(&self.law_input, &mut self.law_output);
             self.effort[..n].copy_from_slice(&self.law_output.effort[..n]);
         }
 
@@ -396,9 +417,15 @@ impl Cycle {
         let n = self.joint_count;
         match command {
             Command::Mode(index) => {
-                if index != self.active_law && index < self.laws.len() {
-                    self.active_law = index;
-                    self.law_reset_pending = true;
+                match self.laws.get(index) {
+                    Some(Some(_)) if index != self.active_law => {
+                        self.active_law = index;
+                        self.law_reset_pending = true;
+                    }
+                    Some(None) => {
+                        return Outcome::Refused(Refusal::LawUnavailable(LawKind::ALL[index]));
+                    }
+                    _ => {}
                 }
                 Outcome::Done
             }
@@ -478,18 +505,22 @@ impl Cycle {
                 self.table = Some((table, self.sequence));
                 Outcome::Done
             }
-            Command::ParamGet { law, joint, param } => {
-                Outcome::Value(self.laws[law].param(joint, param))
-            }
+            Command::ParamGet { law, joint, param } => match &self.laws[law] {
+                Some(l) => Outcome::Value(l.param(joint, param)),
+                None => Outcome::Refused(Refusal::LawUnavailable(LawKind::ALL[law])),
+            },
             Command::ParamSet {
                 law,
                 joint,
                 param,
                 value,
-            } => {
-                self.laws[law].set_param(joint, param, value);
-                Outcome::Done
-            }
+            } => match &mut self.laws[law] {
+                Some(l) => {
+                    l.set_param(joint, param, value);
+                    Outcome::Done
+                }
+                None => Outcome::Refused(Refusal::LawUnavailable(LawKind::ALL[law])),
+            },
             Command::Inject { joint, injection } => {
                 match self.bus.inject_torque(joint, injection) {
                     Ok(()) => Outcome::Done,
@@ -613,6 +644,6 @@ impl Cycle {
 
     /// Active control law.
     pub fn law(&self) -> LawKind {
-        self.laws[self.active_law].kind()
+        LawKind::ALL[self.active_law]
     }
 }

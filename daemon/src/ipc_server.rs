@@ -6,7 +6,7 @@
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use exo_control::law_params;
+use exo_control::{law_available, law_params};
 use exo_ipc::services::{self, Access, Ipc};
 use exo_ipc::{
     CommandKind, CommandReply, CommandRequest, Heartbeat, IpcError, LAYOUT_VERSION, StateSample,
@@ -288,6 +288,9 @@ impl IpcServer {
     fn list_params(&mut self) -> Result<String, Refused> {
         let mut lines = Vec::new();
         for (law, kind) in LawKind::ALL.iter().enumerate() {
+            if !law_available(*kind, &self.rig) {
+                continue;
+            }
             let joint_names: Vec<String> = self.rig.joints.iter().map(|j| j.name.clone()).collect();
             for (joint, joint_name) in joint_names.iter().enumerate() {
                 for (param, spec) in law_params(*kind).iter().enumerate() {
@@ -343,6 +346,12 @@ impl IpcServer {
             Refusal::NotSimulated => format!(
                 "rig '{}' runs on a real bus: injection is for the virtual bus only",
                 self.rig.name
+            ),
+            Refusal::LawUnavailable(law) => format!(
+                "law '{}' needs the rig's declared model, and {} has no [model] section (the \
+                 links, actuators and payload the law computes with); nothing was changed",
+                law.name(),
+                self.rig.source.display()
             ),
         }
     }

@@ -7,6 +7,7 @@ use crossbeam_queue::ArrayQueue;
 use exo_control::{ReferenceTable, Trajectory};
 use exo_drivers::Injection;
 use exo_ipc::{StateSample, StopCause};
+use exo_rig::LawKind;
 
 /// Requests waiting for the RT thread at most.
 const REQUESTS: usize = 64;
@@ -82,6 +83,8 @@ pub enum Refusal {
     CausePresent(StopCause),
     /// Injection on a real bus.
     NotSimulated,
+    /// The law cannot run on this rig: it needs the rig file's `[model]`, which it lacks.
+    LawUnavailable(LawKind),
 }
 
 /// What became of a command.

@@ -30,6 +30,17 @@ pub enum PlanError {
         /// The laws there are.
         valid: String,
     },
+    /// `--law` names a law that needs the rig's declared model, and the rig has none.
+    #[error(
+        "--law {name}: needs the rig's declared model, and {file} has no [model] section \
+         (the links, actuators and payload the law computes with)"
+    )]
+    LawNeedsModel {
+        /// The law.
+        name: &'static str,
+        /// The rig file.
+        file: String,
+    },
     /// `--for` is shorter than one period.
     #[error("--for {text}: shorter than one control period")]
     TooShort {
@@ -101,10 +112,17 @@ pub fn law(name: Option<&str>, rig: &Rig) -> Result<LawKind, PlanError> {
     let Some(name) = name else {
         return Ok(rig.control.law);
     };
-    LawKind::from_name(name).ok_or_else(|| PlanError::UnknownLaw {
+    let kind = LawKind::from_name(name).ok_or_else(|| PlanError::UnknownLaw {
         name: name.to_string(),
         valid: LawKind::ALL.map(LawKind::name).join(", "),
-    })
+    })?;
+    if kind.needs_model() && rig.model.is_none() {
+        return Err(PlanError::LawNeedsModel {
+            name: kind.name(),
+            file: rig.source.display().to_string(),
+        });
+    }
+    Ok(kind)
 }
 
 /// Number of cycles `--for text` means on `rig`.

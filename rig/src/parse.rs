@@ -5,6 +5,7 @@
 //! a [`reader::Table`], which converts units and records every problem it meets. Nothing
 //! stops at the first problem: the caller gets all of them, sorted in file order.
 
+mod model;
 mod overrides;
 mod reader;
 mod sim;
@@ -19,8 +20,9 @@ use tree::Node;
 use crate::errors::{ConfigIssue, Origin, RigErrors};
 use crate::types::{
     Actuator, AnnUkfSettings, BusConfig, ControlConfig, Encoder, HiddenInit, Joint, JointLimits,
-    LawKind, MAX_JOINTS, OverrunPolicy, PamPairProfile, PidGains, Rig, RtSettings, StopBehaviour,
-    TorqueDriveProfile, TorqueSensor, ValveProfile,
+    LawKind, MAX_JOINTS, OverrunPolicy, PamPairProfile, PdAdaptiveSettings, PdConfig, PdGains,
+    PdRobustSettings, PidGains, Rig, RtSettings, StopBehaviour, TorqueDriveProfile, TorqueSensor,
+    ValveProfile,
 };
 
 impl Rig {
@@ -102,9 +104,12 @@ fn read_rig(root: &Node, source: &Path, issues: &mut Issues) -> Option<Rig> {
     let bus = top
         .req_table(issues, "bus")
         .and_then(|t| read_bus(issues, t));
+    // Whether a law may be selected at start depends on `[model]` being there at all; a
+    // `[model]` with problems of its own is reported there.
+    let model_given = top.has("model");
     let control = top
         .req_table(issues, "control")
-        .and_then(|t| read_control(issues, t));
+        .and_then(|t| read_control(issues, t, model_given));
     let stop = top
         .req_table(issues, "stop")
         .and_then(|t| read_stop(issues, t));
@@ -116,6 +121,7 @@ fn read_rig(root: &Node, source: &Path, issues: &mut Issues) -> Option<Rig> {
         .map(|array| read_joints(issues, array))
         .unwrap_or_default();
     let supervisor = supervisor::read_supervisor_if_any(issues, &mut top, &joints);
+    let model = model::read_model_if_any(issues, &mut top, &joints);
     let sim = sim::read_sim_if_any(
         issues,
         &mut top,
@@ -124,18 +130,26 @@ fn read_rig(root: &Node, source: &Path, issues: &mut Issues) -> Option<Rig> {
     );
     top.finish(issues);
 
+    let (control, pd_robust, pd_adaptive) = control?;
+    let pd = PdConfig {
+        joints: joints.iter().map(|j| j.pd).collect::<Option<_>>()?,
+        robust: pd_robust,
+        adaptive: pd_adaptive,
+    };
     Some(Rig {
         name: name?,
         source: source.to_path_buf(),
         period_ns: period_us? * 1000,
         rt: rt?,
         bus: bus?,
-        control: control?,
+        control,
         stop: stop?,
         overrun: overrun?,
         joints: build_joints(&joints)?,
         supervisor: supervisor?,
         sim: sim?,
+        model: model?,
+        pd,
     })
 }
 
@@ -202,9 +216,15 @@ fn read_interface(issues: &mut Issues, t: &mut Table) -> Option<String> {
     Some(interface.to_string())
 }
 
-fn read_control(issues: &mut Issues, mut t: Table) -> Option<ControlConfig> {
+/// `[control]`, with the law-wide tables of the PD family. A law that needs `[model]` may be
+/// selected only when `model_given`.
+fn read_control(
+    issues: &mut Issues,
+    mut t: Table,
+    model_given: bool,
+) -> Option<(ControlConfig, PdRobustSettings, PdAdaptiveSettings)> {
     let name = t.req_str(issues, "law");
-    let law = name.and_then(LawKind::from_name);
+    let mut law = name.and_then(LawKind::from_name);
     if let Some(name) = name
         && law.is_none()
     {
@@ -212,15 +232,79 @@ fn read_control(issues: &mut Issues, mut t: Table) -> Option<ControlConfig> {
         let reason = format!("unknown control law {name:?} (valid: {})", valid.join(", "));
         t.report(issues, "law", reason);
     }
+    if let Some(kind) = law
+        && kind.needs_model()
+        && !model_given
+    {
+        let reason = format!(
+            "law {:?} needs the rig's declared model: add a [model] section (links, \
+             actuators, payload)",
+            kind.name()
+        );
+        t.report(issues, "law", reason);
+        law = None;
+    }
     let ann_ukf = match t.maybe_table(issues, "ann_ukf") {
         Some(Some(a)) => read_ann_ukf(issues, a),
         Some(None) => Some(AnnUkfSettings::default()),
         None => None,
     };
+    let robust = t
+        .maybe_read(issues, "pd_robust", read_pd_robust)
+        .map(Option::unwrap_or_default);
+    let adaptive = t
+        .maybe_read(issues, "pd_adaptive", read_pd_adaptive)
+        .map(Option::unwrap_or_default);
     t.finish(issues);
-    Some(ControlConfig {
-        law: law?,
-        ann_ukf: ann_ukf?,
+    Some((
+        ControlConfig {
+            law: law?,
+            ann_ukf: ann_ukf?,
+        },
+        robust?,
+        adaptive?,
+    ))
+}
+
+/// `[control.pd_robust]`: both keys optional, defaults from [`PdRobustSettings::default`].
+fn read_pd_robust(issues: &mut Issues, mut t: Table) -> Option<PdRobustSettings> {
+    let d = PdRobustSettings::default();
+    let filter = t.opt_f64(
+        issues,
+        "filter_rad_s",
+        Range::open_closed(0.0, 1000.0),
+        "rad/s",
+        d.filter_rad_s,
+    );
+    let a_n = t.opt_f64(issues, "a_n", Range::open_closed(0.0, 1000.0), "", d.a_n);
+    t.finish(issues);
+    Some(PdRobustSettings {
+        filter_rad_s: filter?,
+        a_n: a_n?,
+    })
+}
+
+/// `[control.pd_adaptive]`: both keys optional, defaults from [`PdAdaptiveSettings::default`].
+fn read_pd_adaptive(issues: &mut Issues, mut t: Table) -> Option<PdAdaptiveSettings> {
+    let d = PdAdaptiveSettings::default();
+    let gamma = t.opt_f64(
+        issues,
+        "gamma",
+        Range::closed(0.0, 1e6),
+        "kg^2/(N m rad)",
+        d.gamma,
+    );
+    let epsilon = t.opt_f64(
+        issues,
+        "epsilon_0_per_s",
+        Range::closed(0.0, 1000.0),
+        "1/s",
+        d.epsilon_0_per_s,
+    );
+    t.finish(issues);
+    Some(PdAdaptiveSettings {
+        gamma: gamma?,
+        epsilon_0_per_s: epsilon?,
     })
 }
 
@@ -349,6 +433,8 @@ struct JointParts {
     actuator: Option<Actuator>,
     torque_sensor: Option<Option<TorqueSensor>>,
     pid: Option<PidGains>,
+    /// `[joints.pd]`: `Some(None)` when absent.
+    pd: Option<Option<PdGains>>,
 }
 
 impl JointParts {
@@ -403,6 +489,13 @@ fn read_joint(issues: &mut Issues, mut t: Table, earlier: &[JointParts]) -> Join
         None => None,
     };
     let pid = t.req_table(issues, "pid").and_then(|p| read_pid(issues, p));
+    // NOTE: `pd` is asked for only when present, so that the "unknown key (expected one of:
+    // ...)" list of a joint without it stays as before (rig/tests/errors.rs pins it).
+    let pd = if t.has("pd") {
+        t.maybe_read(issues, "pd", read_pd)
+    } else {
+        Some(None)
+    };
     t.finish(issues);
     JointParts {
         name,
@@ -413,6 +506,7 @@ fn read_joint(issues: &mut Issues, mut t: Table, earlier: &[JointParts]) -> Join
         actuator,
         torque_sensor,
         pid,
+        pd,
     }
 }
 
@@ -622,6 +716,18 @@ fn read_pid(issues: &mut Issues, mut t: Table) -> Option<PidGains> {
         kd: kd?,
         derivative_cutoff_hz: cutoff?,
         bias: bias?,
+    })
+}
+
+/// `[joints.pd]`: the gains of the PD family in joint torque, both required.
+fn read_pd(issues: &mut Issues, mut t: Table) -> Option<PdGains> {
+    let gain = Range::closed_open(0.0, 1e6);
+    let kp = t.req_f64(issues, "kp_nm_per_rad", gain, "N m/rad");
+    let kd = t.req_f64(issues, "kd_nm_s_per_rad", gain, "N m s/rad");
+    t.finish(issues);
+    Some(PdGains {
+        kp_nm_per_rad: kp?,
+        kd_nm_s_per_rad: kd?,
     })
 }
 

@@ -30,6 +30,13 @@ pub struct Rig {
     pub supervisor: SupervisorConfig,
     /// The plant simulated behind the virtual bus (`[sim]`); required when `bus.kind = "virtual"`.
     pub sim: Option<SimConfig>,
+    /// The model the controllers and identifiers use (`[model]`, optional): links, actuators
+    /// and where an unknown payload sits. Separate from `[sim]`, the simulated truth, so that
+    /// `--set sim....` changes the plant and never what the laws believe about it.
+    pub model: Option<ModelConfig>,
+    /// Gains and settings of the PD family of laws (`[joints.pd]`, `[control.pd_robust]`,
+    /// `[control.pd_adaptive]`; all optional).
+    pub pd: PdConfig,
 }
 
 /// Settings of `exo-supervisor`, and whether `exod` requires it.
@@ -193,11 +200,29 @@ pub enum LawKind {
     /// The same without the approximation error `xi` (`"ann-ukf-noxi"`), the ablation of
     /// 000_e3691d2c67c97e6f.txt Fig. 11.
     AnnUkfNoXi,
+    /// PD in joint torque (`"pd"`), 004_1d319cf167602594.txt eq. (8).
+    Pd,
+    /// PD plus the declared model's gravity torque at the measured pose (`"pd-gravity"`),
+    /// 004_1d319cf167602594.txt eq. (9).
+    PdGravity,
+    /// PD plus a robust compensator (`"pd-robust"`), 004_1d319cf167602594.txt eq. (10)-(11).
+    PdRobust,
+    /// PD plus adaptive desired gravity compensation with an estimate of the payload's mass
+    /// (`"pd-adaptive-gravity"`), 004_1d319cf167602594.txt eq. (12)-(13).
+    PdAdaptiveGravity,
 }
 
 impl LawKind {
     /// Every law, in the order `list-modes` shows them.
-    pub const ALL: [LawKind; 3] = [LawKind::Pid, LawKind::AnnUkf, LawKind::AnnUkfNoXi];
+    pub const ALL: [LawKind; 7] = [
+        LawKind::Pid,
+        LawKind::AnnUkf,
+        LawKind::AnnUkfNoXi,
+        LawKind::Pd,
+        LawKind::PdGravity,
+        LawKind::PdRobust,
+        LawKind::PdAdaptiveGravity,
+    ];
 
     /// The name used in rig files and on the command line.
     pub fn name(self) -> &'static str {
@@ -205,12 +230,26 @@ impl LawKind {
             LawKind::Pid => "pid",
             LawKind::AnnUkf => "ann-ukf",
             LawKind::AnnUkfNoXi => "ann-ukf-noxi",
+            LawKind::Pd => "pd",
+            LawKind::PdGravity => "pd-gravity",
+            LawKind::PdRobust => "pd-robust",
+            LawKind::PdAdaptiveGravity => "pd-adaptive-gravity",
         }
     }
 
     /// Parses a law name as written in rig files and on the command line.
     pub fn from_name(name: &str) -> Option<LawKind> {
         LawKind::ALL.into_iter().find(|law| law.name() == name)
+    }
+
+    /// Whether the law needs the rig's declared model (`[model]`): the PD family works in
+    /// joint torque, so even the plain PD needs the actuator model that turns its torque
+    /// into an effort.
+    pub fn needs_model(self) -> bool {
+        matches!(
+            self,
+            LawKind::Pd | LawKind::PdGravity | LawKind::PdRobust | LawKind::PdAdaptiveGravity
+        )
     }
 }
 
@@ -788,4 +827,127 @@ pub struct SimBand {
     /// `true` (`stretched_by = "flexion"`): stretched for `q > rest`, pulling back; `false`
     /// (`"extension"`): stretched for `q < rest`.
     pub stretched_by_flexion: bool,
+}
+
+/// The model the controllers and identifiers use (`[model]`): a serial chain in modified DH
+/// frames with gravity, each joint's actuator as a torque per unit of effort, and where an
+/// unknown payload sits. It is what the laws believe, not what is simulated: the simulator
+/// reads `[sim]` only, and nothing here follows a change of `[sim]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelConfig {
+    /// Fixed rotation of MDH frame 0 in the base frame as roll, pitch, yaw
+    /// (`base_rotation_deg`, default `[0, 0, 0]`; `R = Rz Ry Rx`, as `[sim.chain]`), rad.
+    pub base_rotation_rad: [f64; 3],
+    /// Direction of gravity in the base frame (`gravity_direction`, any non-zero vector,
+    /// normalised at load, default `[0, 0, -1]`), 1.
+    pub gravity_direction: [f64; 3],
+    /// Gravitational acceleration (`gravity_m_s2`, [0, 20], default 9.81), m/s^2.
+    pub gravity_m_s2: f64,
+    /// One entry per joint (`[[model.joints]]`), same names and order as `[[joints]]`.
+    pub joints: Vec<ModelJoint>,
+    /// The point mass whose size the laws do not know (`[model.payload]`, optional).
+    pub payload: Option<ModelPayload>,
+}
+
+/// One joint of the declared model: its link and its actuator.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelJoint {
+    /// The link (`mdh`, `mass_kg`, `com_xyz_mm`, `inertia_kg_m2`), with the meaning and the
+    /// ranges of a `[[sim.joints]]` link of a chain.
+    pub link: SimMdhLink,
+    /// Joint torque per unit of effort at the neutral pose (`torque_per_effort`, > 0): N m
+    /// per Pa of `dP` for a `pam_pair`, per Pa for a `pam_valve`, 1 for a `torque_drive`.
+    pub torque_per_effort: f64,
+    /// The actuator over the joint's range (`[[model.joints.actuator_map]]`, optional, sorted
+    /// by angle); empty: the constant `torque_per_effort` and no torque at zero effort.
+    pub actuator_map: Vec<ActuatorMapPoint>,
+}
+
+/// The actuator of a joint at one angle, linear in the effort there:
+/// `torque = passive + torque_per_effort * effort`. A pneumatic pair is exactly that
+/// (Tondu-Lopez force is linear in pressure); between the points the laws interpolate
+/// linearly, beyond them they hold the end values.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ActuatorMapPoint {
+    /// Joint angle (`q_deg`), rad.
+    pub q_rad: f64,
+    /// Torque at zero effort (`passive_nm`, finite), N m, in `+q`: a pair's stiffness at its
+    /// nominal pressure.
+    pub passive_nm: f64,
+    /// Torque per unit of effort (`torque_per_effort`, > 0), N m per effort unit.
+    pub torque_per_effort: f64,
+}
+
+/// A point mass of unknown size on one link of the declared model (the load `m4` of
+/// 004_1d319cf167602594.txt, which the adaptive law estimates).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModelPayload {
+    /// Index of the joint that moves the link carrying it (`joint`, a joint name).
+    pub joint: usize,
+    /// Position in that link's frame (`position_mm = [x, y, z]`), m.
+    pub position_m: [f64; 3],
+    /// The mass assumed before any estimate, `phi_hat(0)` (`mass_kg`, [0, 100], default 0),
+    /// kg.
+    pub mass_kg: f64,
+}
+
+/// Settings of the PD family (`pd`, `pd-gravity`, `pd-robust`, `pd-adaptive-gravity`).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PdConfig {
+    /// Gains per joint in joint order (`[joints.pd]`, optional per joint); `None`: the P and
+    /// D parts of the joint's PID, turned into N m with the model's `torque_per_effort`.
+    pub joints: Vec<Option<PdGains>>,
+    /// The robust compensator (`[control.pd_robust]`, optional).
+    pub robust: PdRobustSettings,
+    /// The adaptive gravity compensation (`[control.pd_adaptive]`, optional).
+    pub adaptive: PdAdaptiveSettings,
+}
+
+/// PD gains of one joint, in joint torque (004_1d319cf167602594.txt eq. (8): `Kp`, `Kd`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PdGains {
+    /// Proportional gain (`kp_nm_per_rad`, [0, 1e6)), N m/rad.
+    pub kp_nm_per_rad: f64,
+    /// Derivative gain on the velocity error (`kd_nm_s_per_rad`, [0, 1e6)), N m s/rad.
+    pub kd_nm_s_per_rad: f64,
+}
+
+/// The robust compensator of 004_1d319cf167602594.txt eq. (11), the same for every joint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PdRobustSettings {
+    /// Filter parameter `g_i` (`filter_rad_s`, (0, 1000], default 3), rad/s: the bandwidth
+    /// of the disturbance the compensator cancels.
+    pub filter_rad_s: f64,
+    /// Nominal input gain `a_i^N` (`a_n`, (0, 1000], default 1), 1.
+    pub a_n: f64,
+}
+
+impl Default for PdRobustSettings {
+    /// `g = 3 rad/s`, `a_N = 1` (see `exo_control::pd` for why).
+    fn default() -> Self {
+        PdRobustSettings {
+            filter_rad_s: 3.0,
+            a_n: 1.0,
+        }
+    }
+}
+
+/// The estimator of 004_1d319cf167602594.txt eq. (13).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PdAdaptiveSettings {
+    /// Adaptation gain `Gamma` (`gamma`, [0, 1e6], default 1; 0 holds the estimate),
+    /// kg^2/(N m rad).
+    pub gamma: f64,
+    /// `epsilon_0` (`epsilon_0_per_s`, [0, 1000], default 1), 1/s.
+    pub epsilon_0_per_s: f64,
+}
+
+impl Default for PdAdaptiveSettings {
+    /// `Gamma = 1 kg^2/(N m rad)`, `epsilon_0 = 1/s` (see `exo_control::pd` for why).
+    fn default() -> Self {
+        PdAdaptiveSettings {
+            gamma: 1.0,
+            epsilon_0_per_s: 1.0,
+        }
+    }
 }

@@ -310,7 +310,8 @@ fn invalid_law_lists_the_valid_names() {
         [at(
             &text,
             "law",
-            "control.law: unknown control law \"lqr\" (valid: pid, ann-ukf, ann-ukf-noxi)"
+            "control.law: unknown control law \"lqr\" (valid: pid, ann-ukf, ann-ukf-noxi, pd, \
+             pd-gravity, pd-robust, pd-adaptive-gravity)"
         )]
     );
 }

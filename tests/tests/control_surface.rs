@@ -179,14 +179,23 @@ fn exoctl_drives_the_rig_and_every_refusal_says_why() {
 
     rig.refused(
         &["mode", "nonsense"],
-        "unknown mode 'nonsense' (valid: pid, ann-ukf, ann-ukf-noxi)",
+        "unknown mode 'nonsense' (valid: pid, ann-ukf, ann-ukf-noxi, pd, pd-gravity, pd-robust, \
+         pd-adaptive-gravity)",
     );
     assert_eq!(
         rig.ok(&["list-modes"])
             .trim()
             .split(',')
             .collect::<Vec<_>>(),
-        ["pid", "ann-ukf", "ann-ukf-noxi"]
+        [
+            "pid",
+            "ann-ukf",
+            "ann-ukf-noxi",
+            "pd",
+            "pd-gravity",
+            "pd-robust",
+            "pd-adaptive-gravity"
+        ]
     );
     rig.ok(&["mode", "ann-ukf"]);
     assert_eq!(rig.status()["mode"], "ann-ukf");

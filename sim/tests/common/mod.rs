@@ -127,6 +127,8 @@ pub fn virtual_elbow() -> Rig {
             }],
             disturbances: vec![],
         }),
+        model: None,
+        pd: exo_rig::PdConfig::default(),
     }
 }
 

@@ -1,0 +1,285 @@
+//! `[model]`: what the controllers and identifiers believe about the rig. It has the shape of
+//! a `[sim.chain]` rig's links, but it is read on its own: nothing in it refers to `[sim]`,
+//! so an override of the simulated plant never changes the laws' model.
+
+use super::reader::{Issues, Range, Table, TableArray};
+use super::{JointParts, unknown_joint_reason};
+use crate::errors::ConfigIssue;
+use crate::types::{ActuatorMapPoint, ModelConfig, ModelJoint, ModelPayload, SimMdhLink};
+
+/// `[model]`; `Some(None)` when absent.
+pub(super) fn read_model_if_any(
+    issues: &mut Issues,
+    top: &mut Table,
+    joints: &[JointParts],
+) -> Option<Option<ModelConfig>> {
+    top.maybe_read(issues, "model", |issues, t| read_model(issues, t, joints))
+}
+
+fn read_model(issues: &mut Issues, mut t: Table, joints: &[JointParts]) -> Option<ModelConfig> {
+    let rotation = t.opt_f64_array(issues, "base_rotation_deg", Range::FINITE, "deg", [0.0; 3]);
+    let gravity_direction = read_gravity_direction(issues, &mut t);
+    let gravity = t.opt_f64(
+        issues,
+        "gravity_m_s2",
+        Range::closed(0.0, 20.0),
+        "m/s^2",
+        9.81,
+    );
+    let model_joints = t
+        .req_table_array(issues, "joints")
+        .and_then(|array| read_model_joints(issues, array, joints));
+    let payload = t.maybe_read(issues, "payload", |issues, p| {
+        read_payload(issues, p, joints)
+    });
+    t.finish(issues);
+    Some(ModelConfig {
+        base_rotation_rad: rotation?.map(f64::to_radians),
+        gravity_direction: gravity_direction?,
+        gravity_m_s2: gravity?,
+        joints: model_joints?,
+        payload: payload?,
+    })
+}
+
+/// `gravity_direction`, normalised; default `[0, 0, -1]` as in `[sim.chain]`.
+fn read_gravity_direction(issues: &mut Issues, t: &mut Table) -> Option<[f64; 3]> {
+    let g = t.opt_f64_array(
+        issues,
+        "gravity_direction",
+        Range::FINITE,
+        "",
+        [0.0, 0.0, -1.0],
+    )?;
+    let unit = normalised(g);
+    if unit.is_none() {
+        let reason = format!(
+            "must be a non-zero vector (got [{}, {}, {}])",
+            g[0], g[1], g[2]
+        );
+        t.report(issues, "gravity_direction", reason);
+    }
+    unit
+}
+
+/// `v / |v|`, or `None` for the zero vector, scaled first so that huge components do not
+/// overflow. NOTE: the same as `parse::sim::normalised`, which is private to the sim schema.
+fn normalised(v: [f64; 3]) -> Option<[f64; 3]> {
+    let largest = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    if largest == 0.0 {
+        return None;
+    }
+    let scaled = v.map(|x| x / largest);
+    let norm = scaled.iter().map(|x| x * x).sum::<f64>().sqrt();
+    Some(scaled.map(|x| x / norm))
+}
+
+/// `[[model.joints]]`: one entry per joint, same names, same order.
+fn read_model_joints(
+    issues: &mut Issues,
+    array: TableArray,
+    joints: &[JointParts],
+) -> Option<Vec<ModelJoint>> {
+    if array.len != joints.len() && !joints.is_empty() {
+        issues.push(ConfigIssue {
+            origin: array.origin.clone(),
+            key_path: array.path.clone(),
+            reason: format!(
+                "must have one entry per joint, in the order of [[joints]] (got {} for {} joints)",
+                array.len,
+                joints.len()
+            ),
+        });
+    }
+    let read: Vec<Option<ModelJoint>> = array
+        .tables
+        .into_iter()
+        .enumerate()
+        .map(|(index, t)| read_model_joint(issues, t, index, joints.get(index)))
+        .collect();
+    read.into_iter().collect()
+}
+
+fn read_model_joint(
+    issues: &mut Issues,
+    mut t: Table,
+    index: usize,
+    joint: Option<&JointParts>,
+) -> Option<ModelJoint> {
+    let name_ok = check_name(issues, &mut t, index, joint);
+    let link = read_link(issues, &mut t);
+    let torque_per_effort = t.req_f64(issues, "torque_per_effort", Range::above(0.0), "");
+    let map = match t.maybe_table_array(issues, "actuator_map") {
+        Some(Some(array)) => read_actuator_map(issues, array),
+        Some(None) => Some(Vec::new()),
+        None => None,
+    };
+    t.finish(issues);
+    name_ok?;
+    Some(ModelJoint {
+        link: link?,
+        torque_per_effort: torque_per_effort?,
+        actuator_map: map?,
+    })
+}
+
+/// The name must repeat the name of the joint at the same index.
+fn check_name(
+    issues: &mut Issues,
+    t: &mut Table,
+    index: usize,
+    joint: Option<&JointParts>,
+) -> Option<()> {
+    let name = t.req_str(issues, "name")?;
+    let Some(expected) = joint.and_then(|j| j.name.as_deref()) else {
+        return Some(());
+    };
+    if name != expected {
+        let reason = format!("must be {expected:?}, the name of joints[{index}] (got {name:?})");
+        t.report(issues, "name", reason);
+        return None;
+    }
+    Some(())
+}
+
+/// One link: the keys, ranges and checks of a `[[sim.joints]]` link of a chain.
+/// NOTE: `parse::sim::joint::read_mdh_link` is private to the sim schema, hence the copy.
+fn read_link(issues: &mut Issues, t: &mut Table) -> Option<SimMdhLink> {
+    let mdh: Option<[f64; 4]> = t.req_f64_array(issues, "mdh", Range::FINITE, "");
+    let mass = t.req_f64(issues, "mass_kg", Range::closed(0.0, 100.0), "kg");
+    let com: Option<[f64; 3]> =
+        t.req_f64_array(issues, "com_xyz_mm", Range::closed(-2000.0, 2000.0), "mm");
+    let inertia = t
+        .req_f64_array(
+            issues,
+            "inertia_kg_m2",
+            Range::closed(-10.0, 10.0),
+            "kg m^2",
+        )
+        .and_then(|inertia| {
+            let why = unphysical_inertia(&inertia);
+            if let Some(why) = &why {
+                let reason = format!("not the inertia of a body: {why}");
+                t.report(issues, "inertia_kg_m2", reason);
+            }
+            why.is_none().then_some(inertia)
+        });
+    let [alpha, a, d, theta] = mdh?;
+    Some(SimMdhLink {
+        alpha_rad: alpha.to_radians(),
+        a_m: a / 1000.0,
+        d_m: d / 1000.0,
+        theta_offset_rad: theta.to_radians(),
+        mass_kg: mass?,
+        com_m: com?.map(|x| x / 1000.0),
+        inertia_kg_m2: inertia?,
+    })
+}
+
+/// Why `[ixx, iyy, izz, ixy, ixz, iyz]` (tensor elements about the centre of mass) is not the
+/// inertia of a body: its second moment `trace(I)/2 E - I` must be positive semi-definite.
+/// NOTE: the check of `parse::sim::joint::unphysical_inertia`, private to the sim schema.
+fn unphysical_inertia(inertia: &[f64; 6]) -> Option<String> {
+    let [ixx, iyy, izz, ixy, ixz, iyz] = *inertia;
+    let moments = [("ixx", ixx), ("iyy", iyy), ("izz", izz)];
+    if let Some((name, value)) = moments.iter().find(|(_, value)| *value < 0.0) {
+        return Some(format!("{name} must be >= 0 (got {value})"));
+    }
+    let scale = ixx + iyy + izz;
+    for k in 0..3 {
+        let (a, b, c) = (moments[k], moments[(k + 1) % 3], moments[(k + 2) % 3]);
+        if a.1 + b.1 < c.1 - 1e-9 * scale {
+            return Some(format!(
+                "{} + {} must be >= {} (got {} + {} < {})",
+                a.0, b.0, c.0, a.1, b.1, c.1
+            ));
+        }
+    }
+    let half = scale / 2.0;
+    let s = [
+        [half - ixx, -ixy, -ixz],
+        [-ixy, half - iyy, -iyz],
+        [-ixz, -iyz, half - izz],
+    ];
+    let minors = [
+        s[0][0] * s[1][1] - s[0][1] * s[0][1],
+        s[0][0] * s[2][2] - s[0][2] * s[0][2],
+        s[1][1] * s[2][2] - s[1][2] * s[1][2],
+    ];
+    let det = s[0][0] * minors[2] - s[0][1] * (s[1][0] * s[2][2] - s[1][2] * s[2][0])
+        + s[0][2] * (s[1][0] * s[2][1] - s[1][1] * s[2][0]);
+    if minors.iter().any(|m| *m < -1e-9 * scale * scale) || det < -1e-9 * scale * scale * scale {
+        return Some(
+            "the products ixy, ixz, iyz are too large for the moments ixx, iyy, izz \
+             (read as tensor elements, ixy = -sum m x y)"
+                .to_string(),
+        );
+    }
+    None
+}
+
+/// `[[model.joints.actuator_map]]`: at least one point, angles strictly increasing.
+fn read_actuator_map(issues: &mut Issues, array: TableArray) -> Option<Vec<ActuatorMapPoint>> {
+    if array.len == 0 {
+        issues.push(ConfigIssue {
+            origin: array.origin.clone(),
+            key_path: array.path.clone(),
+            reason: "must have at least one point (or be left out)".to_string(),
+        });
+        return None;
+    }
+    let mut points: Vec<Option<ActuatorMapPoint>> = Vec::with_capacity(array.tables.len());
+    let mut previous_deg: Option<f64> = None;
+    for mut t in array.tables {
+        let q = t.req_f64(issues, "q_deg", Range::closed(-360.0, 360.0), "deg");
+        let passive = t.req_f64(issues, "passive_nm", Range::closed(-1e4, 1e4), "N m");
+        let gain = t.req_f64(issues, "torque_per_effort", Range::above(0.0), "");
+        let q = match (q, previous_deg) {
+            (Some(q), Some(previous)) if q <= previous => {
+                let reason = format!(
+                    "must be greater than the previous point's q_deg (got {q} <= {previous})"
+                );
+                t.report(issues, "q_deg", reason);
+                None
+            }
+            (q, _) => q,
+        };
+        if q.is_some() {
+            previous_deg = q;
+        }
+        t.finish(issues);
+        points.push((|| {
+            Some(ActuatorMapPoint {
+                q_rad: q?.to_radians(),
+                passive_nm: passive?,
+                torque_per_effort: gain?,
+            })
+        })());
+    }
+    points.into_iter().collect()
+}
+
+/// `[model.payload]`.
+fn read_payload(issues: &mut Issues, mut t: Table, joints: &[JointParts]) -> Option<ModelPayload> {
+    let joint = read_payload_joint(issues, &mut t, joints);
+    let position: Option<[f64; 3]> = t.req_f64_array(issues, "position_mm", Range::FINITE, "mm");
+    let mass = t.opt_f64(issues, "mass_kg", Range::closed(0.0, 100.0), "kg", 0.0);
+    t.finish(issues);
+    Some(ModelPayload {
+        joint: joint?,
+        position_m: position?.map(|x| x / 1000.0),
+        mass_kg: mass?,
+    })
+}
+
+/// The index of the joint `joint` names.
+fn read_payload_joint(issues: &mut Issues, t: &mut Table, joints: &[JointParts]) -> Option<usize> {
+    let name = t.req_str(issues, "joint")?;
+    let index = joints.iter().position(|j| j.name.as_deref() == Some(name));
+    if index.is_none()
+        && let Some(reason) = unknown_joint_reason(joints, name)
+    {
+        t.report(issues, "joint", reason);
+    }
+    index
+}
