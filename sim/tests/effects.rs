@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{sim_mut, virtual_elbow};
+use common::{bisect, sim_mut, virtual_elbow};
 use exo_model::TonduLopezMuscle;
 use exo_rig::{
     Actuator, PamPairProfile, Rig, SimActuator, SimBand, SimDisturbance, SimDrive, SimHuman,
@@ -20,21 +20,6 @@ fn reading(plant: &Plant) -> JointReading {
     let mut out = [JointReading::default()];
     plant.read(&mut out);
     out[0]
-}
-
-/// Root of `f` in `[lo, hi]` by bisection.
-fn bisect(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
-    let f_lo = f(lo);
-    assert!(f_lo * f(hi) < 0.0, "no sign change in [{lo}, {hi}]");
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if (f(mid) > 0.0) == (f_lo > 0.0) {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    0.5 * (lo + hi)
 }
 
 /// Steps for `seconds` at 1 kHz with a constant `effort`, returning the readings.

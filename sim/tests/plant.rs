@@ -3,27 +3,12 @@
 
 mod common;
 
-use common::{sim_mut, virtual_elbow};
+use common::{bisect, sim_mut, virtual_elbow};
 use exo_model::{RigidLink, TonduLopezMuscle};
 use exo_rig::{Actuator, Rig, SimActuator, SimDrive, SimLink, TorqueDriveProfile};
 use exo_sim::{JointReading, Plant, SimError};
 
 const DT_S: f64 = 0.001; // the rig's 1 kHz period
-
-/// Root of `f` in `[lo, hi]` by bisection; `f(lo)` and `f(hi)` must differ in sign.
-fn bisect(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
-    let f_lo = f(lo);
-    assert!(f_lo * f(hi) < 0.0, "no sign change in [{lo}, {hi}]");
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if (f(mid) > 0.0) == (f_lo > 0.0) {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    0.5 * (lo + hi)
-}
 
 /// The elbow's link and muscle, straight from the rig description.
 fn elbow_models(rig: &Rig) -> (RigidLink, TonduLopezMuscle) {

@@ -3,9 +3,10 @@
 //! so an override of the simulated plant never changes the laws' model.
 
 use super::reader::{Issues, Range, Table, TableArray};
+use super::sim::{normalised, read_mdh_link};
 use super::{JointParts, unknown_joint_reason};
 use crate::errors::ConfigIssue;
-use crate::types::{ActuatorMapPoint, ModelConfig, ModelJoint, ModelPayload, SimMdhLink};
+use crate::types::{ActuatorMapPoint, ModelConfig, ModelJoint, ModelPayload};
 
 /// `[model]`; `Some(None)` when absent.
 pub(super) fn read_model_if_any(
@@ -62,18 +63,6 @@ fn read_gravity_direction(issues: &mut Issues, t: &mut Table) -> Option<[f64; 3]
     unit
 }
 
-/// `v / |v|`, or `None` for the zero vector, scaled first so that huge components do not
-/// overflow. NOTE: the same as `parse::sim::normalised`, which is private to the sim schema.
-fn normalised(v: [f64; 3]) -> Option<[f64; 3]> {
-    let largest = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    if largest == 0.0 {
-        return None;
-    }
-    let scaled = v.map(|x| x / largest);
-    let norm = scaled.iter().map(|x| x * x).sum::<f64>().sqrt();
-    Some(scaled.map(|x| x / norm))
-}
-
 /// `[[model.joints]]`: one entry per joint, same names, same order.
 fn read_model_joints(
     issues: &mut Issues,
@@ -107,7 +96,7 @@ fn read_model_joint(
     joint: Option<&JointParts>,
 ) -> Option<ModelJoint> {
     let name_ok = check_name(issues, &mut t, index, joint);
-    let link = read_link(issues, &mut t);
+    let link = read_mdh_link(issues, &mut t);
     let torque_per_effort = t.req_f64(issues, "torque_per_effort", Range::above(0.0), "");
     let map = match t.maybe_table_array(issues, "actuator_map") {
         Some(Some(array)) => read_actuator_map(issues, array),
@@ -140,82 +129,6 @@ fn check_name(
         return None;
     }
     Some(())
-}
-
-/// One link: the keys, ranges and checks of a `[[sim.joints]]` link of a chain.
-/// NOTE: `parse::sim::joint::read_mdh_link` is private to the sim schema, hence the copy.
-fn read_link(issues: &mut Issues, t: &mut Table) -> Option<SimMdhLink> {
-    let mdh: Option<[f64; 4]> = t.req_f64_array(issues, "mdh", Range::FINITE, "");
-    let mass = t.req_f64(issues, "mass_kg", Range::closed(0.0, 100.0), "kg");
-    let com: Option<[f64; 3]> =
-        t.req_f64_array(issues, "com_xyz_mm", Range::closed(-2000.0, 2000.0), "mm");
-    let inertia = t
-        .req_f64_array(
-            issues,
-            "inertia_kg_m2",
-            Range::closed(-10.0, 10.0),
-            "kg m^2",
-        )
-        .and_then(|inertia| {
-            let why = unphysical_inertia(&inertia);
-            if let Some(why) = &why {
-                let reason = format!("not the inertia of a body: {why}");
-                t.report(issues, "inertia_kg_m2", reason);
-            }
-            why.is_none().then_some(inertia)
-        });
-    let [alpha, a, d, theta] = mdh?;
-    Some(SimMdhLink {
-        alpha_rad: alpha.to_radians(),
-        a_m: a / 1000.0,
-        d_m: d / 1000.0,
-        theta_offset_rad: theta.to_radians(),
-        mass_kg: mass?,
-        com_m: com?.map(|x| x / 1000.0),
-        inertia_kg_m2: inertia?,
-    })
-}
-
-/// Why `[ixx, iyy, izz, ixy, ixz, iyz]` (tensor elements about the centre of mass) is not the
-/// inertia of a body: its second moment `trace(I)/2 E - I` must be positive semi-definite.
-/// NOTE: the check of `parse::sim::joint::unphysical_inertia`, private to the sim schema.
-fn unphysical_inertia(inertia: &[f64; 6]) -> Option<String> {
-    let [ixx, iyy, izz, ixy, ixz, iyz] = *inertia;
-    let moments = [("ixx", ixx), ("iyy", iyy), ("izz", izz)];
-    if let Some((name, value)) = moments.iter().find(|(_, value)| *value < 0.0) {
-        return Some(format!("{name} must be >= 0 (got {value})"));
-    }
-    let scale = ixx + iyy + izz;
-    for k in 0..3 {
-        let (a, b, c) = (moments[k], moments[(k + 1) % 3], moments[(k + 2) % 3]);
-        if a.1 + b.1 < c.1 - 1e-9 * scale {
-            return Some(format!(
-                "{} + {} must be >= {} (got {} + {} < {})",
-                a.0, b.0, c.0, a.1, b.1, c.1
-            ));
-        }
-    }
-    let half = scale / 2.0;
-    let s = [
-        [half - ixx, -ixy, -ixz],
-        [-ixy, half - iyy, -iyz],
-        [-ixz, -iyz, half - izz],
-    ];
-    let minors = [
-        s[0][0] * s[1][1] - s[0][1] * s[0][1],
-        s[0][0] * s[2][2] - s[0][2] * s[0][2],
-        s[1][1] * s[2][2] - s[1][2] * s[1][2],
-    ];
-    let det = s[0][0] * minors[2] - s[0][1] * (s[1][0] * s[2][2] - s[1][2] * s[2][0])
-        + s[0][2] * (s[1][0] * s[2][1] - s[1][1] * s[2][0]);
-    if minors.iter().any(|m| *m < -1e-9 * scale * scale) || det < -1e-9 * scale * scale * scale {
-        return Some(
-            "the products ixy, ixz, iyz are too large for the moments ixx, iyy, izz \
-             (read as tensor elements, ixy = -sum m x y)"
-                .to_string(),
-        );
-    }
-    None
 }
 
 /// `[[model.joints.actuator_map]]`: at least one point, angles strictly increasing.

@@ -6,6 +6,8 @@
 
 mod joint;
 
+pub(super) use joint::read_mdh_link;
+
 use super::reader::{IntRange, Issues, Range, Table, TableArray};
 use super::{JointParts, unknown_joint_reason};
 use crate::types::{
@@ -264,7 +266,7 @@ fn read_chain(issues: &mut Issues, mut t: Table) -> Option<SimChain> {
 
 /// `v / |v|`, or `None` for the zero vector. Scaled by its largest component first, so that
 /// components near the float limits (`1e200`) do not overflow the norm.
-fn normalised(v: [f64; 3]) -> Option<[f64; 3]> {
+pub(super) fn normalised(v: [f64; 3]) -> Option<[f64; 3]> {
     let largest = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     if largest == 0.0 {
         return None;

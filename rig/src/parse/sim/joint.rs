@@ -152,7 +152,7 @@ fn read_pendulum(issues: &mut Issues, t: &mut Table) -> Option<SimPendulum> {
 }
 
 /// One link of the chain: its MDH row and its full inertia.
-fn read_mdh_link(issues: &mut Issues, t: &mut Table) -> Option<SimMdhLink> {
+pub(in crate::parse) fn read_mdh_link(issues: &mut Issues, t: &mut Table) -> Option<SimMdhLink> {
     // alpha_deg, a_mm, d_mm, theta_offset_deg: mixed units, so only finiteness is common.
     let mdh: Option<[f64; 4]> = t.req_f64_array(issues, "mdh", Range::FINITE, "");
     let mass = t.req_f64(issues, "mass_kg", Range::closed(0.0, 100.0), "kg");
