@@ -201,6 +201,10 @@ fn exoctl_drives_the_rig_and_every_refusal_says_why() {
     assert_eq!(rig.status()["mode"], "ann-ukf");
     rig.ok(&["mode", "pid"]);
     assert_eq!(rig.status()["mode"], "pid");
+    // The virtual elbow declares no [model]: the model-based laws are refused, and the rig
+    // keeps its law.
+    rig.refused(&["mode", "pd-gravity"], "needs the rig's declared model");
+    assert_eq!(rig.status()["mode"], "pid");
     rig.refused(
         &[
             "traj",
