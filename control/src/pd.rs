@@ -104,12 +104,11 @@
 //! a time constant of [`BUMPLESS_DECAY_S`]; `pd-robust` instead starts its filter where its
 //! output is the applied torque (its `tau_RB` is an integrator-like state).
 
-use exo_model::any_chain::{AnyChain, revolute_link, with_point_mass};
+use exo_model::any_chain::{AnyChain, link_of, with_point_mass};
 use exo_rig::{
     ActuatorMapPoint, LawKind, MAX_JOINTS, ModelConfig, PdAdaptiveSettings, PdGains,
     PdRobustSettings, Rig,
 };
-use nalgebra::{Rotation3, Vector3};
 
 use crate::law::{ControlLaw, LawInput, LawOutput, ParamSpec};
 
@@ -597,28 +596,13 @@ impl ControlLaw for PdLaw {
 /// The declared chain without and with 1 kg at the payload's position; `None` for a chain of
 /// no or more than [`MAX_JOINTS`] links (the parser admits neither).
 fn declared_chains(model: &ModelConfig) -> Option<(AnyChain, Option<AnyChain>)> {
-    let links: Vec<_> = model
-        .joints
-        .iter()
-        .map(|j| {
-            let l = &j.link;
-            revolute_link(
-                [l.alpha_rad, l.a_m, l.d_m, l.theta_offset_rad],
-                l.mass_kg,
-                l.com_m,
-                l.inertia_kg_m2,
-            )
-        })
-        .collect();
-    let [roll, pitch, yaw] = model.base_rotation_rad;
-    let rotation = Rotation3::from_euler_angles(roll, pitch, yaw).into_inner();
-    let gravity = Vector3::from(model.gravity_direction) * model.gravity_m_s2;
-    let bare = AnyChain::new(&links, &rotation, &gravity)?;
+    let links: Vec<_> = model.joints.iter().map(|j| link_of(&j.link)).collect();
+    let bare = AnyChain::on_base(&links, &model.base, model.gravity_m_s2)?;
     let unit = match model.payload {
         Some(payload) if payload.joint < links.len() => {
             let mut loaded = links.clone();
             loaded[payload.joint] = with_point_mass(links[payload.joint], 1.0, payload.position_m);
-            AnyChain::new(&loaded, &rotation, &gravity)
+            AnyChain::on_base(&loaded, &model.base, model.gravity_m_s2)
         }
         _ => None,
     };

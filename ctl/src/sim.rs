@@ -92,8 +92,8 @@ pub fn run(run: &SimRun) -> Result<String, CtlError> {
         cycle.last_sample().stop_cause.name()
     );
     for (joint, tracking) in rig.joints.iter().zip(cycle.tracking()) {
-        if tracking.samples > 0 {
-            let metrics = tracking.metrics();
+        let metrics = tracking.metrics();
+        if metrics.samples() > 0 {
             // R^2 is undefined for a constant reference.
             let r_squared = metrics
                 .r_squared()
@@ -101,8 +101,8 @@ pub fn run(run: &SimRun) -> Result<String, CtlError> {
             text.push_str(&format!(
                 "{}: tracking RMSE {:.3} deg, max error {:.3} deg, MAE {:.3} deg, R^2 {r_squared}\n",
                 joint.name,
-                tracking.rmse_rad().to_degrees(),
-                tracking.max_abs_rad.to_degrees(),
+                metrics.rmse().to_degrees(),
+                metrics.max_abs().to_degrees(),
                 metrics.mae().to_degrees(),
             ));
         }

@@ -35,10 +35,6 @@ const BUS_STALE_LIMIT: u32 = 3;
 /// while disabled, still advance `t`; each tracked cycle counts for one period).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct TrackingStats {
-    /// Cycles counted (the same as `metrics().samples()`).
-    pub samples: u64,
-    /// Largest absolute error, rad (the same as `metrics().max_abs()`).
-    pub max_abs_rad: f64,
     metrics: TrackingMetrics,
     /// Sequence number of the first tracked cycle, the `t = 0` of ITAE.
     first_cycle: Option<u64>,
@@ -51,8 +47,6 @@ impl TrackingStats {
         let t_s = (cycle - first) as f64 * period_s;
         self.metrics
             .push(t_s, reference_rad, measured_rad, period_s);
-        self.samples = self.metrics.samples();
-        self.max_abs_rad = self.metrics.max_abs();
     }
 
     /// Root-mean-square error, rad (000_e3691d2c67c97e6f.txt eq. (10)); 0 with no samples.
@@ -138,9 +132,12 @@ pub struct Cycle {
 impl Cycle {
     /// Builds the loop for `rig` on `bus`, allocating everything it will ever need.
     /// Every law of [`LawKind::ALL`] the rig can run is built here so that switching later
-    /// allocates nothing. A `law` the rig cannot run is refused as a start-up command would
-    /// be: the loop starts with the rig file's `control.law` (which the parser made sure it
-    /// can run) and a refusal with token 0 waits on `link.replies`.
+    /// allocates nothing.
+    ///
+    /// # Panics
+    ///
+    /// If `law` cannot run on `rig` (a model-based law without `[model]`): the parser and
+    /// `plan::law` refuse that with a reason before a loop is built.
     pub fn new(
         rig: &Rig,
         bus: Box<dyn Bus>,
@@ -154,19 +151,16 @@ impl Cycle {
             .iter()
             .map(|&kind| build_law(kind, rig))
             .collect();
-        let index_of = |kind: LawKind| LawKind::ALL.iter().position(|&k| k == kind);
-        let active_law = match index_of(law) {
-            Some(index) if laws[index].is_some() => index,
-            _ => {
-                let _ = link.replies.push(Reply {
-                    token: 0,
-                    outcome: Outcome::Refused(Refusal::LawUnavailable(law)),
-                });
-                index_of(rig.control.law)
-                    .filter(|&index| laws[index].is_some())
-                    .unwrap_or(0)
-            }
-        };
+        let active_law = LawKind::ALL
+            .iter()
+            .position(|&k| k == law)
+            .filter(|&index| laws[index].is_some())
+            .unwrap_or_else(|| {
+                panic!(
+                    "law {} cannot run on this rig (plan::law refuses it first)",
+                    law.name()
+                )
+            });
         Cycle {
             period_ns: rig.period_ns,
             period_s,

@@ -45,13 +45,14 @@ impl Offline {
     /// `csv:file=PATH`). The rig is enabled at start when any trajectory is given.
     ///
     /// # Errors
-    /// A refused trajectory, a rig without a usable `[sim]`.
+    /// A law the rig cannot run, a refused trajectory, a rig without a usable `[sim]`.
     pub fn new(
         rig: &Rig,
         law: LawKind,
         run_length: RunLength,
         trajectories: &[&str],
     ) -> Result<Offline, OfflineError> {
+        let law = plan::runnable(law, rig)?;
         let link = Arc::new(RtLink::new());
         for text in trajectories {
             let command = plan::reference_command(text, rig)?;

@@ -116,6 +116,14 @@ pub fn law(name: Option<&str>, rig: &Rig) -> Result<LawKind, PlanError> {
         name: name.to_string(),
         valid: LawKind::ALL.map(LawKind::name).join(", "),
     })?;
+    runnable(kind, rig)
+}
+
+/// `kind` if it can run on `rig`.
+///
+/// # Errors
+/// A model-based law on a rig without `[model]`.
+pub fn runnable(kind: LawKind, rig: &Rig) -> Result<LawKind, PlanError> {
     if kind.needs_model() && rig.model.is_none() {
         return Err(PlanError::LawNeedsModel {
             name: kind.name(),

@@ -147,9 +147,9 @@ impl Summary {
                 let metrics = tracking.metrics();
                 JointSummary {
                     name: joint.name.clone(),
-                    tracked_cycles: tracking.samples,
+                    tracked_cycles: tracking.metrics().samples(),
                     rmse_deg: tracking.rmse_rad().to_degrees(),
-                    max_error_deg: tracking.max_abs_rad.to_degrees(),
+                    max_error_deg: tracking.metrics().max_abs().to_degrees(),
                     mae_deg: metrics.mae().to_degrees(),
                     r_squared: metrics.r_squared(),
                     iae_deg_s: metrics.iae().to_degrees(),

@@ -14,7 +14,8 @@ use exo_tests::alloc::{CountingAllocator, allocations_during, counter_works};
 static GLOBAL: CountingAllocator = CountingAllocator;
 
 /// The shipped rig `rig_file` (with `overrides`) following a 0.1 Hz sine on every joint.
-fn running_cycle(rig_file: &str, overrides: &[String]) -> (Cycle, Arc<RtLink>) {
+/// The cycle, its queues and the rig's period (ns).
+fn running_cycle(rig_file: &str, overrides: &[String]) -> (Cycle, Arc<RtLink>, u64) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../config/rigs")
         .join(rig_file);
@@ -23,15 +24,19 @@ fn running_cycle(rig_file: &str, overrides: &[String]) -> (Cycle, Arc<RtLink>) {
         .joints
         .iter()
         .map(|j| {
+            // A sine about mid-range over a tenth of the range, inside every rig's limits.
+            let (lo, hi) = (j.limits.min_rad.to_degrees(), j.limits.max_rad.to_degrees());
             format!(
-                "sine:joint={},amp_deg=12.5,offset_deg=17.5,freq_hz=0.1",
-                j.name
+                "sine:joint={},amp_deg={},offset_deg={},freq_hz=0.1",
+                j.name,
+                0.1 * (hi - lo),
+                0.5 * (lo + hi)
             )
         })
         .collect();
     let sines: Vec<&str> = sines.iter().map(String::as_str).collect();
     let offline = Offline::new(&rig, LawKind::Pid, RunLength::UntilSignal, &sines).unwrap();
-    (offline.cycle, offline.link)
+    (offline.cycle, offline.link, rig.period_ns)
 }
 
 /// Every kind of command the IPC side can send while the rig runs.
@@ -48,7 +53,8 @@ fn command_mix(chunk: usize) -> Command {
             joint: 0,
             param: 1,
         },
-        2 => Command::Mode(0),
+        // pd-adaptive-gravity, then pd-robust: run on the lift rig, refused elsewhere.
+        2 => Command::Mode((chunk + 4) % exo_rig::LawKind::ALL.len()),
         3 => Command::Inject {
             joint: 0,
             injection: exo_drivers::Injection {
@@ -65,8 +71,13 @@ fn command_mix(chunk: usize) -> Command {
 #[test]
 fn ten_thousand_cycles_allocate_nothing() {
     assert!(counter_works(), "the counting allocator is installed");
-    for rig_file in ["virtual-elbow.toml", "upper-limb-pam-3dof.toml"] {
-        let (mut cycle, link) = running_cycle(rig_file, &[]);
+    for rig_file in [
+        "virtual-elbow.toml",
+        "upper-limb-pam-3dof.toml",
+        "upper-limb-5dof-torque.toml",
+        "lift-3dof-pam.toml",
+    ] {
+        let (mut cycle, link, period_ns) = running_cycle(rig_file, &[]);
         let mut clock = ManualClock::new(1_000_000_000);
         clock.wake_latency_ns = 30_000;
         clock.read_cost_ns = 5_000;
@@ -82,10 +93,10 @@ fn ten_thousand_cycles_allocate_nothing() {
                     while link.samples.pop().is_some() {}
                 }
                 while link.replies.pop().is_some() {}
-                // Commands arrive while running, and a 3.5 ms stall of the machine.
+                // Commands arrive while running, and a stall of the machine of 3.5 periods.
                 link.push(chunk as u64, command_mix(chunk)).unwrap();
                 if chunk == 5 {
-                    clock.advance(3_500_000);
+                    clock.advance(7 * period_ns / 2);
                 }
             }
         });
@@ -98,7 +109,7 @@ fn ten_thousand_cycles_allocate_nothing() {
         assert_eq!(
             cycle.accounting().missed_deadlines,
             2,
-            "the 3.5 ms stall skips two deadlines"
+            "the stall of 3.5 periods skips two deadlines"
         );
 
         // The real clock (clock_gettime, clock_nanosleep) adds nothing: 500 cycles on it.
@@ -128,7 +139,7 @@ fn with_the_ipc_side_publishing_alongside_the_cycle_still_allocates_nothing() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/rigs/virtual-elbow.toml");
     let name = format!("name=noalloc-{}", std::process::id());
     let rig = Rig::load(&path, std::slice::from_ref(&name)).expect("shipped rig file loads");
-    let (mut cycle, link) = running_cycle("virtual-elbow.toml", &[name]);
+    let (mut cycle, link, _) = running_cycle("virtual-elbow.toml", &[name]);
 
     // The IPC side as in exod: publishes every sample on iceoryx2 (which allocates per send,
     // on its own thread), serves commands, takes heartbeats.

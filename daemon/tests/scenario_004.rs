@@ -180,28 +180,36 @@ fn run(rig: &Rig, law: LawKind, switch: Option<(u64, LawKind)>) -> Run {
     }
 }
 
-#[test]
-fn two_stage_lifting_task_orders_the_laws_and_estimates_the_load() {
-    let rig = lift_rig();
-    let laws = [
-        LawKind::Pd,
-        LawKind::PdGravity,
-        LawKind::PdRobust,
-        LawKind::PdAdaptiveGravity,
-    ];
-    let runs: Vec<Run> = std::thread::scope(|scope| {
-        let handles: Vec<_> = laws
-            .iter()
-            .map(|&law| {
-                let rig = &rig;
-                scope.spawn(move || run(rig, law, None))
+/// The four laws of 004, in the order of its Table 1's columns.
+const PD_LAWS: [LawKind; 4] = [
+    LawKind::Pd,
+    LawKind::PdGravity,
+    LawKind::PdRobust,
+    LawKind::PdAdaptiveGravity,
+];
+
+/// `run_law(law)` for each of [`PD_LAWS`], on their own threads, in that order.
+fn each_in_parallel(run_law: impl Fn(LawKind) -> Run + Sync) -> Vec<Run> {
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = PD_LAWS
+            .map(|law| {
+                let run_law = &run_law;
+                scope.spawn(move || run_law(law))
             })
+            .into_iter()
             .collect();
         handles
             .into_iter()
             .map(|h| h.join().expect("run"))
             .collect()
-    });
+    })
+}
+
+#[test]
+fn two_stage_lifting_task_orders_the_laws_and_estimates_the_load() {
+    let rig = lift_rig();
+    let laws = PD_LAWS;
+    let runs = each_in_parallel(|law| run(&rig, law, None));
     for (law, r) in laws.iter().zip(&runs) {
         assert_eq!(r.stopped, None, "{} stopped the rig", law.name());
         for (j, joint) in JOINTS.iter().enumerate() {
@@ -268,25 +276,8 @@ fn switching_from_pid_into_each_pd_law_in_mid_lift_is_bumpless() {
     const BOUND_PA: f64 = 2e3;
     let rig = lift_rig();
     let at = ((REGULATION_S + 2.0) / DT_S) as u64;
-    let laws = [
-        LawKind::Pd,
-        LawKind::PdGravity,
-        LawKind::PdRobust,
-        LawKind::PdAdaptiveGravity,
-    ];
-    let runs: Vec<Run> = std::thread::scope(|scope| {
-        let handles: Vec<_> = laws
-            .iter()
-            .map(|&law| {
-                let rig = &rig;
-                scope.spawn(move || run(rig, LawKind::Pid, Some((at, law))))
-            })
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| h.join().expect("run"))
-            .collect()
-    });
+    let laws = PD_LAWS;
+    let runs = each_in_parallel(|law| run(&rig, LawKind::Pid, Some((at, law))));
     for (law, r) in laws.iter().zip(&runs) {
         assert_eq!(r.stopped, None, "{} stopped the rig", law.name());
         let k = at as usize;
@@ -320,14 +311,16 @@ fn pd_laws_are_refused_on_a_rig_without_a_model() {
     let rig = Rig::load(&path, &[]).expect("upper-limb-pam-3dof.toml");
     assert!(rig.model.is_none());
 
-    // Asked for at start (`exod --law pd-gravity`): the rig file's law runs, and the refusal
-    // waits for the IPC side as a start-up command's would.
+    // Asked for at start (`exod --law pd-gravity`): refused before anything runs.
+    let err = Offline::new(&rig, LawKind::PdGravity, RunLength::Cycles(100), &[])
+        .err()
+        .expect("refused");
+    assert!(
+        err.to_string().contains("needs the rig's declared model"),
+        "{err}"
+    );
     let mut offline =
-        Offline::new(&rig, LawKind::PdGravity, RunLength::Cycles(100), &[]).expect("offline");
-    let refused = Outcome::Refused(Refusal::LawUnavailable(LawKind::PdGravity));
-    let reply = offline.link.replies.pop().expect("a refusal at start");
-    assert_eq!((reply.token, reply.outcome), (0, refused));
-    assert_eq!(offline.cycle.law(), LawKind::Pid);
+        Offline::new(&rig, LawKind::Pid, RunLength::Cycles(100), &[]).expect("offline");
 
     // Asked for later (`exoctl mode pd-robust`): refused, the mode unchanged.
     offline.run(1);

@@ -6,7 +6,8 @@
 //! a generic body on it. The slice-based methods here copy in and out of `[f64]`, which is
 //! all a caller with a runtime joint count needs. Nothing allocates.
 
-use nalgebra::{Matrix3, Vector3};
+use exo_rig::{SimChain, SimMdhLink};
+use nalgebra::{Matrix3, Rotation3, Vector3};
 
 use crate::chain::{JointVector, Link, RigidChain};
 use crate::mdh::MdhJoint;
@@ -78,6 +79,16 @@ impl AnyChain {
         })
     }
 
+    /// The chain of `links` on a rig file's chain base (`[sim.chain]` or `[model]`): frame 0
+    /// at `Rz(yaw) Ry(pitch) Rx(roll)`, gravity of `gravity_m_s2` along its (unit)
+    /// direction; `None` for no or more than 8 links.
+    pub fn on_base(links: &[Link], base: &SimChain, gravity_m_s2: f64) -> Option<AnyChain> {
+        let [roll, pitch, yaw] = base.base_rotation_rad;
+        let rotation = Rotation3::from_euler_angles(roll, pitch, yaw).into_inner();
+        let gravity = Vector3::from(base.gravity_direction) * gravity_m_s2;
+        AnyChain::new(links, &rotation, &gravity)
+    }
+
     /// Number of links (joints).
     pub fn len(&self) -> usize {
         with_chain!(self, c => c.links.len())
@@ -138,6 +149,16 @@ pub fn revolute_link(
         com_m: Vector3::from(com_m),
         inertia_com_kg_m2: Matrix3::new(i[0], i[3], i[4], i[3], i[1], i[5], i[4], i[5], i[2]),
     }
+}
+
+/// The link of a rig file's MDH link (`[[sim.joints]]` of a chain, `[[model.joints]]`).
+pub fn link_of(link: &SimMdhLink) -> Link {
+    revolute_link(
+        [link.alpha_rad, link.a_m, link.d_m, link.theta_offset_rad],
+        link.mass_kg,
+        link.com_m,
+        link.inertia_kg_m2,
+    )
 }
 
 /// `link` carrying a point mass `mass_kg` at `position_m` (link frame) rigidly: combined

@@ -835,12 +835,9 @@ pub struct SimBand {
 /// reads `[sim]` only, and nothing here follows a change of `[sim]`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModelConfig {
-    /// Fixed rotation of MDH frame 0 in the base frame as roll, pitch, yaw
-    /// (`base_rotation_deg`, default `[0, 0, 0]`; `R = Rz Ry Rx`, as `[sim.chain]`), rad.
-    pub base_rotation_rad: [f64; 3],
-    /// Direction of gravity in the base frame (`gravity_direction`, any non-zero vector,
-    /// normalised at load, default `[0, 0, -1]`), 1.
-    pub gravity_direction: [f64; 3],
+    /// The chain's base (`base_rotation_deg`, `gravity_direction`, with the keys, defaults
+    /// and meaning of `[sim.chain]`).
+    pub base: SimChain,
     /// Gravitational acceleration (`gravity_m_s2`, [0, 20], default 9.81), m/s^2.
     pub gravity_m_s2: f64,
     /// One entry per joint (`[[model.joints]]`), same names and order as `[[joints]]`.

@@ -42,7 +42,7 @@ fn at_nth(text: &str, needle: &str, nth: usize, rest: &str) -> String {
 fn the_lift_rig_declares_its_model_in_si() {
     let rig = parse_lift(&text_of(LIFT), &[]).expect("lift-3dof-pam.toml");
     let model = rig.model.as_ref().expect("[model]");
-    assert_eq!(model.gravity_direction, [0.0, -1.0, 0.0]);
+    assert_eq!(model.base.gravity_direction, [0.0, -1.0, 0.0]);
     assert_eq!(model.gravity_m_s2, 9.81);
     assert_eq!(model.joints.len(), 3);
     let hip = &model.joints[2];
@@ -197,7 +197,7 @@ fn model_errors_name_the_line_and_the_key() {
         lift_issues(&text),
         [
             format!(
-                "{}: model.gravity_direction: must be a non-zero vector (got [0, 0, 0])",
+                "{}: model.base.gravity_direction: must be a non-zero vector (got [0, 0, 0])",
                 model_line("gravity_direction")
             ),
             format!(

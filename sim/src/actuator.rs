@@ -170,6 +170,9 @@ pub(crate) struct Motor {
     pub(crate) command_nm: f64,
     /// Motor torque now, after the current loop's lag, N m.
     pub(crate) torque_nm: f64,
+    /// The current loop's blending factor per substep of the present step,
+    /// `1 - exp(-h 2 pi f)` (1: instant).
+    pub(crate) alpha: f64,
 }
 
 impl Motor {
@@ -216,10 +219,10 @@ pub(crate) struct Setpoint {
 }
 
 impl Actuator {
-    /// Turns an effort into the setpoints of the coming step: pressures clamped to
-    /// `[0, pressure_max]`, or a torque clamped to `+/- torque_max`. A non-finite effort
-    /// counts as zero (vent, release; a pair returns to its nominal pressure).
-    pub(crate) fn setpoint(&mut self, effort: f64) -> Setpoint {
+    /// Turns an effort into the setpoints of the coming step of substeps `h_s`: pressures
+    /// clamped to `[0, pressure_max]`, or a torque clamped to `+/- torque_max`. A non-finite
+    /// effort counts as zero (vent, release; a pair returns to its nominal pressure).
+    pub(crate) fn begin_step(&mut self, effort: f64, h_s: f64) -> Setpoint {
         let effort = if effort.is_finite() { effort } else { 0.0 };
         match self {
             Actuator::Single(m) => Setpoint {
@@ -236,6 +239,12 @@ impl Actuator {
                 ],
             },
             Actuator::Motor(motor) => {
+                let bandwidth = motor.params.bandwidth_hz;
+                motor.alpha = if bandwidth > 0.0 {
+                    -(-h_s * core::f64::consts::TAU * bandwidth).exp_m1()
+                } else {
+                    1.0
+                };
                 motor.command_nm = effort.clamp(-motor.torque_max_nm, motor.torque_max_nm);
                 Setpoint {
                     value: [motor.command_nm, 0.0],
@@ -245,16 +254,8 @@ impl Actuator {
     }
 
     /// Advances the actuator's own state (valves, braid friction, current loop) by one
-    /// substep `h_s` at joint angle `q_rad`. `motor_alpha` is the current loop's blending
-    /// factor `1 - exp(-h 2 pi f)` for this substep (1 = instant).
-    pub(crate) fn substep(
-        &mut self,
-        h_s: f64,
-        valve: ValveStep,
-        setpoint: Setpoint,
-        q_rad: f64,
-        motor_alpha: f64,
-    ) {
+    /// substep `h_s` (the one given to [`begin_step`](Self::begin_step)) at `q_rad`.
+    pub(crate) fn substep(&mut self, h_s: f64, valve: ValveStep, setpoint: Setpoint, q_rad: f64) {
         match self {
             Actuator::Single(m) => m.substep(h_s, valve, setpoint.value[0], q_rad),
             Actuator::Pair {
@@ -264,7 +265,7 @@ impl Actuator {
                 extensor.substep(h_s, valve, setpoint.value[1], q_rad);
             }
             Actuator::Motor(motor) => {
-                motor.torque_nm += motor_alpha * (setpoint.value[0] - motor.torque_nm);
+                motor.torque_nm += motor.alpha * (setpoint.value[0] - motor.torque_nm);
             }
         }
     }

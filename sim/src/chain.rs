@@ -24,26 +24,20 @@
 //! (1 to 8 joints) so that everything stays on the stack and nothing allocates.
 
 pub(crate) use exo_model::any_chain::AnyChain;
-use exo_model::any_chain::{revolute_link, with_point_mass};
+use exo_model::any_chain::{link_of, with_point_mass};
 use exo_model::chain::{JointMatrix, JointVector, Link, RigidChain};
 use exo_model::integrate::{ChainState, rk4_substep};
 use exo_model::with_chain;
-use exo_rig::{SimChain, SimMdhLink, SimPayload};
-use nalgebra::{Matrix3, Rotation3, Vector3};
+use exo_rig::{SimMdhLink, SimPayload};
 
 use crate::joint::JointPlant;
 
 /// The model link of a rig file's MDH link, with `extra_izz_kg_m2` added about its joint
 /// axis (the person's segment).
 pub(crate) fn model_link(link: &SimMdhLink, extra_izz_kg_m2: f64) -> Link {
-    let mut inertia = link.inertia_kg_m2;
-    inertia[2] += extra_izz_kg_m2;
-    revolute_link(
-        [link.alpha_rad, link.a_m, link.d_m, link.theta_offset_rad],
-        link.mass_kg,
-        link.com_m,
-        inertia,
-    )
+    let mut model = link_of(link);
+    model.inertia_com_kg_m2[(2, 2)] += extra_izz_kg_m2;
+    model
 }
 
 /// `link` carrying `payload` rigidly.
@@ -86,22 +80,6 @@ impl ChainMechanics for AnyChain {
             true
         })
     }
-}
-
-/// The chain of the rig's `[sim.chain]` base from `links`; `None` for more than 8 or no
-/// links.
-pub(crate) fn rig_chain(links: &[Link], base: &SimChain, gravity_m_s2: f64) -> Option<AnyChain> {
-    AnyChain::new(
-        links,
-        &base_rotation(base),
-        &(Vector3::from(base.gravity_direction).normalize() * gravity_m_s2),
-    )
-}
-
-/// The rotation of MDH frame 0 in the base frame: `Rz(yaw) Ry(pitch) Rx(roll)`.
-fn base_rotation(base: &SimChain) -> Matrix3<f64> {
-    let [roll, pitch, yaw] = base.base_rotation_rad;
-    Rotation3::from_euler_angles(roll, pitch, yaw).into_inner()
 }
 
 /// The joints' angles and velocities as chain vectors.

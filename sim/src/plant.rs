@@ -92,8 +92,6 @@ pub struct Plant {
     readings: Vec<JointReading>,
     mechanics: Mechanics,
     disturbances: Vec<SimDisturbance>,
-    /// Bandwidth of each joint's drive current loop, Hz (0: instant or no drive).
-    drive_bandwidth_hz: Vec<f64>,
     rng: SplitMix64,
     valve_tau_s: f64,
     valve_rate_limit_pa_s: f64,
@@ -159,14 +157,6 @@ impl Plant {
             ));
             joints.push(plant);
         }
-        let drive_bandwidth_hz = sim
-            .joints
-            .iter()
-            .map(|sj| match sj.actuator {
-                SimActuator::Drive(d) => d.bandwidth_hz,
-                _ => 0.0,
-            })
-            .collect();
 
         let (mechanics, substep_s) = match &sim.chain {
             None => {
@@ -197,7 +187,6 @@ impl Plant {
             readings: vec![JointReading::default(); n],
             mechanics,
             disturbances: sim.disturbances.clone(),
-            drive_bandwidth_hz,
             rng: SplitMix64::new(sim.seed),
             valve_tau_s: sim.valve.tau_s,
             valve_rate_limit_pa_s: sim.valve.rate_limit_pa_s,
@@ -247,7 +236,7 @@ impl Plant {
         for (i, joint) in self.joints.iter_mut().enumerate() {
             joint.setpoint = joint
                 .actuator
-                .setpoint(effort.get(i).copied().unwrap_or(0.0));
+                .begin_step(effort.get(i).copied().unwrap_or(0.0), h);
             let scheduled: f64 = self
                 .disturbances
                 .iter()
@@ -258,14 +247,9 @@ impl Plant {
         }
         for k in 0..n {
             let t = self.time_s + k as f64 * h;
-            for (joint, &bandwidth) in self.joints.iter_mut().zip(&self.drive_bandwidth_hz) {
-                let motor_alpha = if bandwidth > 0.0 {
-                    -(-h * core::f64::consts::TAU * bandwidth).exp_m1()
-                } else {
-                    1.0
-                };
+            for joint in &mut self.joints {
                 let (setpoint, q) = (joint.setpoint, joint.q_rad);
-                joint.actuator.substep(h, valve, setpoint, q, motor_alpha);
+                joint.actuator.substep(h, valve, setpoint, q);
             }
             match &self.mechanics {
                 Mechanics::Independent(pendulums) => {
@@ -487,6 +471,7 @@ fn build_joint(
             params: *params,
             command_nm: 0.0,
             torque_nm: 0.0,
+            alpha: 1.0,
         }),
         _ => return Err(check::actuator_kind_mismatch(i)),
     };
@@ -703,7 +688,7 @@ fn build_chain(
         unit: "1",
         requirement,
     };
-    let bare = chain::rig_chain(&links, base, sim.gravity_m_s2)
+    let bare = AnyChain::on_base(&links, base, sim.gravity_m_s2)
         .ok_or_else(|| bad_chain("a chain has 1 to 8 links"))?;
     let loaded = match sim
         .joints
@@ -722,7 +707,7 @@ fn build_chain(
                     None => *link,
                 })
                 .collect();
-            let loaded = chain::rig_chain(&with, base, sim.gravity_m_s2)
+            let loaded = AnyChain::on_base(&with, base, sim.gravity_m_s2)
                 .ok_or_else(|| bad_chain("a chain has 1 to 8 links"))?;
             Some((loaded, from_s))
         }

@@ -3,7 +3,7 @@
 //! so an override of the simulated plant never changes the laws' model.
 
 use super::reader::{Issues, Range, Table, TableArray};
-use super::sim::{normalised, read_mdh_link};
+use super::sim::{read_chain_base, read_mdh_link};
 use super::{JointParts, unknown_joint_reason};
 use crate::errors::ConfigIssue;
 use crate::types::{ActuatorMapPoint, ModelConfig, ModelJoint, ModelPayload};
@@ -18,8 +18,7 @@ pub(super) fn read_model_if_any(
 }
 
 fn read_model(issues: &mut Issues, mut t: Table, joints: &[JointParts]) -> Option<ModelConfig> {
-    let rotation = t.opt_f64_array(issues, "base_rotation_deg", Range::FINITE, "deg", [0.0; 3]);
-    let gravity_direction = read_gravity_direction(issues, &mut t);
+    let base = read_chain_base(issues, &mut t);
     let gravity = t.opt_f64(
         issues,
         "gravity_m_s2",
@@ -35,32 +34,11 @@ fn read_model(issues: &mut Issues, mut t: Table, joints: &[JointParts]) -> Optio
     });
     t.finish(issues);
     Some(ModelConfig {
-        base_rotation_rad: rotation?.map(f64::to_radians),
-        gravity_direction: gravity_direction?,
+        base: base?,
         gravity_m_s2: gravity?,
         joints: model_joints?,
         payload: payload?,
     })
-}
-
-/// `gravity_direction`, normalised; default `[0, 0, -1]` as in `[sim.chain]`.
-fn read_gravity_direction(issues: &mut Issues, t: &mut Table) -> Option<[f64; 3]> {
-    let g = t.opt_f64_array(
-        issues,
-        "gravity_direction",
-        Range::FINITE,
-        "",
-        [0.0, 0.0, -1.0],
-    )?;
-    let unit = normalised(g);
-    if unit.is_none() {
-        let reason = format!(
-            "must be a non-zero vector (got [{}, {}, {}])",
-            g[0], g[1], g[2]
-        );
-        t.report(issues, "gravity_direction", reason);
-    }
-    unit
 }
 
 /// `[[model.joints]]`: one entry per joint, same names, same order.

@@ -237,6 +237,14 @@ fn read_end_stops(issues: &mut Issues, mut t: Table) -> Option<SimEndStops> {
 
 /// `[sim.chain]`: the base of the coupled chain; both keys optional.
 fn read_chain(issues: &mut Issues, mut t: Table) -> Option<SimChain> {
+    let base = read_chain_base(issues, &mut t);
+    t.finish(issues);
+    base
+}
+
+/// The base of a chain, `base_rotation_deg` and `gravity_direction` (normalised), as
+/// `[sim.chain]` and `[model]` write it.
+pub(super) fn read_chain_base(issues: &mut Issues, t: &mut Table) -> Option<SimChain> {
     let rotation = t.opt_f64_array(issues, "base_rotation_deg", Range::FINITE, "deg", [0.0; 3]);
     let gravity = t
         .opt_f64_array(
@@ -257,7 +265,6 @@ fn read_chain(issues: &mut Issues, mut t: Table) -> Option<SimChain> {
             }
             unit
         });
-    t.finish(issues);
     Some(SimChain {
         base_rotation_rad: rotation?.map(f64::to_radians),
         gravity_direction: gravity?,
@@ -266,7 +273,7 @@ fn read_chain(issues: &mut Issues, mut t: Table) -> Option<SimChain> {
 
 /// `v / |v|`, or `None` for the zero vector. Scaled by its largest component first, so that
 /// components near the float limits (`1e200`) do not overflow the norm.
-pub(super) fn normalised(v: [f64; 3]) -> Option<[f64; 3]> {
+fn normalised(v: [f64; 3]) -> Option<[f64; 3]> {
     let largest = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     if largest == 0.0 {
         return None;
