@@ -197,7 +197,7 @@ fn model_errors_name_the_line_and_the_key() {
         lift_issues(&text),
         [
             format!(
-                "{}: model.base.gravity_direction: must be a non-zero vector (got [0, 0, 0])",
+                "{}: model.gravity_direction: must be a non-zero vector (got [0, 0, 0])",
                 model_line("gravity_direction")
             ),
             format!(
