@@ -878,11 +878,6 @@ impl AnnUkfLaw {
     pub fn axis(&self, joint: usize) -> &AnnUkfAxis {
         &self.axes[joint]
     }
-
-    /// Whether any joint's axis has its fault flag up.
-    pub fn fault(&self) -> bool {
-        self.axes[..self.joint_count].iter().any(AnnUkfAxis::fault)
-    }
 }
 
 impl ControlLaw for AnnUkfLaw {
@@ -913,6 +908,18 @@ impl ControlLaw for AnnUkfLaw {
             let (min, max) = self.effort_range[j];
             output.effort[j] = (v * self.effort_per_v[j]).clamp(min, max);
         }
+    }
+
+    /// Whether any joint's axis has its fault flag up ([`AnnUkfAxis::fault`]: a non-finite
+    /// input or result; the axis then keeps its previous command).
+    fn fault(&self) -> bool {
+        self.axes[..self.joint_count].iter().any(AnnUkfAxis::fault)
+    }
+
+    fn fault_joint(&self) -> Option<usize> {
+        self.axes[..self.joint_count]
+            .iter()
+            .position(AnnUkfAxis::fault)
     }
 
     /// Value of parameter `param` (index into [`ANN_UKF_PARAMS`]) of `joint`.

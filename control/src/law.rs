@@ -49,6 +49,18 @@ impl LawInput {
             reference: [JointReference::default(); MAX_JOINTS],
         }
     }
+
+    /// The first joint in use whose state or reference (angle or velocity) is not finite:
+    /// where a law whose joints are coupled (through a model) puts a fault that shows on
+    /// every joint's result.
+    pub fn first_non_finite(&self) -> Option<usize> {
+        (0..self.joint_count.min(MAX_JOINTS)).find(|&j| {
+            let (s, r) = (&self.state[j], &self.reference[j]);
+            ![s.q_rad, s.dq_rad_s, r.q_rad, r.dq_rad_s]
+                .iter()
+                .all(|v| v.is_finite())
+        })
+    }
 }
 
 /// What a law commands each cycle: one effort per joint, in the joint actuator's unit
@@ -85,13 +97,28 @@ impl ParamSpec {
 /// The daemon calls [`ControlLaw::reset`] when the law becomes active (start, mode switch,
 /// enable), with the present state and the effort the actuators have now, so the first
 /// [`ControlLaw::step`] continues from there without a jump (bumpless transfer).
+///
+/// A law that meets a value it cannot command from (a non-finite input, state or result)
+/// latches a fault ([`ControlLaw::fault`]) and never writes a non-finite effort. The daemon
+/// reads the flag after every step: a faulted law's output is not sent, and the interlock
+/// latches a protective stop (`StopCause::LawFault`).
 pub trait ControlLaw: Send {
     /// Which law this is.
     fn kind(&self) -> LawKind;
-    /// Re-initialise from the present state and the effort now applied.
+    /// Re-initialise from the present state and the effort now applied. Clears the fault
+    /// ([`ControlLaw::fault`]).
     fn reset(&mut self, input: &LawInput, effort_now: &LawOutput);
     /// One control period. Must not allocate, lock or block.
     fn step(&mut self, input: &LawInput, output: &mut LawOutput);
+    /// Whether the law has latched a fault since its last [`ControlLaw::reset`] (which clears
+    /// it): a step met a non-finite input or produced a non-finite result, and its output
+    /// must not be sent. Reads a flag: no allocation, no lock, no computation.
+    fn fault(&self) -> bool;
+    /// The first joint whose channel faulted, when the law can tell (`None` without a
+    /// fault, or for a fault that is not one joint's).
+    fn fault_joint(&self) -> Option<usize> {
+        None
+    }
     /// Value of parameter `param` (index into [`law_params`]) of `joint`.
     fn param(&self, joint: usize, param: usize) -> f64;
     /// Sets parameter `param` of `joint`; the caller has checked [`ParamSpec::allows`].

@@ -203,6 +203,10 @@ impl ActuatorModel {
             return (0.0, self.torque_per_effort);
         };
         let last = map[map.len() - 1];
+        if q_rad.is_nan() {
+            // No place on the map: NaN, which makes the law's output non-finite and its fault.
+            return (f64::NAN, f64::NAN);
+        }
         if q_rad <= first.q_rad {
             return (first.passive_nm, first.torque_per_effort);
         }
@@ -308,6 +312,9 @@ pub struct PdLaw {
     offset: Vector,
     /// The last mass matrix that factorised, for a pose where the model's does not.
     last_mass_matrix: Matrix,
+    /// Where the first non-finite effort since the last reset was put ([`ControlLaw::fault`]):
+    /// the first joint with a non-finite input, else the joint of that effort.
+    fault_joint: Option<usize>,
 }
 
 impl PdLaw {
@@ -374,6 +381,7 @@ impl PdLaw {
             },
             offset: [0.0; MAX_JOINTS],
             last_mass_matrix: identity(),
+            fault_joint: None,
         })
     }
 
@@ -478,6 +486,7 @@ impl ControlLaw for PdLaw {
 
     fn reset(&mut self, input: &LawInput, effort_now: &LawOutput) {
         let n = self.joint_count.min(input.joint_count);
+        self.fault_joint = None;
         self.estimator.previous_error =
             core::array::from_fn(|j| input.reference[j].q_rad - input.state[j].q_rad);
         if self.kind == LawKind::PdRobust {
@@ -535,7 +544,11 @@ impl ControlLaw for PdLaw {
             output.effort[j] = if effort.is_finite() {
                 actuator.clamp(effort)
             } else {
-                // A non-finite input (the interlock stops the rig on it): no command.
+                // A non-finite input or result: no command, and the law faults (the daemon
+                // then sends the stop behaviour's command instead).
+                self.fault_joint = self
+                    .fault_joint
+                    .or_else(|| Some(input.first_non_finite().unwrap_or(j)));
                 0.0
             };
             self.offset[j] *= decay;
@@ -559,6 +572,16 @@ impl ControlLaw for PdLaw {
                 }
             }
         }
+    }
+
+    /// A non-finite effort only. A mass matrix that does not factorise is not a fault: the
+    /// last one that did stands in (`mass_matrix`), and the effort stays finite and clamped.
+    fn fault(&self) -> bool {
+        self.fault_joint.is_some()
+    }
+
+    fn fault_joint(&self) -> Option<usize> {
+        self.fault_joint
     }
 
     fn param(&self, joint: usize, param: usize) -> f64 {

@@ -109,10 +109,17 @@ pub(crate) const PID_PARAMS: [ParamSpec; 5] = [
 ];
 
 /// Independent PID per joint, gains from each joint's `[joints.pid]`.
+///
+/// A non-finite error or output (from a non-finite angle or reference: the gains and the
+/// period are finite and the output is clamped, so it has no other source) is not commanded:
+/// the joint gets 0 and the law latches its fault ([`ControlLaw::fault`]) until the next
+/// [`ControlLaw::reset`], which also restarts the channels' states from the effort applied.
 #[derive(Debug, Clone)]
 pub struct PidLaw {
     channels: [Pid; MAX_JOINTS],
     joint_count: usize,
+    /// The first joint whose error or output was not finite since the last reset.
+    fault_joint: Option<usize>,
 }
 
 impl PidLaw {
@@ -137,6 +144,7 @@ impl PidLaw {
         PidLaw {
             channels,
             joint_count: rig.joints.len(),
+            fault_joint: None,
         }
     }
 }
@@ -151,13 +159,30 @@ impl ControlLaw for PidLaw {
             let error = input.reference[j].q_rad - input.state[j].q_rad;
             self.channels[j].reset(error, effort_now.effort[j]);
         }
+        self.fault_joint = None;
     }
 
     fn step(&mut self, input: &LawInput, output: &mut LawOutput) {
         for j in 0..self.joint_count.min(input.joint_count) {
             let error = input.reference[j].q_rad - input.state[j].q_rad;
-            output.effort[j] = self.channels[j].step(error, input.dt_s);
+            let effort = self.channels[j].step(error, input.dt_s);
+            // An infinite error can saturate to a finite output, but it has left the channel's
+            // state infinite or NaN: a fault as well.
+            output.effort[j] = if effort.is_finite() && error.is_finite() {
+                effort
+            } else {
+                self.fault_joint = self.fault_joint.or(Some(j));
+                0.0
+            };
         }
+    }
+
+    fn fault(&self) -> bool {
+        self.fault_joint.is_some()
+    }
+
+    fn fault_joint(&self) -> Option<usize> {
+        self.fault_joint
     }
 
     fn param(&self, joint: usize, param: usize) -> f64 {

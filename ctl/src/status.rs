@@ -40,6 +40,8 @@ pub struct StatusReport {
     pub stop_joint: Option<String>,
     /// Supervisor check behind a supervisor stop.
     pub supervisor_check: Option<&'static str>,
+    /// The control law that faulted, for a `law_fault` stop (`LawKind::name`).
+    pub stop_law: Option<String>,
     /// Supervisor liveness as exod sees it.
     pub supervisor: SupervisorReport,
     /// Loop timing of the sampled cycle.
@@ -157,6 +159,7 @@ impl StatusReport {
             stop_detected_by: stopped.then(|| cause.detected_by()),
             stop_joint: cause.joint().map(|i| describe.joint_name(i)),
             supervisor_check: cause.supervisor_check().map(|c| c.name()),
+            stop_law: cause.law().map(|law| mode_name(law as u8)),
             supervisor: SupervisorReport {
                 required: describe.supervisor_required,
                 heartbeat_age_ms: (sample.supervisor_heartbeat_ns != 0)
@@ -182,10 +185,16 @@ impl StatusReport {
         if let Some(check) = self.supervisor_check {
             let _ = write!(text, ", check {check}");
         }
+        if let Some(law) = &self.stop_law {
+            let _ = write!(text, ", law {law}");
+        }
         if let Some(joint) = &self.stop_joint {
             let _ = write!(text, ", joint {joint}");
         }
         text.push(')');
+        if self.stop_law.is_some() {
+            text.push_str(": the control law met a non-finite value; its command was not sent");
+        }
         text
     }
 
@@ -379,6 +388,42 @@ mod tests {
     }
 
     #[test]
+    fn law_fault_names_the_law_and_the_joint() {
+        let mut s = sample();
+        // ann-ukf, on the elbow.
+        s.stop_cause = StopCause::LawFault { law: 1, joint: 0 };
+        let r = StatusReport::new("r", &elbow_and_wrist(), &s, 9_000_000_000).unwrap();
+        assert_eq!(r.stop_cause, "law_fault");
+        assert_eq!(r.stop_detected_by, Some("exod"));
+        assert_eq!(r.stop_law.as_deref(), Some("ann-ukf"));
+        assert_eq!(r.stop_joint.as_deref(), Some("elbow"));
+        assert_eq!(r.supervisor_check, None);
+        let text = r.render(None);
+        assert!(
+            text.contains(
+                "law_fault (detected by exod, law ann-ukf, joint elbow): the control law met a \
+                 non-finite value; its command was not sent"
+            ),
+            "{text}"
+        );
+        let v = serde_json::to_value(&r).unwrap();
+        assert_eq!(v["stop_law"], "ann-ukf");
+        // A law that cannot tell the joint.
+        s.stop_cause = StopCause::LawFault {
+            law: 0,
+            joint: u8::MAX,
+        };
+        let r = StatusReport::new("r", &elbow_and_wrist(), &s, 9_000_000_000).unwrap();
+        assert_eq!(r.stop_joint, None);
+        assert!(
+            r.render(None)
+                .contains("law_fault (detected by exod, law pid):"),
+            "{}",
+            r.render(None)
+        );
+    }
+
+    #[test]
     fn json_shape_is_the_documented_one() {
         let mut s = sample();
         s.stop_cause = StopCause::None;
@@ -395,6 +440,7 @@ mod tests {
             "stop_detected_by",
             "stop_joint",
             "supervisor_check",
+            "stop_law",
             "supervisor",
             "loop",
             "joints",
@@ -404,6 +450,7 @@ mod tests {
         expected.sort_unstable();
         assert_eq!(sorted, expected);
         assert!(v["stop_detected_by"].is_null());
+        assert!(v["stop_law"].is_null());
         assert_eq!(v["joints"][0]["actuator"], "pam_valve");
         assert_eq!(v["joints"][1]["actuator"], "torque_drive");
         assert_eq!(

@@ -334,12 +334,25 @@ impl Cycle {
             self.interlock.trip(StopCause::RunComplete, &self.effort);
         }
 
-        // 6. law (it runs while enabled; otherwise its output is replaced anyway).
+        // 6. law (it runs while enabled; otherwise its output is replaced anyway). A law that
+        // faulted in this step has its output dropped: `effort` keeps what the actuators have
+        // now, the stop behaviour starts from it below, and the interlock's command is sent.
+        let mut law_fault = None;
         if self.interlock.state() == StopState::Enabled
             && let Some(law) = &mut self.laws[self.active_law]
         {
             law.step(&self.law_input, &mut self.law_output);
-            self.effort[..n].copy_from_slice(&self.law_output.effort[..n]);
+            if law.fault() {
+                law_fault = Some(StopCause::LawFault {
+                    law: self.active_law as u8,
+                    joint: law
+                        .fault_joint()
+                        .and_then(|j| u8::try_from(j).ok())
+                        .unwrap_or(u8::MAX),
+                });
+            } else {
+                self.effort[..n].copy_from_slice(&self.law_output.effort[..n]);
+            }
         }
 
         // 7. interlocks. Limits guard motion the actuators drive: while disabled or stopped
@@ -349,6 +362,11 @@ impl Cycle {
             && (self.interlock.state() == StopState::Enabled
                 || matches!(cause, StopCause::SensorInvalid { .. }))
         {
+            self.interlock.trip(cause, &self.effort);
+        }
+        // After the limits: a limit or sensor fault in the same cycle is the cause to report
+        // (the law may have faulted on that very reading).
+        if let Some(cause) = law_fault {
             self.interlock.trip(cause, &self.effort);
         }
         if self.interlock.state() == StopState::Enabled && self.supervisor_silent(deadline_ns) {
@@ -480,6 +498,9 @@ impl Cycle {
                             || self.supervisor_silent(now_ns)
                     }
                     StopCause::SupervisorTimeout => self.supervisor_silent(now_ns),
+                    // Gone once the law is reset, which the enable that follows does (as
+                    // every enable); a law that faults again stops the rig again.
+                    StopCause::LawFault { .. } => false,
                     _ => false,
                 };
                 if still_present {
@@ -639,5 +660,208 @@ impl Cycle {
     /// Active control law.
     pub fn law(&self) -> LawKind {
         LawKind::ALL[self.active_law]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! The cycle's reaction to a law fault that goes away, with a stand-in law put into the
+    //! cycle's own slot (the laws exod ships fault only on a broken configuration, which
+    //! stays broken; `daemon/tests/law_fault.rs` runs one of those).
+
+    use std::path::Path;
+    use std::sync::atomic::AtomicU64;
+
+    use exo_drivers::VirtualBus;
+
+    use super::*;
+    use crate::clock::ManualClock;
+
+    /// What the stand-in commands while healthy, Pa.
+    const GOOD_PA: f64 = 100_000.0;
+    /// What it writes in the step that faults, Pa: inside the valve's range, so only the
+    /// cycle's handling of the fault keeps it from the bus.
+    const FAULTED_PA: f64 = 550_000.0;
+
+    /// Commands [`GOOD_PA`], and faults in its `fault_at`-th step since construction, or
+    /// in a step that sees joint 0 above `fault_above_rad`.
+    struct Flaky {
+        steps: u64,
+        fault_at: u64,
+        fault_above_rad: f64,
+        faulted: bool,
+        resets: Arc<AtomicU64>,
+    }
+
+    impl Flaky {
+        fn new(fault_at: u64, resets: Arc<AtomicU64>) -> Flaky {
+            Flaky {
+                steps: 0,
+                fault_at,
+                fault_above_rad: f64::INFINITY,
+                faulted: false,
+                resets,
+            }
+        }
+    }
+
+    impl ControlLaw for Flaky {
+        fn kind(&self) -> LawKind {
+            LawKind::Pid
+        }
+
+        fn reset(&mut self, _input: &LawInput, _effort_now: &LawOutput) {
+            self.faulted = false;
+            self.resets.fetch_add(1, Ordering::Relaxed);
+        }
+
+        fn step(&mut self, input: &LawInput, output: &mut LawOutput) {
+            self.steps += 1;
+            if self.steps == self.fault_at || input.state[0].q_rad > self.fault_above_rad {
+                self.faulted = true;
+            }
+            let effort = if self.faulted { FAULTED_PA } else { GOOD_PA };
+            output.effort[..input.joint_count].fill(effort);
+        }
+
+        fn fault(&self) -> bool {
+            self.faulted
+        }
+
+        fn fault_joint(&self) -> Option<usize> {
+            self.faulted.then_some(0)
+        }
+
+        fn param(&self, _joint: usize, _param: usize) -> f64 {
+            0.0
+        }
+
+        fn set_param(&mut self, _joint: usize, _param: usize, _value: f64) {}
+    }
+
+    /// The virtual elbow (ramp of 100 ms) with `overrides`, and [`Flaky`] as its `pid`,
+    /// faulting in its 50th step.
+    fn elbow(overrides: &[&str]) -> (Cycle, Arc<RtLink>, Arc<AtomicU64>) {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/rigs/virtual-elbow.toml");
+        // The stand-in's step of effort swings the light arm faster than its velocity limit.
+        let overrides: Vec<String> = ["joints[0].limits.max_velocity_deg_s=1000"]
+            .iter()
+            .chain(overrides)
+            .map(|s| s.to_string())
+            .collect();
+        let rig = Rig::load(&path, &overrides).expect("rig");
+        let link = Arc::new(RtLink::new());
+        let bus = Box::new(VirtualBus::new(&rig).expect("sim"));
+        let mut cycle = Cycle::new(
+            &rig,
+            bus,
+            LawKind::Pid,
+            Arc::clone(&link),
+            RunLength::UntilSignal,
+        );
+        let resets = Arc::new(AtomicU64::new(0));
+        cycle.laws[cycle.active_law] = Some(Box::new(Flaky::new(50, Arc::clone(&resets))));
+        (cycle, link, resets)
+    }
+
+    /// Runs one cycle with `command` (if any); its reply's outcome.
+    fn run(
+        cycle: &mut Cycle,
+        link: &RtLink,
+        clock: &mut ManualClock,
+        command: Option<Command>,
+    ) -> Option<Outcome> {
+        if let Some(command) = command {
+            link.push(0, command).expect("queue");
+        }
+        cycle.run(clock, &AtomicBool::new(false), 1);
+        while link.samples.pop().is_some() {}
+        link.replies.pop().map(|reply| reply.outcome)
+    }
+
+    #[test]
+    fn a_transient_law_fault_stops_until_reset_and_enable_resets_the_law() {
+        let (mut cycle, link, resets) = elbow(&[]);
+        let mut clock = ManualClock::new(0);
+        assert_eq!(
+            run(&mut cycle, &link, &mut clock, Some(Command::Enable)),
+            Some(Outcome::Done)
+        );
+        assert_eq!(resets.load(Ordering::Relaxed), 1, "reset on enable");
+        for _ in 1..49 {
+            run(&mut cycle, &link, &mut clock, None);
+            assert_eq!(cycle.interlock().state(), StopState::Enabled);
+            assert_eq!(cycle.last_sample().joints[0].effort_command, GOOD_PA);
+        }
+        // Step 50 faults: its output is not sent, the ramp starts from the last good one.
+        run(&mut cycle, &link, &mut clock, None);
+        let cause = StopCause::LawFault {
+            law: cycle.active_law as u8,
+            joint: 0,
+        };
+        assert_eq!(cycle.interlock().cause(), cause);
+        assert_eq!(cycle.interlock().state(), StopState::Stopping);
+        assert_eq!(cycle.interlock().effort_at_trip(), &[GOOD_PA]);
+        assert_eq!(cycle.last_sample().joints[0].effort_command, GOOD_PA);
+        for k in 1..=100 {
+            run(&mut cycle, &link, &mut clock, None);
+            let expected = GOOD_PA * (1.0 - k as f64 / 100.0).max(0.0);
+            let sent = cycle.last_sample().joints[0].effort_command;
+            assert!((sent - expected).abs() < 1e-6, "{k}: {sent} Pa");
+        }
+        assert_eq!(cycle.interlock().state(), StopState::Stopped);
+        // The law is still faulted, and not stepped while stopped.
+        assert!(cycle.laws[cycle.active_law].as_ref().unwrap().fault());
+
+        // Enable needs the reset first.
+        assert_eq!(
+            run(&mut cycle, &link, &mut clock, Some(Command::Enable)),
+            Some(Outcome::Refused(Refusal::StopLatched(cause)))
+        );
+        assert_eq!(resets.load(Ordering::Relaxed), 1);
+        assert_eq!(
+            run(&mut cycle, &link, &mut clock, Some(Command::Reset)),
+            Some(Outcome::Done)
+        );
+        assert_eq!(cycle.interlock().state(), StopState::Disabled);
+        assert_eq!(cycle.last_sample().joints[0].effort_command, 0.0);
+        // The enable resets the law, which clears its fault: it drives again.
+        assert_eq!(
+            run(&mut cycle, &link, &mut clock, Some(Command::Enable)),
+            Some(Outcome::Done)
+        );
+        assert_eq!(resets.load(Ordering::Relaxed), 2);
+        assert!(!cycle.laws[cycle.active_law].as_ref().unwrap().fault());
+        for _ in 0..100 {
+            run(&mut cycle, &link, &mut clock, None);
+            assert_eq!(cycle.interlock().state(), StopState::Enabled);
+            assert_eq!(cycle.last_sample().joints[0].effort_command, GOOD_PA);
+        }
+    }
+
+    #[test]
+    fn a_limit_in_the_faults_cycle_is_the_cause_reported() {
+        // The stand-in faults on the cycle the elbow passes 5 deg, the limit set here: the
+        // limit, which a law may well have faulted on, is what the operator is told.
+        let (mut cycle, link, _) = elbow(&["joints[0].limits.max_deg=5"]);
+        let limit = 5f64.to_radians();
+        cycle.laws[cycle.active_law] = Some(Box::new(Flaky {
+            fault_above_rad: limit,
+            ..Flaky::new(u64::MAX, Arc::new(AtomicU64::new(0)))
+        }));
+        let mut clock = ManualClock::new(0);
+        run(&mut cycle, &link, &mut clock, Some(Command::Enable));
+        for _ in 0..5_000 {
+            if cycle.interlock().is_stopped() {
+                break;
+            }
+            run(&mut cycle, &link, &mut clock, None);
+        }
+        assert!(cycle.last_sample().joints[0].q_rad > limit);
+        assert!(cycle.laws[cycle.active_law].as_ref().unwrap().fault());
+        assert_eq!(
+            cycle.interlock().cause(),
+            StopCause::JointLimit { joint: 0 }
+        );
     }
 }

@@ -357,6 +357,20 @@ impl IpcServer {
     }
 
     fn cause_text(&self, cause: StopCause) -> String {
+        if let Some(law) = cause.law() {
+            let law = LawKind::ALL
+                .get(law)
+                .map_or_else(|| format!("#{law}"), |kind| kind.name().to_string());
+            let joint = cause
+                .joint()
+                .and_then(|j| self.rig.joints.get(j))
+                .map_or_else(String::new, |joint| format!(" on joint {}", joint.name));
+            return format!(
+                "law_fault: the control law {law} faulted (a non-finite value{joint}; its \
+                 command was not sent), detected by {}",
+                cause.detected_by()
+            );
+        }
         let mut text = match cause.supervisor_check() {
             Some(check) => format!("supervisor: {}", check.name()),
             None => cause.name().to_string(),

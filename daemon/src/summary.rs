@@ -2,7 +2,7 @@
 //! the stop, and per-joint tracking in degrees (human units: this is a report).
 
 use exo_ipc::StopState;
-use exo_rig::{Rig, StopBehaviour};
+use exo_rig::{LawKind, Rig, StopBehaviour};
 use serde::Serialize;
 
 use crate::cycle::Cycle;
@@ -56,6 +56,8 @@ pub struct StopSummary {
     pub cause: &'static str,
     /// Joint the cause refers to, by name.
     pub joint: Option<String>,
+    /// The control law that faulted (`law_fault` only; its command was not sent).
+    pub law: Option<&'static str>,
     /// Configured stop behaviour.
     pub behaviour: &'static str,
     /// Cycles the stop behaviour ran from the trip to `stopped`.
@@ -188,6 +190,10 @@ impl Summary {
                     .joint()
                     .and_then(|j| rig.joints.get(j))
                     .map(|joint| joint.name.clone()),
+                law: cause
+                    .law()
+                    .and_then(|law| LawKind::ALL.get(law))
+                    .map(|law| law.name()),
                 behaviour: match rig.stop {
                     StopBehaviour::Vent => "vent",
                     StopBehaviour::Hold => "hold",

@@ -44,7 +44,7 @@ pub struct LoopStats {
 /// Everything one cycle saw and did. Published on `exo/<rig>/state` every cycle.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("exo.StateSample.v1")]
+#[type_name("exo.StateSample.v2")]
 pub struct StateSample {
     /// [`LAYOUT_VERSION`] of the writer.
     pub layout_version: u32,

@@ -66,6 +66,14 @@ pub enum StopCause {
     },
     /// The supervisor is required and its heartbeat stopped.
     SupervisorTimeout,
+    /// The active control law faulted (a non-finite input, state or result): its output was
+    /// not sent, and the stop behaviour took over in the same cycle.
+    LawFault {
+        /// The law, as its index in `exo_rig::LawKind::ALL`.
+        law: u8,
+        /// The first joint whose channel faulted, or `u8::MAX` when the law cannot tell.
+        joint: u8,
+    },
 }
 
 /// The checks the supervisor makes on every state sample.
@@ -117,6 +125,7 @@ impl StopCause {
             StopCause::BusFault => "bus_fault",
             StopCause::Supervisor { .. } => "supervisor",
             StopCause::SupervisorTimeout => "supervisor_timeout",
+            StopCause::LawFault { .. } => "law_fault",
         }
     }
 
@@ -143,8 +152,40 @@ impl StopCause {
             StopCause::JointLimit { joint }
             | StopCause::VelocityLimit { joint }
             | StopCause::SensorInvalid { joint } => Some(joint as usize),
-            StopCause::Supervisor { joint, .. } if joint != u8::MAX => Some(joint as usize),
+            StopCause::Supervisor { joint, .. } | StopCause::LawFault { joint, .. }
+                if joint != u8::MAX =>
+            {
+                Some(joint as usize)
+            }
             _ => None,
         }
+    }
+
+    /// The control law behind a law fault, as its index in `exo_rig::LawKind::ALL`.
+    pub fn law(self) -> Option<usize> {
+        match self {
+            StopCause::LawFault { law, .. } => Some(law as usize),
+            _ => None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_law_fault_names_its_law_and_joint() {
+        let cause = StopCause::LawFault { law: 1, joint: 2 };
+        assert_eq!(cause.name(), "law_fault");
+        assert_eq!(cause.detected_by(), "exod");
+        assert_eq!((cause.law(), cause.joint()), (Some(1), Some(2)));
+        assert_eq!(cause.supervisor_check(), None);
+        let unknown = StopCause::LawFault {
+            law: 0,
+            joint: u8::MAX,
+        };
+        assert_eq!((unknown.law(), unknown.joint()), (Some(0), None));
+        assert_eq!(StopCause::SupervisorTimeout.law(), None);
     }
 }

@@ -61,7 +61,8 @@ pub struct HookContext {
     pub cause: String,
     /// `EXO_JOINT`: joint name, empty when the event is not about one joint.
     pub joint: String,
-    /// `EXO_MODE`: name of the active control law, empty when unknown.
+    /// `EXO_MODE`: name of the active control law, empty when unknown; for a `law_fault`
+    /// stop, the law that faulted.
     pub mode: String,
 }
 

@@ -128,11 +128,28 @@ impl Supervision {
             }
             let stopped = |state| matches!(state, StopState::Stopping | StopState::Stopped);
             if stopped(sample.stop_state) && !stopped(previous.stop_state) {
+                let cause = sample.stop_cause;
+                let joint = self.joint_name(cause.joint());
+                // A law fault names its law: EXO_MODE is the law that faulted.
+                let mode = cause
+                    .law()
+                    .map_or_else(|| mode.clone(), |law| self.mode_name(law as u8));
+                if cause.law().is_some() {
+                    let on = if joint.is_empty() {
+                        String::new()
+                    } else {
+                        format!(" on joint {joint}")
+                    };
+                    tracing::warn!(
+                        "exod: the control law {mode} faulted (a non-finite value{on}; its \
+                         command was not sent): protective stop"
+                    );
+                }
                 actions.push(Action::Hook {
                     event: HookEvent::Stop,
-                    cause: sample.stop_cause.name().to_string(),
-                    joint: self.joint_name(sample.stop_cause.joint()),
-                    mode: mode.clone(),
+                    cause: cause.name().to_string(),
+                    joint,
+                    mode,
                 });
             }
             if previous.mode != sample.mode {
@@ -373,6 +390,48 @@ mod tests {
         assert_eq!(sup.latched(), None);
         assert_eq!(sup.heartbeat(0, 0).latched, SupervisorCheck::None);
         assert_eq!(sup.heartbeat(0, 0).latched_joint, u8::MAX);
+    }
+
+    #[test]
+    fn a_law_fault_stop_runs_on_stop_with_the_law_and_joint_and_latches_nothing() {
+        let mut sup = Supervision::new(&rig());
+        let mut actions = Vec::new();
+        sup.on_sample(&sample(0, StopState::Enabled, 10.0), 0, &mut actions);
+        let mut stopping = sample(1, StopState::Stopping, 10.0);
+        // ann-ukf (LawKind::ALL[1]) on the elbow; the sample's mode is still pid's index.
+        stopping.stop_cause = StopCause::LawFault { law: 1, joint: 0 };
+        sup.on_sample(&stopping, MS, &mut actions);
+        assert_eq!(
+            actions,
+            [Action::Hook {
+                event: HookEvent::Stop,
+                cause: "law_fault".into(),
+                joint: "elbow".into(),
+                mode: "ann-ukf".into()
+            }]
+        );
+        // exod's own stop: the supervisor has nothing to latch and no stop to send.
+        assert_eq!(sup.latched(), None);
+        assert!(!sup.violation_present());
+        actions.clear();
+        // A law that cannot tell the joint: EXO_JOINT is empty.
+        sup.on_sample(&sample(2, StopState::Disabled, 10.0), 2 * MS, &mut actions);
+        sup.on_sample(&sample(3, StopState::Enabled, 10.0), 3 * MS, &mut actions);
+        let mut stopped = sample(4, StopState::Stopped, 10.0);
+        stopped.stop_cause = StopCause::LawFault {
+            law: 0,
+            joint: u8::MAX,
+        };
+        sup.on_sample(&stopped, 4 * MS, &mut actions);
+        assert_eq!(
+            actions,
+            [Action::Hook {
+                event: HookEvent::Stop,
+                cause: "law_fault".into(),
+                joint: String::new(),
+                mode: "pid".into()
+            }]
+        );
     }
 
     #[test]
