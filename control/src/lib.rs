@@ -10,6 +10,7 @@ pub mod metrics;
 pub mod pd;
 pub mod pid;
 pub mod table;
+pub mod task_space;
 pub mod trajectory;
 pub mod velocity;
 
@@ -22,5 +23,6 @@ pub use metrics::TrackingMetrics;
 pub use pd::PdLaw;
 pub use pid::{Pid, PidLaw};
 pub use table::{ReferenceTable, TableError};
+pub use task_space::{Circle, TaskError, TaskSampling, TaskTrajectory};
 pub use trajectory::{Trajectory, TrajectorySpec, TrajectorySpecError};
 pub use velocity::VelocityFilter;

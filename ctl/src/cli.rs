@@ -157,6 +157,13 @@ pub enum Command {
         #[command(subcommand)]
         action: SimAction,
     },
+    /// Plan task-space trajectories of the hand offline into joint reference tables (CSV).
+    /// Here --rig names a rig FILE.
+    Task {
+        /// What to plan.
+        #[command(subcommand)]
+        action: crate::task::TaskAction,
+    },
     /// Print a shell completion script (for example: exoctl completions bash >
     /// /etc/bash_completion.d/exoctl).
     Completions {

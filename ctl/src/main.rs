@@ -14,6 +14,7 @@ mod latency;
 mod record;
 mod sim;
 mod status;
+mod task;
 mod watch;
 
 use std::io::Write;
@@ -115,6 +116,7 @@ fn run(cli: Cli) -> Result<(), CtlError> {
                 out,
             })?);
         }
+        Command::Task { action } => return print(&task::run(rig, &action)?),
         Command::Status { json } => {
             let connection = Connection::open(rig, false)?;
             return print(&status::status(&connection, json)?);

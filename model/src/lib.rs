@@ -20,6 +20,7 @@ pub mod chain;
 pub mod friction;
 pub mod hysteresis;
 pub mod integrate;
+pub mod kinematics;
 pub mod link;
 pub mod mdh;
 pub mod pam;
