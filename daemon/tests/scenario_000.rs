@@ -13,6 +13,8 @@
 //! - The ordering of Group 1 holds with the plant's hysteresis, valve time constant and link
 //!   masses each at -30 % and +30 %.
 
+mod common;
+
 use std::path::Path;
 
 use exo_daemon::{Command, Offline, RunLength};
@@ -223,53 +225,10 @@ fn the_push_at_55_s_moves_ann_ukf_less_than_pid() {
 #[test]
 fn group_1_ordering_survives_the_plant_at_minus_and_plus_30_percent() {
     let nominal = rig_with(&[]);
-    let sim = nominal.sim.as_ref().unwrap();
-    let h = &sim.pam_hysteresis;
-    let perturbations = |k: f64| -> Vec<(String, Vec<String>)> {
-        let masses = sim
-            .joints
-            .iter()
-            .zip(&nominal.joints)
-            .flat_map(|(sj, joint)| {
-                let exo_rig::SimLink::Mdh(link) = sj.link else {
-                    panic!("a chain rig")
-                };
-                let inertia: Vec<String> = link
-                    .inertia_kg_m2
-                    .iter()
-                    .map(|i| (i * k).to_string())
-                    .collect();
-                [
-                    format!("sim.joints[{}].mass_kg={}", joint.name, link.mass_kg * k),
-                    format!(
-                        "sim.joints[{}].inertia_kg_m2=[{}]",
-                        joint.name,
-                        inertia.join(",")
-                    ),
-                ]
-            })
-            .collect();
-        vec![
-            (
-                format!("hysteresis x{k}"),
-                vec![
-                    format!("sim.pam.hysteresis.friction_n={}", h.friction_n * k),
-                    format!(
-                        "sim.pam.hysteresis.friction_n_per_mpa={}",
-                        h.friction_n_per_pa * 1e6 * k
-                    ),
-                    format!("sim.pam.hysteresis.viscous_n_s={}", h.viscous_n_s * k),
-                ],
-            ),
-            (
-                format!("valve tau x{k}"),
-                vec![format!("sim.valve.tau_ms={}", sim.valve.tau_s * 1e3 * k)],
-            ),
-            (format!("link masses x{k}"), masses),
-        ]
-    };
-    let cases: Vec<(String, Vec<String>)> =
-        [0.7, 1.3].into_iter().flat_map(perturbations).collect();
+    let cases: Vec<(String, Vec<String>)> = [0.7, 1.3]
+        .into_iter()
+        .flat_map(|k| common::plant_perturbations(&nominal, k))
+        .collect();
     let trajectories = trajectories("sine", 12.5, 17.5);
     let results: Vec<(String, Trace, Trace)> = std::thread::scope(|scope| {
         let handles: Vec<_> = cases

@@ -19,22 +19,37 @@
 //!
 //! Measured (hip, tracking stage, rad and s; see the test's output for all joints):
 //!
-//! | law                 | IAE   | ITAE  | ISE     | hold RMS, deg |
-//! |---------------------|-------|-------|---------|---------------|
-//! | pd                  | 2.052 | 15.19 | 0.3805  | 12.9          |
-//! | pd-gravity          | 0.671 | 4.87  | 0.0334  | 2.15          |
-//! | pd-robust           | 0.484 | 4.57  | 0.0230  | 0.04          |
-//! | pd-adaptive-gravity | 0.668 | 5.63  | 0.0339  | 0.21          |
+//! | law                 | IAE   | ITAE  | ISE    | hold RMS, deg | IAE, rigid body |
+//! |---------------------|-------|-------|--------|---------------|-----------------|
+//! | pd                  | 2.052 | 15.19 | 0.3805 | 12.9          | 1.895           |
+//! | pd-gravity          | 0.671 | 4.87  | 0.0334 | 2.15          | 0.350           |
+//! | pd-robust           | 0.484 | 4.57  | 0.0230 | 0.04          | 0.364           |
+//! | pd-adaptive-gravity | 0.668 | 5.63  | 0.0339 | 0.21          | 0.223           |
 //!
-//! 004's Table 1 orders adaptive < robust < gravity < PD. Here robust < gravity < PD holds,
-//! and adaptive < PD, but the adaptive law only ties with pd-gravity and loses to pd-robust:
-//! in the lifts the error is a lag of +-3-4 deg that changes sign with the direction of
-//! motion, the braid's hysteresis and the joints' friction (~5-8 N m at the hip against a
-//! kp of 117 N m/rad), which the robust compensator cancels below its 3 rad/s and the
-//! gravity laws do not see. The load's 4.6 N m (2.3 deg of sag under pd-gravity) is the
-//! smaller part, and the estimate, which keeps adapting, takes up part of the friction
-//! (1.0 kg after the hold, 1.2-1.65 kg in the lifts). With `[sim.pam.hysteresis]` off the
-//! adaptive law is the best (hip IAE 0.223 against robust 0.364, gravity 0.350, pd 1.895).
+//! The adaptive law's estimate after the regulation: 0.995 kg (0.905 kg on the rigid body).
+//!
+//! 004's Table 1 orders adaptive < robust < gravity < PD. Its simulation is the rigid-body
+//! model of eq. (6), without the muscles' braid hysteresis: on that plant (the last column,
+//! `[sim.pam.hysteresis]` off) the load is the error the laws differ in, and the adaptive
+//! law, the only one that learns it, is the best by a third; pd-robust and pd-gravity are
+//! within 4 % of each other. With the hysteresis on, the error in the lifts is a lag of
+//! +-3-4 deg that changes sign with the direction of motion, the braid's friction
+//! (~5-8 N m at the hip against a kp of 117 N m/rad), which the robust compensator cancels
+//! below its 3 rad/s and the gravity laws cannot see; the robust law is then the best and
+//! the adaptive law ties with pd-gravity in IAE (it still holds the pose ten times closer).
+//! This is 004's own experimental finding (sec. 5.3: the robust compensator "overcomes the
+//! effects of non-linearities such as friction or hysteresis"; Table 2: gravity and robust
+//! best). The tests assert, on each plant, the order that plant allows, and
+//! `the_orderings_survive_the_plant_at_minus_and_plus_30_percent` repeats the
+//! hysteresis-on comparison with the braid's hysteresis, the valves' time constant, the link
+//! masses and the load each at -30 % and +30 %.
+//!
+//! Not swept on the rigid body: without the braid's damping, pd-robust's loop has little
+//! margin on the ankle-hip mode (~5 Hz) as the spine comes upright: with a 0.7 kg load, or
+//! with its filter at 2 or 4 rad/s instead of 3, it oscillates into the hip's velocity limit
+//! (measured), and the plain PD does with links 30 % lighter.
+
+mod common;
 
 use std::path::Path;
 
@@ -59,9 +74,10 @@ const LIFT_S: f64 = 8.0;
 /// The tracking stage: two lifts, s.
 const TRACKING_S: f64 = 2.0 * LIFT_S;
 
-fn lift_rig() -> Rig {
+/// The lift rig with `--set` style `overrides`.
+fn lift_rig(overrides: &[String]) -> Rig {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/rigs/lift-3dof-pam.toml");
-    Rig::load(&path, &[]).expect("lift-3dof-pam.toml")
+    Rig::load(&path, overrides).expect("lift-3dof-pam.toml")
 }
 
 fn index_of(law: LawKind) -> usize {
@@ -205,17 +221,77 @@ fn each_in_parallel(run_law: impl Fn(LawKind) -> Run + Sync) -> Vec<Run> {
     })
 }
 
-#[test]
-fn two_stage_lifting_task_orders_the_laws_and_estimates_the_load() {
-    let rig = lift_rig();
-    let laws = PD_LAWS;
-    let runs = each_in_parallel(|law| run(&rig, law, None));
-    for (law, r) in laws.iter().zip(&runs) {
-        assert_eq!(r.stopped, None, "{} stopped the rig", law.name());
+/// What one comparison of [`PD_LAWS`] gave at the hip.
+struct Comparison {
+    /// IAE over the tracking stage, rad s.
+    pd: f64,
+    gravity: f64,
+    robust: f64,
+    adaptive: f64,
+    /// RMS error of the hold, deg.
+    hold_gravity_deg: f64,
+    hold_adaptive_deg: f64,
+    /// The adaptive law's estimate at the end of the regulation, kg.
+    estimate_kg: f64,
+}
+
+impl Comparison {
+    /// The load itself: the adaptive law holds the pose where `pd-gravity` sags under it,
+    /// and its estimate is within 10 % of the truth.
+    fn assert_load_learnt(&self, case: &str, true_payload_kg: f64) {
+        assert!(
+            self.hold_adaptive_deg < 0.25 * self.hold_gravity_deg,
+            "{case}: hold RMS adaptive {} deg, gravity {} deg",
+            self.hold_adaptive_deg,
+            self.hold_gravity_deg
+        );
+        assert!(
+            (self.estimate_kg - true_payload_kg).abs() <= 0.1 * true_payload_kg,
+            "{case}: estimate {} kg, truth {true_payload_kg} kg",
+            self.estimate_kg
+        );
+    }
+
+    /// 004 Table 1's order, as far as the plant allows it: with braid hysteresis, the robust
+    /// compensator that sees it beats the gravity laws that do not; without it (004's
+    /// simulated plant), the adaptive law, the only one that learns the load, is the best.
+    fn assert_order(&self, case: &str, hysteresis: bool) {
+        assert!(
+            self.gravity < self.pd,
+            "{case}: gravity {} vs pd {}",
+            self.gravity,
+            self.pd
+        );
+        if hysteresis {
+            assert!(
+                self.robust < self.gravity,
+                "{case}: robust {} vs gravity {}",
+                self.robust,
+                self.gravity
+            );
+        } else {
+            for (name, value) in [("gravity", self.gravity), ("robust", self.robust)] {
+                assert!(
+                    self.adaptive < value,
+                    "{case}: adaptive {} vs {name} {value}",
+                    self.adaptive
+                );
+            }
+        }
+    }
+}
+
+/// Runs the task under each of [`PD_LAWS`] on `rig`, prints every joint's indices, and checks
+/// what holds on every plant: no law stops the rig and each compensator at least halves the
+/// plain PD's hip IAE.
+fn compare(case: &str, rig: &Rig) -> Comparison {
+    let runs = each_in_parallel(|law| run(rig, law, None));
+    for (law, r) in PD_LAWS.iter().zip(&runs) {
+        assert_eq!(r.stopped, None, "{case}: {} stopped the rig", law.name());
         for (j, joint) in JOINTS.iter().enumerate() {
             let m = r.tracking(j);
             println!(
-                "{:<20} {joint:<5}: IAE {:.4} ITAE {:.3} ISE {:.5} (max {:.2} deg); hold RMS {:.2} deg",
+                "{case}: {:<20} {joint:<5}: IAE {:.4} ITAE {:.3} ISE {:.5} (max {:.2} deg); hold RMS {:.2} deg",
                 law.name(),
                 m.iae(),
                 m.itae(),
@@ -225,42 +301,80 @@ fn two_stage_lifting_task_orders_the_laws_and_estimates_the_load() {
             );
         }
     }
-    let iae = |law: LawKind| runs[index(&laws, law)].tracking(HIP).iae();
-    let (pd, gravity, robust, adaptive) = (
-        iae(LawKind::Pd),
-        iae(LawKind::PdGravity),
-        iae(LawKind::PdRobust),
-        iae(LawKind::PdAdaptiveGravity),
-    );
-    assert!(robust < gravity, "robust {robust} vs gravity {gravity}");
-    assert!(gravity < pd, "gravity {gravity} vs pd {pd}");
-    for (name, value) in [
-        ("gravity", gravity),
-        ("robust", robust),
-        ("adaptive", adaptive),
-    ] {
-        assert!(value < 0.5 * pd, "{name} {value} vs pd {pd}");
-    }
-    // The load itself: the adaptive law holds the pose where pd-gravity sags under it.
-    let hold = |law: LawKind| runs[index(&laws, law)].hold_rms_deg(HIP);
-    assert!(
-        hold(LawKind::PdAdaptiveGravity) < 0.25 * hold(LawKind::PdGravity),
-        "hold RMS adaptive {} deg, gravity {} deg",
-        hold(LawKind::PdAdaptiveGravity),
-        hold(LawKind::PdGravity)
-    );
-
-    let estimates = &runs[index(&laws, LawKind::PdAdaptiveGravity)].estimates;
-    println!(
-        "payload estimate after the regulation, after the lifts: {estimates:?} kg (truth 1 kg)"
-    );
-    let [after_regulation, _after_tracking] = estimates[..] else {
+    let of = |law: LawKind| &runs[index(&PD_LAWS, law)];
+    let estimates = &of(LawKind::PdAdaptiveGravity).estimates;
+    println!("{case}: payload estimate after the regulation, after the lifts: {estimates:?} kg");
+    let [estimate_kg, _after_tracking] = estimates[..] else {
         panic!("two estimates, got {estimates:?}")
     };
+    let c = Comparison {
+        pd: of(LawKind::Pd).tracking(HIP).iae(),
+        gravity: of(LawKind::PdGravity).tracking(HIP).iae(),
+        robust: of(LawKind::PdRobust).tracking(HIP).iae(),
+        adaptive: of(LawKind::PdAdaptiveGravity).tracking(HIP).iae(),
+        hold_gravity_deg: of(LawKind::PdGravity).hold_rms_deg(HIP),
+        hold_adaptive_deg: of(LawKind::PdAdaptiveGravity).hold_rms_deg(HIP),
+        estimate_kg,
+    };
+    for (name, value) in [
+        ("gravity", c.gravity),
+        ("robust", c.robust),
+        ("adaptive", c.adaptive),
+    ] {
+        assert!(value < 0.5 * c.pd, "{case}: {name} {value} vs pd {}", c.pd);
+    }
+    c
+}
+
+/// The payload the rig's simulator carries at the hip, kg.
+fn payload_kg(rig: &Rig) -> f64 {
+    let sim = rig.sim.as_ref().expect("simulated");
+    sim.joints[HIP].payload.as_ref().expect("a payload").mass_kg
+}
+
+const RIGID_BODY: &str = "sim.pam.hysteresis.enabled=false";
+
+#[test]
+fn two_stage_lifting_task_on_the_plant_with_braid_hysteresis() {
+    let rig = lift_rig(&[]);
+    let c = compare("hysteresis on", &rig);
+    c.assert_order("hysteresis on", true);
+    c.assert_load_learnt("hysteresis on", payload_kg(&rig));
+}
+
+#[test]
+fn two_stage_lifting_task_on_the_rigid_body_plant_of_004_table_1() {
+    // 004's simulation (sec. 4, Table 1) is its Euler-Lagrange model, eq. (6): no braid
+    // hysteresis. The load is then the error the laws differ in.
+    let rig = lift_rig(&[RIGID_BODY.to_string()]);
+    let c = compare("hysteresis off", &rig);
+    c.assert_order("hysteresis off", false);
+    c.assert_load_learnt("hysteresis off", payload_kg(&rig));
     assert!(
-        (after_regulation - 1.0).abs() <= 0.1,
-        "estimate {after_regulation} kg"
+        c.adaptive < 0.8 * c.gravity.min(c.robust),
+        "a clear margin: {}",
+        c.adaptive
     );
+}
+
+#[test]
+fn the_orderings_survive_the_plant_at_minus_and_plus_30_percent() {
+    let nominal = lift_rig(&[]);
+    let cases: Vec<(String, Vec<String>)> = [0.7, 1.3]
+        .into_iter()
+        .flat_map(|k| common::plant_perturbations(&nominal, k))
+        .collect();
+    for (case, overrides) in &cases {
+        let rig = lift_rig(overrides);
+        let c = compare(case, &rig);
+        c.assert_order(case, true);
+        // With the links off their declared masses, the one-parameter estimate takes up
+        // their error too (and stops at 0 kg for lighter links): it is no longer the load.
+        let links_declared = !case.starts_with("link masses");
+        if links_declared {
+            c.assert_load_learnt(case, payload_kg(&rig));
+        }
+    }
 }
 
 fn index(laws: &[LawKind], law: LawKind) -> usize {
@@ -274,7 +388,7 @@ fn switching_from_pid_into_each_pd_law_in_mid_lift_is_bumpless() {
     // by up to ~0.5 kPa per cycle there (measured: 0-5 Pa at the switch, up to 1.6 kPa per
     // cycle in the half second after it, pd-robust's hip).
     const BOUND_PA: f64 = 2e3;
-    let rig = lift_rig();
+    let rig = lift_rig(&[]);
     let at = ((REGULATION_S + 2.0) / DT_S) as u64;
     let laws = PD_LAWS;
     let runs = each_in_parallel(|law| run(&rig, LawKind::Pid, Some((at, law))));

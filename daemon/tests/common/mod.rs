@@ -1,0 +1,66 @@
+//! What the scenario tests share.
+
+use exo_rig::{Rig, SimLink};
+
+/// The `--set` overrides that scale the simulated plant's braid hysteresis, valve time
+/// constant, link masses (with their inertias) and payloads by `k`, one named case each,
+/// for the robustness sweeps of the tracking-law comparisons (a rig without a payload has
+/// no payload case).
+pub fn plant_perturbations(rig: &Rig, k: f64) -> Vec<(String, Vec<String>)> {
+    let sim = rig.sim.as_ref().expect("a simulated rig");
+    let h = &sim.pam_hysteresis;
+    let mut masses = Vec::new();
+    let mut payloads = Vec::new();
+    for (sj, joint) in sim.joints.iter().zip(&rig.joints) {
+        let name = &joint.name;
+        match &sj.link {
+            SimLink::Mdh(link) => {
+                let inertia: Vec<String> = link
+                    .inertia_kg_m2
+                    .iter()
+                    .map(|i| (i * k).to_string())
+                    .collect();
+                masses.push(format!("sim.joints[{name}].mass_kg={}", link.mass_kg * k));
+                masses.push(format!(
+                    "sim.joints[{name}].inertia_kg_m2=[{}]",
+                    inertia.join(",")
+                ));
+            }
+            SimLink::Pendulum(p) => {
+                masses.push(format!("sim.joints[{name}].mass_kg={}", p.mass_kg * k));
+                masses.push(format!(
+                    "sim.joints[{name}].inertia_kg_m2={}",
+                    p.inertia_kg_m2 * k
+                ));
+            }
+        }
+        if let Some(payload) = &sj.payload {
+            payloads.push(format!(
+                "sim.joints[{name}].payload.mass_kg={}",
+                payload.mass_kg * k
+            ));
+        }
+    }
+    let mut cases = vec![
+        (
+            format!("hysteresis x{k}"),
+            vec![
+                format!("sim.pam.hysteresis.friction_n={}", h.friction_n * k),
+                format!(
+                    "sim.pam.hysteresis.friction_n_per_mpa={}",
+                    h.friction_n_per_pa * 1e6 * k
+                ),
+                format!("sim.pam.hysteresis.viscous_n_s={}", h.viscous_n_s * k),
+            ],
+        ),
+        (
+            format!("valve tau x{k}"),
+            vec![format!("sim.valve.tau_ms={}", sim.valve.tau_s * 1e3 * k)],
+        ),
+        (format!("link masses x{k}"), masses),
+    ];
+    if !payloads.is_empty() {
+        cases.push((format!("payload x{k}"), payloads));
+    }
+    cases
+}
