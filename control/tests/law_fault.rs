@@ -202,53 +202,7 @@ fn ann_ukf_faults_on_a_non_finite_update_and_keeps_its_command() {
 /// A one-joint rod on a torque drive, its model's drive giving `torque_per_effort` N m per
 /// effort unit, without an actuator map.
 fn rod(torque_per_effort: &str) -> Rig {
-    const ROD: &str = r#"
-name = "fault-rod"
-period_us = 1000
-[rt]
-priority = 80
-[bus]
-kind = "ethercat"
-interface = "eth0"
-[control]
-law = "pd"
-[stop]
-behaviour = "vent"
-[overrun]
-max_consecutive = 10
-[[joints]]
-name = "j1"
-[joints.limits]
-min_deg = -90.0
-max_deg = 90.0
-max_velocity_deg_s = 200.0
-[joints.encoder]
-counts_per_rev = 10000
-[joints.actuator]
-kind = "torque_drive"
-torque_max_nm = 50.0
-counts_per_nm = 1000.0
-[joints.pid]
-kp = 40.0
-ki = 0.0
-kd = 2.0
-[joints.pd]
-kp_nm_per_rad = 100.0
-kd_nm_s_per_rad = 10.0
-[model]
-gravity_direction = [0.0, -1.0, 0.0]
-gravity_m_s2 = 10.0
-[[model.joints]]
-name = "j1"
-mdh = [0.0, 0.0, 0.0, 0.0]
-mass_kg = 2.0
-com_xyz_mm = [500.0, 0.0, 0.0]
-inertia_kg_m2 = [0.0, 0.1, 0.1, 0.0, 0.0, 0.0]
-torque_per_effort = 1.0
-[model.payload]
-joint = "j1"
-position_mm = [1000.0, 0.0, 0.0]
-"#;
+    const ROD: &str = include_str!("common/rod.toml");
     let overrides = [format!(
         "model.joints[0].torque_per_effort={torque_per_effort}"
     )];

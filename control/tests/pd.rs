@@ -21,59 +21,7 @@ static GLOBAL: CountingAllocator = CountingAllocator;
 
 const DT_S: f64 = 0.001;
 
-const ROD: &str = r#"
-name = "pd-rod"
-period_us = 1000
-[rt]
-priority = 80
-[bus]
-kind = "ethercat"
-interface = "eth0"
-[control]
-law = "pd"
-[control.pd_robust]
-filter_rad_s = 3.0
-a_n = 1.0
-[control.pd_adaptive]
-gamma = 0.5
-epsilon_0_per_s = 2.0
-[stop]
-behaviour = "vent"
-[overrun]
-max_consecutive = 10
-[[joints]]
-name = "j1"
-[joints.limits]
-min_deg = -90.0
-max_deg = 90.0
-max_velocity_deg_s = 200.0
-[joints.encoder]
-counts_per_rev = 10000
-[joints.actuator]
-kind = "torque_drive"
-torque_max_nm = 50.0
-counts_per_nm = 1000.0
-[joints.pid]
-kp = 40.0
-ki = 0.0
-kd = 2.0
-[joints.pd]
-kp_nm_per_rad = 100.0
-kd_nm_s_per_rad = 10.0
-[model]
-gravity_direction = [0.0, -1.0, 0.0]
-gravity_m_s2 = 10.0
-[[model.joints]]
-name = "j1"
-mdh = [0.0, 0.0, 0.0, 0.0]
-mass_kg = 2.0
-com_xyz_mm = [500.0, 0.0, 0.0]
-inertia_kg_m2 = [0.0, 0.1, 0.1, 0.0, 0.0, 0.0]
-torque_per_effort = 1.0
-[model.payload]
-joint = "j1"
-position_mm = [1000.0, 0.0, 0.0]
-"#;
+const ROD: &str = include_str!("common/rod.toml");
 
 fn rod(overrides: &[&str]) -> Rig {
     let overrides: Vec<String> = overrides.iter().map(|o| o.to_string()).collect();
