@@ -55,6 +55,47 @@ fn the_readme_sine_gives_the_live_daemons_figure_and_every_row() {
 }
 
 #[test]
+fn a_replayed_table_is_scored_as_its_trajectory_was() {
+    let (first, replay) = (temp_csv("first"), temp_csv("replay"));
+    let run = |traj: &str, out: &std::path::Path| {
+        let output = exoctl(&[
+            "--rig",
+            &rig("virtual-elbow.toml"),
+            "sim",
+            "run",
+            "--traj",
+            traj,
+            "--for",
+            "30s",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        String::from_utf8_lossy(&output.stdout).into_owned()
+    };
+    let figure = |stdout: &str| {
+        stdout
+            .lines()
+            .find(|l| l.starts_with("elbow: tracking RMSE"))
+            .map(str::to_string)
+    };
+    let sine = run(
+        "sine:joint=elbow,amp_deg=12.5,offset_deg=17.5,freq_hz=0.05",
+        &first,
+    );
+    let table = run(&format!("csv:file={}", first.display()), &replay);
+    assert!(figure(&sine).is_some(), "{sine}");
+    // The same reference through the table: the same deterministic run, the same figure.
+    assert_eq!(figure(&table), figure(&sine), "{table}");
+    std::fs::remove_file(&first).unwrap();
+    std::fs::remove_file(&replay).unwrap();
+}
+
+#[test]
 fn refusals_exit_2_with_the_reason() {
     let out = temp_csv("bad");
     let output = exoctl(&[

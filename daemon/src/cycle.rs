@@ -562,7 +562,12 @@ impl Cycle {
             let state = self.law_input.state[j];
             let reference = self.law_input.reference[j].q_rad;
             let error_rad = reference - state.q_rad;
-            if enabled && self.trajectories[j].is_some() {
+            let driven = self.trajectories[j].is_some()
+                || self
+                    .table
+                    .as_ref()
+                    .is_some_and(|(table, _)| table.drives(j));
+            if enabled && driven {
                 self.tracking[j].add(self.sequence, self.period_s, reference, state.q_rad);
             }
             self.sample.joints[j] = JointSample {
