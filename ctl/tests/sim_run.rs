@@ -17,27 +17,35 @@ fn temp_csv(tag: &str) -> std::path::PathBuf {
     std::env::temp_dir().join(format!("exoctl-sim-{tag}-{}.csv", std::process::id()))
 }
 
-#[test]
-fn the_readme_sine_gives_the_live_daemons_figure_and_every_row() {
-    let out = temp_csv("sine");
+/// The README's sine.
+const SINE: &str = "sine:joint=elbow,amp_deg=12.5,offset_deg=17.5,freq_hz=0.05";
+
+/// `exoctl sim run` of the virtual elbow for 30 s following `traj`, into `out`; its stdout.
+fn elbow_for_30_s(traj: &str, out: &std::path::Path) -> String {
     let output = exoctl(&[
         "--rig",
         &rig("virtual-elbow.toml"),
         "sim",
         "run",
         "--traj",
-        "sine:joint=elbow,amp_deg=12.5,offset_deg=17.5,freq_hz=0.05",
+        traj,
         "--for",
         "30s",
         "--out",
         out.to_str().unwrap(),
     ]);
-    let stdout = String::from_utf8_lossy(&output.stdout);
     assert!(
         output.status.success(),
         "{}",
         String::from_utf8_lossy(&output.stderr)
     );
+    String::from_utf8_lossy(&output.stdout).into_owned()
+}
+
+#[test]
+fn the_readme_sine_gives_the_live_daemons_figure_and_every_row() {
+    let out = temp_csv("sine");
+    let stdout = elbow_for_30_s(SINE, &out);
     // The same figure the live daemon reports (tests/tests/headless.rs).
     assert!(
         stdout.contains("elbow: tracking RMSE 1.829 deg"),
@@ -57,37 +65,14 @@ fn the_readme_sine_gives_the_live_daemons_figure_and_every_row() {
 #[test]
 fn a_replayed_table_is_scored_as_its_trajectory_was() {
     let (first, replay) = (temp_csv("first"), temp_csv("replay"));
-    let run = |traj: &str, out: &std::path::Path| {
-        let output = exoctl(&[
-            "--rig",
-            &rig("virtual-elbow.toml"),
-            "sim",
-            "run",
-            "--traj",
-            traj,
-            "--for",
-            "30s",
-            "--out",
-            out.to_str().unwrap(),
-        ]);
-        assert!(
-            output.status.success(),
-            "{}",
-            String::from_utf8_lossy(&output.stderr)
-        );
-        String::from_utf8_lossy(&output.stdout).into_owned()
-    };
     let figure = |stdout: &str| {
         stdout
             .lines()
             .find(|l| l.starts_with("elbow: tracking RMSE"))
             .map(str::to_string)
     };
-    let sine = run(
-        "sine:joint=elbow,amp_deg=12.5,offset_deg=17.5,freq_hz=0.05",
-        &first,
-    );
-    let table = run(&format!("csv:file={}", first.display()), &replay);
+    let sine = elbow_for_30_s(SINE, &first);
+    let table = elbow_for_30_s(&format!("csv:file={}", first.display()), &replay);
     assert!(figure(&sine).is_some(), "{sine}");
     // The same reference through the table: the same deterministic run, the same figure.
     assert_eq!(figure(&table), figure(&sine), "{table}");
