@@ -5,11 +5,16 @@
 //!
 //! The PD family of 004_1d319cf167602594.txt runs on `lift-3dof-pam` (three joints, its
 //! declared model and actuator maps): `pd/<mode>_step_3_joints`.
+//!
+//! The zero-force laws of 001_39357a64c1087311.txt run on `upper-limb-5dof-torque` (five
+//! joints, its declared model): `zero_force/<mode>_step_5_joints`, and the fuzzy inference
+//! alone, `zero_force/fuzzy_inference`.
 
 use std::hint::black_box;
 use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use exo_control::fuzzy::FuzzyGainSchedule;
 use exo_control::{
     AnnUkfAxis, AnnUkfConfig, AnnUkfLaw, ControlLaw, LawInput, LawOutput, build_law,
 };
@@ -101,5 +106,45 @@ fn pd_family(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, ann_ukf, pd_family);
+/// The fuzzy schedule alone over a sweep of `e` and `ec`, and one step of each zero-force
+/// law with the arm moving and a person pushing on every joint.
+fn zero_force(c: &mut Criterion) {
+    let schedule = FuzzyGainSchedule::paper(10.0, 20.0);
+    let mut k = 0u64;
+    c.bench_function("zero_force/fuzzy_inference", |b| {
+        b.iter(|| {
+            k += 1;
+            let x = (k % 1000) as f64 / 1000.0;
+            black_box(schedule.infer(black_box(24.0 * x - 12.0), black_box(30.0 - 60.0 * x)))
+        })
+    });
+    let rig = exo_rig::Rig::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/rigs/upper-limb-5dof-torque.toml"),
+        &[],
+    )
+    .expect("rig file");
+    for kind in [LawKind::ZeroForcePid, LawKind::FuzzyZeroForce] {
+        let mut law = build_law(kind, &rig).expect("the rig declares a model and sensors");
+        let mut input = LawInput::new(rig.joints.len(), 1e-3);
+        let mut output = LawOutput::default();
+        law.reset(&input, &output);
+        let mut k = 0u64;
+        c.bench_function(&format!("zero_force/{}_step_5_joints", kind.name()), |b| {
+            b.iter(|| {
+                k += 1;
+                let phase = 2.0 * std::f64::consts::PI * (k % 2000) as f64 / 2000.0;
+                for j in 0..input.joint_count {
+                    input.state[j].q_rad = 0.3 * (phase + j as f64).sin();
+                    input.state[j].dq_rad_s = 0.3 * std::f64::consts::PI * (phase + j as f64).cos();
+                    input.state[j].torque_nm = 2.0 * (phase + 0.5 * j as f64).cos();
+                }
+                law.step(black_box(&input), &mut output);
+            })
+        });
+        assert!(!law.fault());
+        black_box(output);
+    }
+}
+
+criterion_group!(benches, ann_ukf, pd_family, zero_force);
 criterion_main!(benches);

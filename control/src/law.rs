@@ -133,13 +133,15 @@ pub fn law_params(kind: LawKind) -> &'static [ParamSpec] {
         LawKind::Pd | LawKind::PdGravity => &crate::pd::PD_PARAMS,
         LawKind::PdRobust => &crate::pd::PD_ROBUST_PARAMS,
         LawKind::PdAdaptiveGravity => &crate::pd::PD_ADAPTIVE_PARAMS,
+        LawKind::ZeroForcePid | LawKind::FuzzyZeroForce => &crate::zero_force::ZERO_FORCE_PARAMS,
     }
 }
 
-/// Whether law `kind` can run on `rig`: the PD family needs the rig's declared model
-/// (`[model]`, see [`LawKind::needs_model`]); the others run on every rig.
+/// Whether law `kind` can run on `rig` ([`LawKind::unmet_need`] says why not): the PD family
+/// needs the rig's declared model (`[model]`), the zero-force laws that and a torque drive
+/// with a torque sensor on every joint; the others run on every rig.
 pub fn law_available(kind: LawKind, rig: &Rig) -> bool {
-    !kind.needs_model() || rig.model.is_some()
+    kind.unmet_need(rig).is_none()
 }
 
 /// Builds the law `kind` for `rig`, allocating everything it will need; `None` when the law
@@ -151,6 +153,9 @@ pub fn build_law(kind: LawKind, rig: &Rig) -> Option<Box<dyn ControlLaw>> {
         LawKind::AnnUkfNoXi => Box::new(crate::ann_ukf::AnnUkfLaw::new(rig, false)),
         LawKind::Pd | LawKind::PdGravity | LawKind::PdRobust | LawKind::PdAdaptiveGravity => {
             Box::new(crate::pd::PdLaw::new(kind, rig)?)
+        }
+        LawKind::ZeroForcePid | LawKind::FuzzyZeroForce => {
+            Box::new(crate::zero_force::ZeroForceLaw::new(kind, rig)?)
         }
     })
 }

@@ -5,6 +5,7 @@
 //! recording replayed offline gives the same outputs as the live loop.
 
 pub mod ann_ukf;
+pub mod fuzzy;
 pub mod law;
 pub mod metrics;
 pub mod pd;
@@ -13,6 +14,7 @@ pub mod table;
 pub mod task_space;
 pub mod trajectory;
 pub mod velocity;
+pub mod zero_force;
 
 pub use ann_ukf::{AnnUkfAxis, AnnUkfConfig, AnnUkfLaw};
 pub use law::{
@@ -26,3 +28,4 @@ pub use table::{ReferenceTable, TableError};
 pub use task_space::{Circle, TaskError, TaskSampling, TaskTrajectory};
 pub use trajectory::{Trajectory, TrajectorySpec, TrajectorySpecError};
 pub use velocity::VelocityFilter;
+pub use zero_force::ZeroForceLaw;

@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use exo_control::{LawInput, LawOutput, build_law};
+use exo_control::{LawInput, LawOutput, build_law, law_available};
 use exo_rig::{LawKind, Rig};
 use exo_tests::alloc::{CountingAllocator, allocations_during, counter_works};
 
@@ -11,6 +11,14 @@ use exo_tests::alloc::{CountingAllocator, allocations_during, counter_works};
 static GLOBAL: CountingAllocator = CountingAllocator;
 
 const DT_S: f64 = 0.001;
+
+/// The laws of 004 (the PD family), which run on the pneumatic rigs' models.
+const PD_FAMILY: [LawKind; 4] = [
+    LawKind::Pd,
+    LawKind::PdGravity,
+    LawKind::PdRobust,
+    LawKind::PdAdaptiveGravity,
+];
 
 fn shipped(file: &str, overrides: &[&str]) -> Rig {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -84,22 +92,31 @@ fn check_fault(rig: &Rig, kind: LawKind, good: &LawInput, bad: &LawInput, joint:
 /// A non-finite angle on joint 1 faults every law, on that joint (the model-based laws'
 /// results go non-finite on every joint, the fault names the input's); the flag stays up
 /// with good inputs again and goes with `reset`. The lift rig has `[model]`, so every law
-/// runs on it.
+/// but the zero-force ones runs on it; they run on the 5-DOF torque rig.
 #[test]
 fn every_law_faults_on_a_non_finite_angle_until_reset() {
     assert!(counter_works(), "the counting allocator is installed");
-    let rig = shipped("lift-3dof-pam.toml", &[]);
-    let good = input(&rig, 0.05, 0.1);
+    let lift = shipped("lift-3dof-pam.toml", &[]);
+    let arm = shipped("upper-limb-5dof-torque.toml", &[]);
+    let mut tested = 0;
     for kind in LawKind::ALL {
         if reads_the_map_at_the_measured_angle(kind) {
             continue;
         }
+        let rig = if law_available(kind, &lift) {
+            &lift
+        } else {
+            &arm
+        };
+        let good = input(rig, 0.05, 0.1);
         for value in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
             let mut bad = good;
             bad.state[1].q_rad = value;
-            check_fault(&rig, kind, &good, &bad, 1);
+            check_fault(rig, kind, &good, &bad, 1);
         }
+        tested += 1;
     }
+    assert_eq!(tested, LawKind::ALL.len() - 1);
 }
 
 /// The PD family reads the velocities too: a non-finite one faults it, `pd-robust` included.
@@ -107,7 +124,7 @@ fn every_law_faults_on_a_non_finite_angle_until_reset() {
 fn the_pd_family_faults_on_a_non_finite_velocity() {
     let rig = shipped("lift-3dof-pam.toml", &[]);
     let good = input(&rig, 0.05, 0.1);
-    for kind in LawKind::ALL.into_iter().filter(|k| k.needs_model()) {
+    for kind in PD_FAMILY {
         for field in 0..2 {
             let mut bad = good;
             match field {
@@ -134,7 +151,7 @@ fn a_non_finite_reference_faults() {
     let good = input(&rod, 0.05, 0.1);
     let mut bad = good;
     bad.reference[0].q_rad = f64::NAN;
-    for kind in LawKind::ALL.into_iter().filter(|k| k.needs_model()) {
+    for kind in PD_FAMILY {
         check_fault(&rod, kind, &good, &bad, 0);
     }
 }
@@ -146,7 +163,7 @@ fn a_non_finite_reference_faults() {
 fn pd_laws_on_an_actuator_map_fault_rather_than_panic_on_a_nan_angle() {
     let rig = shipped("lift-3dof-pam.toml", &[]);
     let good = input(&rig, 0.05, 0.1);
-    for kind in LawKind::ALL.into_iter().filter(|k| k.needs_model()) {
+    for kind in PD_FAMILY {
         let mut bad = good;
         bad.reference[1].q_rad = f64::NAN;
         check_fault(&rig, kind, &good, &bad, 1);
@@ -215,7 +232,7 @@ fn rod(torque_per_effort: &str) -> Rig {
 #[test]
 fn the_pd_family_faults_on_a_non_finite_effort() {
     let rig = rod("1e-320");
-    for kind in LawKind::ALL.into_iter().filter(|k| k.needs_model()) {
+    for kind in PD_FAMILY {
         let mut law = build_law(kind, &rig).expect("the rod has a model");
         let mut input = LawInput::new(1, DT_S);
         input.reference[0].q_rad = 0.1;
@@ -230,7 +247,7 @@ fn the_pd_family_faults_on_a_non_finite_effort() {
     }
     // The same rod with a usable drive does not fault.
     let rig = rod("1.0");
-    for kind in LawKind::ALL.into_iter().filter(|k| k.needs_model()) {
+    for kind in PD_FAMILY {
         let mut law = build_law(kind, &rig).expect("the rod has a model");
         let mut input = LawInput::new(1, DT_S);
         input.reference[0].q_rad = 0.1;

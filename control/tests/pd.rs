@@ -277,9 +277,12 @@ fn the_pd_family_needs_a_model() {
             "{kind:?}"
         );
     }
+    // The rod has a model and a torque drive but no torque sensor: every law but the
+    // zero-force ones, which need the sensor, runs on it.
     let rig = rod(&[]);
     for kind in LawKind::ALL {
-        assert!(build_law(kind, &rig).is_some(), "{kind:?}");
+        let zero_force = matches!(kind, LawKind::ZeroForcePid | LawKind::FuzzyZeroForce);
+        assert_eq!(build_law(kind, &rig).is_some(), !zero_force, "{kind:?}");
     }
 }
 

@@ -348,10 +348,9 @@ impl IpcServer {
                 self.rig.name
             ),
             Refusal::LawUnavailable(law) => format!(
-                "law '{}' needs the rig's declared model, and {} has no [model] section (the \
-                 links, actuators and payload the law computes with); nothing was changed",
-                law.name(),
-                self.rig.source.display()
+                "{}; nothing was changed",
+                law.unmet_need(&self.rig)
+                    .unwrap_or_else(|| format!("law '{}' is not available", law.name()))
             ),
         }
     }

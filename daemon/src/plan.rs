@@ -30,16 +30,13 @@ pub enum PlanError {
         /// The laws there are.
         valid: String,
     },
-    /// `--law` names a law that needs the rig's declared model, and the rig has none.
-    #[error(
-        "--law {name}: needs the rig's declared model, and {file} has no [model] section \
-         (the links, actuators and payload the law computes with)"
-    )]
-    LawNeedsModel {
+    /// `--law` names a law the rig cannot run: it lacks the declared model or a sensor.
+    #[error("--law {name}: {why}")]
+    LawCannotRun {
         /// The law.
         name: &'static str,
-        /// The rig file.
-        file: String,
+        /// What the rig lacks ([`LawKind::unmet_need`]), naming the file and section.
+        why: String,
     },
     /// `--for` is shorter than one period.
     #[error("--for {text}: shorter than one control period")]
@@ -122,15 +119,15 @@ pub fn law(name: Option<&str>, rig: &Rig) -> Result<LawKind, PlanError> {
 /// `kind` if it can run on `rig`.
 ///
 /// # Errors
-/// A model-based law on a rig without `[model]`.
+/// A law the rig lacks the model or a sensor for.
 pub fn runnable(kind: LawKind, rig: &Rig) -> Result<LawKind, PlanError> {
-    if kind.needs_model() && rig.model.is_none() {
-        return Err(PlanError::LawNeedsModel {
+    match kind.unmet_need(rig) {
+        Some(why) => Err(PlanError::LawCannotRun {
             name: kind.name(),
-            file: rig.source.display().to_string(),
-        });
+            why,
+        }),
+        None => Ok(kind),
     }
-    Ok(kind)
 }
 
 /// Number of cycles `--for text` means on `rig`.

@@ -108,6 +108,29 @@ impl AnyChain {
         })
     }
 
+    /// `H(q, dq) + G(q)` into `out`: Coriolis, centrifugal and gravity torques at `q` (rad)
+    /// and `dq` (rad/s), N m. Slices as for [`gravity_into`](Self::gravity_into).
+    pub fn bias_into(&self, q: &[f64], dq: &[f64], out: &mut [f64]) {
+        with_chain!(self, c => {
+            let b = c.bias(
+                &JointVector::from_fn(|i, _| q[i]),
+                &JointVector::from_fn(|i, _| dq[i]),
+            );
+            out[..b.len()].copy_from_slice(b.as_slice());
+        })
+    }
+
+    /// `M(q) ddq` into `out`, N m: the inertial torques of acceleration `ddq` (rad/s^2).
+    pub fn inertial_into(&self, q: &[f64], ddq: &[f64], out: &mut [f64]) {
+        with_chain!(self, c => {
+            let t = c.inertial(
+                &JointVector::from_fn(|i, _| q[i]),
+                &JointVector::from_fn(|i, _| ddq[i]),
+            );
+            out[..t.len()].copy_from_slice(t.as_slice());
+        })
+    }
+
     /// `M(q)` into the top-left `len x len` block of `out` (row-major), kg m^2.
     pub fn mass_matrix_into<const M: usize>(&self, q: &[f64], out: &mut [[f64; M]; M]) {
         with_chain!(self, c => {

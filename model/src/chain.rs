@@ -195,6 +195,12 @@ impl<const N: usize> RigidChain<N> {
         self.rnea(q, dq, &JointVector::<N>::zeros(), true)
     }
 
+    /// `M(q) ddq` alone: the torques that give the chain acceleration `ddq` from rest with
+    /// no gravity, N m (Newton-Euler with `dq = 0`, gravity off; no mass matrix is formed).
+    pub fn inertial(&self, q: &JointVector<N>, ddq: &JointVector<N>) -> JointVector<N> {
+        self.rnea(q, &JointVector::<N>::zeros(), ddq, false)
+    }
+
     /// `H(q, dq)` alone: Coriolis and centrifugal torques, N m.
     pub fn coriolis(&self, q: &JointVector<N>, dq: &JointVector<N>) -> JointVector<N> {
         self.rnea(q, dq, &JointVector::<N>::zeros(), false)

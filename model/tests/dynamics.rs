@@ -167,9 +167,11 @@ fn rnea_equals_crba_plus_bias_and_forward_inverts_inverse_on_5dof() {
             .forward_dynamics(&q, &dq, &tau)
             .expect("M positive definite");
         worst_fd = worst_fd.max((ddq_back - ddq).amax());
-        // bias splits into Coriolis/centrifugal plus gravity.
+        // bias splits into Coriolis/centrifugal plus gravity, and the rest is M ddq.
         let split = chain.coriolis(&q, &dq) + chain.gravity(&q);
         assert!((split - chain.bias(&q, &dq)).amax() < 1e-12);
+        let inertial = chain.inertial(&q, &ddq);
+        assert!((inertial - chain.mass_matrix(&q) * ddq).amax() < 1e-9);
     }
     println!("5-DOF: max |RNEA - (M ddq + bias)| = {worst_id:.3e} N m");
     println!("5-DOF: max |FD(ID(ddq)) - ddq| = {worst_fd:.3e} rad/s^2");

@@ -19,10 +19,11 @@ use tree::Node;
 
 use crate::errors::{ConfigIssue, Origin, RigErrors};
 use crate::types::{
-    Actuator, AnnUkfSettings, BusConfig, ControlConfig, Encoder, HiddenInit, Joint, JointLimits,
-    LawKind, MAX_JOINTS, OverrunPolicy, PamPairProfile, PdAdaptiveSettings, PdConfig, PdGains,
-    PdRobustSettings, PidGains, Rig, RtSettings, StopBehaviour, TorqueDriveProfile, TorqueSensor,
-    ValveProfile,
+    Actuator, AnnUkfSettings, BusConfig, ControlConfig, Encoder, FuzzySettings, HiddenInit,
+    InteractionEstimatorSettings, Joint, JointLimits, LawKind, MAX_JOINTS, OverrunPolicy,
+    PamPairProfile, PdAdaptiveSettings, PdConfig, PdGains, PdRobustSettings, PidGains, Rig,
+    RtSettings, StopBehaviour, TorqueDriveProfile, TorqueSensor, ValveProfile, ZeroForceConfig,
+    ZeroForceGains,
 };
 
 impl Rig {
@@ -130,11 +131,22 @@ fn read_rig(root: &Node, source: &Path, issues: &mut Issues) -> Option<Rig> {
     );
     top.finish(issues);
 
-    let (control, pd_robust, pd_adaptive) = control?;
+    let ControlParts {
+        control,
+        pd_robust,
+        pd_adaptive,
+        estimator,
+        fuzzy,
+    } = control?;
     let pd = PdConfig {
         joints: joints.iter().map(|j| j.pd).collect::<Option<_>>()?,
         robust: pd_robust,
         adaptive: pd_adaptive,
+    };
+    let zero_force = ZeroForceConfig {
+        joints: joints.iter().map(|j| j.zero_force).collect::<Option<_>>()?,
+        estimator,
+        fuzzy,
     };
     Some(Rig {
         name: name?,
@@ -150,6 +162,7 @@ fn read_rig(root: &Node, source: &Path, issues: &mut Issues) -> Option<Rig> {
         sim: sim?,
         model: model?,
         pd,
+        zero_force,
     })
 }
 
@@ -218,11 +231,16 @@ fn read_interface(issues: &mut Issues, t: &mut Table) -> Option<String> {
 
 /// `[control]`, with the law-wide tables of the PD family. A law that needs `[model]` may be
 /// selected only when `model_given`.
-fn read_control(
-    issues: &mut Issues,
-    mut t: Table,
-    model_given: bool,
-) -> Option<(ControlConfig, PdRobustSettings, PdAdaptiveSettings)> {
+/// `[control]` and the law settings under it.
+struct ControlParts {
+    control: ControlConfig,
+    pd_robust: PdRobustSettings,
+    pd_adaptive: PdAdaptiveSettings,
+    estimator: InteractionEstimatorSettings,
+    fuzzy: FuzzySettings,
+}
+
+fn read_control(issues: &mut Issues, mut t: Table, model_given: bool) -> Option<ControlParts> {
     let name = t.req_str(issues, "law");
     let mut law = name.and_then(LawKind::from_name);
     if let Some(name) = name
@@ -255,15 +273,82 @@ fn read_control(
     let adaptive = t
         .maybe_read(issues, "pd_adaptive", read_pd_adaptive)
         .map(Option::unwrap_or_default);
+    let estimator = t
+        .maybe_read(issues, "zero_force", read_interaction_estimator)
+        .map(Option::unwrap_or_default);
+    let fuzzy = t
+        .maybe_read(issues, "fuzzy", read_fuzzy)
+        .map(Option::unwrap_or_default);
     t.finish(issues);
-    Some((
-        ControlConfig {
+    Some(ControlParts {
+        control: ControlConfig {
             law: law?,
             ann_ukf: ann_ukf?,
         },
-        robust?,
-        adaptive?,
-    ))
+        pd_robust: robust?,
+        pd_adaptive: adaptive?,
+        estimator: estimator?,
+        fuzzy: fuzzy?,
+    })
+}
+
+/// `[control.zero_force]`: both keys optional, defaults from
+/// [`InteractionEstimatorSettings::default`].
+fn read_interaction_estimator(
+    issues: &mut Issues,
+    mut t: Table,
+) -> Option<InteractionEstimatorSettings> {
+    let d = InteractionEstimatorSettings::default();
+    let cutoff = t.opt_f64(
+        issues,
+        "cutoff_hz",
+        Range::open_closed(0.0, 500.0),
+        "Hz",
+        d.cutoff_hz,
+    );
+    let smoothing = t.opt_f64(
+        issues,
+        "coulomb_smoothing_deg_s",
+        Range::open_closed(0.0, 100.0),
+        "deg/s",
+        d.coulomb_smoothing_rad_s.to_degrees(),
+    );
+    t.finish(issues);
+    Some(InteractionEstimatorSettings {
+        cutoff_hz: cutoff?,
+        coulomb_smoothing_rad_s: smoothing?.to_radians(),
+    })
+}
+
+/// `[control.fuzzy]`: every key optional, defaults from [`FuzzySettings::default`].
+fn read_fuzzy(issues: &mut Issues, mut t: Table) -> Option<FuzzySettings> {
+    let d = FuzzySettings::default();
+    let error = t.opt_f64(
+        issues,
+        "error_range_nm",
+        Range::open_closed(0.0, 1000.0),
+        "N m",
+        d.error_range_nm,
+    );
+    let rate = t.opt_f64(
+        issues,
+        "rate_range_nm_s",
+        Range::open_closed(0.0, 1e5),
+        "N m/s",
+        d.rate_range_nm_s,
+    );
+    let change = Range::closed(0.0, 10.0);
+    let kp = t.opt_f64(issues, "kp_change", change, "", d.kp_change);
+    let ki = t.opt_f64(issues, "ki_change", change, "", d.ki_change);
+    let kd = t.opt_f64(issues, "kd_change", change, "", d.kd_change);
+    t.finish(issues);
+    Some(FuzzySettings {
+        error_range_nm: error?,
+        rate_range_nm_s: rate?,
+        kp_change: kp?,
+        ki_change: ki?,
+        kd_change: kd?,
+    })
 }
 
 /// `[control.pd_robust]`: both keys optional, defaults from [`PdRobustSettings::default`].
@@ -435,6 +520,8 @@ struct JointParts {
     pid: Option<PidGains>,
     /// `[joints.pd]`: `Some(None)` when absent.
     pd: Option<Option<PdGains>>,
+    /// `[joints.zero_force]`: `Some(None)` when absent.
+    zero_force: Option<Option<ZeroForceGains>>,
 }
 
 impl JointParts {
@@ -496,6 +583,11 @@ fn read_joint(issues: &mut Issues, mut t: Table, earlier: &[JointParts]) -> Join
     } else {
         Some(None)
     };
+    let zero_force = if t.has("zero_force") {
+        t.maybe_read(issues, "zero_force", read_zero_force)
+    } else {
+        Some(None)
+    };
     t.finish(issues);
     JointParts {
         name,
@@ -507,6 +599,7 @@ fn read_joint(issues: &mut Issues, mut t: Table, earlier: &[JointParts]) -> Join
         torque_sensor,
         pid,
         pd,
+        zero_force,
     }
 }
 
@@ -728,6 +821,19 @@ fn read_pd(issues: &mut Issues, mut t: Table) -> Option<PdGains> {
     Some(PdGains {
         kp_nm_per_rad: kp?,
         kd_nm_s_per_rad: kd?,
+    })
+}
+
+/// `[joints.zero_force]`: the outer-loop gains of the zero-force laws, all required.
+fn read_zero_force(issues: &mut Issues, mut t: Table) -> Option<ZeroForceGains> {
+    let kp = t.req_f64(issues, "kp", Range::closed(0.0, 100.0), "");
+    let ki = t.req_f64(issues, "ki_per_s", Range::closed(0.0, 1e4), "1/s");
+    let kd = t.req_f64(issues, "kd_s", Range::closed(0.0, 10.0), "s");
+    t.finish(issues);
+    Some(ZeroForceGains {
+        kp: kp?,
+        ki_per_s: ki?,
+        kd_s: kd?,
     })
 }
 

@@ -37,6 +37,9 @@ pub struct Rig {
     /// Gains and settings of the PD family of laws (`[joints.pd]`, `[control.pd_robust]`,
     /// `[control.pd_adaptive]`; all optional).
     pub pd: PdConfig,
+    /// Gains and settings of the zero-force laws (`[joints.zero_force]`,
+    /// `[control.zero_force]`, `[control.fuzzy]`; all optional).
+    pub zero_force: ZeroForceConfig,
 }
 
 /// Settings of `exo-supervisor`, and whether `exod` requires it.
@@ -210,11 +213,18 @@ pub enum LawKind {
     /// PD plus adaptive desired gravity compensation with an estimate of the payload's mass
     /// (`"pd-adaptive-gravity"`), 004_1d319cf167602594.txt eq. (12)-(13).
     PdAdaptiveGravity,
+    /// Zero-force control (`"zero-force-pid"`): the interaction torque from the joint torque
+    /// sensors and the declared model, driven to zero by a PID that adds to the model's
+    /// feed-forward, 001_39357a64c1087311.txt eq. (14)-(16).
+    ZeroForcePid,
+    /// The same with gains scheduled by a Mamdani fuzzy system (`"fuzzy-zero-force"`),
+    /// 001_39357a64c1087311.txt eq. (17)-(21), Tables 3-5.
+    FuzzyZeroForce,
 }
 
 impl LawKind {
     /// Every law, in the order `list-modes` shows them.
-    pub const ALL: [LawKind; 7] = [
+    pub const ALL: [LawKind; 9] = [
         LawKind::Pid,
         LawKind::AnnUkf,
         LawKind::AnnUkfNoXi,
@@ -222,6 +232,8 @@ impl LawKind {
         LawKind::PdGravity,
         LawKind::PdRobust,
         LawKind::PdAdaptiveGravity,
+        LawKind::ZeroForcePid,
+        LawKind::FuzzyZeroForce,
     ];
 
     /// The name used in rig files and on the command line.
@@ -234,6 +246,8 @@ impl LawKind {
             LawKind::PdGravity => "pd-gravity",
             LawKind::PdRobust => "pd-robust",
             LawKind::PdAdaptiveGravity => "pd-adaptive-gravity",
+            LawKind::ZeroForcePid => "zero-force-pid",
+            LawKind::FuzzyZeroForce => "fuzzy-zero-force",
         }
     }
 
@@ -244,12 +258,52 @@ impl LawKind {
 
     /// Whether the law needs the rig's declared model (`[model]`): the PD family works in
     /// joint torque, so even the plain PD needs the actuator model that turns its torque
-    /// into an effort.
+    /// into an effort; the zero-force laws compute the interaction torque with it.
     pub fn needs_model(self) -> bool {
         matches!(
             self,
-            LawKind::Pd | LawKind::PdGravity | LawKind::PdRobust | LawKind::PdAdaptiveGravity
+            LawKind::Pd
+                | LawKind::PdGravity
+                | LawKind::PdRobust
+                | LawKind::PdAdaptiveGravity
+                | LawKind::ZeroForcePid
+                | LawKind::FuzzyZeroForce
         )
+    }
+
+    /// What `rig` lacks for this law, said so that a person can fix the rig file (it names
+    /// the section, the joint and the sensor); `None` when the law can run.
+    pub fn unmet_need(self, rig: &Rig) -> Option<String> {
+        let file = rig.source.display();
+        if self.needs_model() && rig.model.is_none() {
+            return Some(format!(
+                "law '{}' needs the rig's declared model, and {file} has no [model] section \
+                 (the links, actuators and payload the law computes with)",
+                self.name()
+            ));
+        }
+        if matches!(self, LawKind::ZeroForcePid | LawKind::FuzzyZeroForce) {
+            for joint in &rig.joints {
+                if joint.torque_sensor.is_none() {
+                    return Some(format!(
+                        "law '{}' needs a joint torque sensor on every joint, and joint '{}' \
+                         in {file} has none ([joints.torque_sensor])",
+                        self.name(),
+                        joint.name
+                    ));
+                }
+                if !matches!(joint.actuator, Actuator::TorqueDrive(_)) {
+                    return Some(format!(
+                        "law '{}' commands joint torque and needs a torque drive on every \
+                         joint, and joint '{}' in {file} has another actuator \
+                         ([joints.actuator] kind)",
+                        self.name(),
+                        joint.name
+                    ));
+                }
+            }
+        }
+        None
     }
 }
 
@@ -858,6 +912,11 @@ pub struct ModelJoint {
     /// The actuator over the joint's range (`[[model.joints.actuator_map]]`, optional, sorted
     /// by angle); empty: the constant `torque_per_effort` and no torque at zero effort.
     pub actuator_map: Vec<ActuatorMapPoint>,
+    /// Viscous friction the model assumes (`viscous_nm_s_per_rad`, [0, 100], default 0),
+    /// N m s/rad.
+    pub viscous_nm_s_per_rad: f64,
+    /// Coulomb friction the model assumes (`coulomb_nm`, [0, 100], default 0), N m.
+    pub coulomb_nm: f64,
 }
 
 /// The actuator of a joint at one angle, linear in the effort there:
@@ -945,6 +1004,97 @@ impl Default for PdAdaptiveSettings {
         PdAdaptiveSettings {
             gamma: 1.0,
             epsilon_0_per_s: 1.0,
+        }
+    }
+}
+
+/// Settings of the zero-force laws (`zero-force-pid`, `fuzzy-zero-force`) of
+/// 001_39357a64c1087311.txt sec. 3.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ZeroForceConfig {
+    /// Outer-loop gains per joint in joint order (`[joints.zero_force]`, optional per joint);
+    /// `None`: [`ZeroForceGains::paper`] at the rig's period.
+    pub joints: Vec<Option<ZeroForceGains>>,
+    /// The interaction-torque estimator (`[control.zero_force]`, optional).
+    pub estimator: InteractionEstimatorSettings,
+    /// The fuzzy gain schedule of `fuzzy-zero-force` (`[control.fuzzy]`, optional).
+    pub fuzzy: FuzzySettings,
+}
+
+/// Gains of the zero-force outer loop of one joint, 001_39357a64c1087311.txt eq. (14): a PID
+/// on the interaction torque towards zero, whose output adds to the model's feed-forward.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ZeroForceGains {
+    /// Proportional gain (`kp`, [0, 100]), N m per N m of interaction torque.
+    pub kp: f64,
+    /// Integral gain (`ki_per_s`, [0, 1e4]), N m per N m s.
+    pub ki_per_s: f64,
+    /// Derivative gain (`kd_s`, [0, 10]), N m per N m/s.
+    pub kd_s: f64,
+}
+
+impl ZeroForceGains {
+    /// 001 sec. 3's gains, `kp = 5`, `ki = 0.1`, `kd = 5`, with `ki` and `kd` read as the
+    /// coefficients of eq. (14)'s discrete sum and difference `e(t) - e(t-1)` at a period of
+    /// `period_s`: `ki_per_s = 0.1 / period`, `kd_s = 5 period`.
+    pub fn paper(period_s: f64) -> ZeroForceGains {
+        ZeroForceGains {
+            kp: 5.0,
+            ki_per_s: 0.1 / period_s,
+            kd_s: 5.0 * period_s,
+        }
+    }
+}
+
+/// How the zero-force laws estimate the interaction torque from the joint torque sensors
+/// and the declared model (`[control.zero_force]`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InteractionEstimatorSettings {
+    /// Corner of the first-order filter on the estimate (`cutoff_hz`, (0, 500], default
+    /// 20), Hz.
+    pub cutoff_hz: f64,
+    /// Velocity below which the model's Coulomb friction fades to zero
+    /// (`coulomb_smoothing_deg_s`, (0, 100], default 2), rad/s.
+    pub coulomb_smoothing_rad_s: f64,
+}
+
+impl Default for InteractionEstimatorSettings {
+    fn default() -> Self {
+        InteractionEstimatorSettings {
+            cutoff_hz: 20.0,
+            coulomb_smoothing_rad_s: 2f64.to_radians(),
+        }
+    }
+}
+
+/// The Mamdani gain schedule of `fuzzy-zero-force`, 001_39357a64c1087311.txt sec. 3 and
+/// Tables 3-5 (`[control.fuzzy]`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FuzzySettings {
+    /// Range of the interaction-torque error `e` (`error_range_nm`, (0, 1000], default 10),
+    /// N m: the centres of NB and PB.
+    pub error_range_nm: f64,
+    /// Range of its rate `ec` (`rate_range_nm_s`, (0, 1e5], default 20), N m/s.
+    pub rate_range_nm_s: f64,
+    /// Largest change of `kp`, as a fraction of the joint's own `kp` (`kp_change`, [0, 10],
+    /// default 0.6): the centre of PB of the output `dkp`.
+    pub kp_change: f64,
+    /// Largest change of `ki`, a fraction of the joint's `ki` (`ki_change`, [0, 10], default
+    /// 0.6).
+    pub ki_change: f64,
+    /// Largest change of `kd`, a fraction of the joint's `kd` (`kd_change`, [0, 10], default
+    /// 0.6).
+    pub kd_change: f64,
+}
+
+impl Default for FuzzySettings {
+    fn default() -> Self {
+        FuzzySettings {
+            error_range_nm: 10.0,
+            rate_range_nm_s: 20.0,
+            kp_change: 0.6,
+            ki_change: 0.6,
+            kd_change: 0.6,
         }
     }
 }

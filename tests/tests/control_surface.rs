@@ -180,7 +180,7 @@ fn exoctl_drives_the_rig_and_every_refusal_says_why() {
     rig.refused(
         &["mode", "nonsense"],
         "unknown mode 'nonsense' (valid: pid, ann-ukf, ann-ukf-noxi, pd, pd-gravity, pd-robust, \
-         pd-adaptive-gravity)",
+         pd-adaptive-gravity, zero-force-pid, fuzzy-zero-force)",
     );
     assert_eq!(
         rig.ok(&["list-modes"])
@@ -194,7 +194,9 @@ fn exoctl_drives_the_rig_and_every_refusal_says_why() {
             "pd",
             "pd-gravity",
             "pd-robust",
-            "pd-adaptive-gravity"
+            "pd-adaptive-gravity",
+            "zero-force-pid",
+            "fuzzy-zero-force"
         ]
     );
     rig.ok(&["mode", "ann-ukf"]);
@@ -204,6 +206,10 @@ fn exoctl_drives_the_rig_and_every_refusal_says_why() {
     // The virtual elbow declares no [model]: the model-based laws are refused, and the rig
     // keeps its law.
     rig.refused(&["mode", "pd-gravity"], "needs the rig's declared model");
+    rig.refused(
+        &["mode", "fuzzy-zero-force"],
+        "needs the rig's declared model",
+    );
     assert_eq!(rig.status()["mode"], "pid");
     rig.refused(
         &[

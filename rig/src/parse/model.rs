@@ -81,12 +81,17 @@ fn read_model_joint(
         Some(None) => Some(Vec::new()),
         None => None,
     };
+    let friction = Range::closed(0.0, 100.0);
+    let viscous = t.opt_f64(issues, "viscous_nm_s_per_rad", friction, "N m s/rad", 0.0);
+    let coulomb = t.opt_f64(issues, "coulomb_nm", friction, "N m", 0.0);
     t.finish(issues);
     name_ok?;
     Some(ModelJoint {
         link: link?,
         torque_per_effort: torque_per_effort?,
         actuator_map: map?,
+        viscous_nm_s_per_rad: viscous?,
+        coulomb_nm: coulomb?,
     })
 }
 

@@ -129,6 +129,7 @@ pub fn virtual_elbow() -> Rig {
         }),
         model: None,
         pd: exo_rig::PdConfig::default(),
+        zero_force: exo_rig::ZeroForceConfig::default(),
     }
 }
 

@@ -1,0 +1,409 @@
+//! Zero-force control of 001_39357a64c1087311.txt sec. 3: the robot in torque mode follows
+//! the person, by driving the interaction torque its joint torque sensors and its model see
+//! towards zero.
+//!
+//! | mode               | outer loop on the interaction torque `e`                      | 001          |
+//! |--------------------|---------------------------------------------------------------|--------------|
+//! | `zero-force-pid`   | `u = kp e + ki sum(e) dt + kd de/dt`, fixed gains             | eq. (14)-(16)|
+//! | `fuzzy-zero-force` | the same with `k = k0 (1 + c dk(e, ec))`, `dk` from Tables 3-5 | eq. (17)-(21)|
+//!
+//! The command is `tau = tau_ff(q, dq) + u`, with `tau_ff = H(q, dq) + G(q) + f(dq)` the
+//! declared model's Coriolis, gravity and friction at the measured state (`[model]`: the
+//! identified model when the rig file carries one, the nominal otherwise).
+//!
+//! # The interaction torque
+//!
+//! The torque sensor sits at the drive's output, so the link obeys
+//! `M(q) ddq + H + G + f = tau_s + tau_h`, `tau_h` the person's torque, and
+//!
+//! ```text
+//! e = M(q) F[ddq] + F[H + G + f] - F[tau_s]      (= F[tau_h] for an exact model)
+//! ```
+//!
+//! 001's "error between sensor torque data and calculated torque data, representing the
+//! additional interactive force provided by the patient" (sec. 4). `F` is one first-order
+//! low-pass (`[control.zero_force] cutoff_hz`), and `F[ddq]` is the derivative of `F[dq]`,
+//! so that every term has the same delay: then a change of the command moves `F[tau_s]`
+//! and `M F[ddq]` alike and cancels in `e`, and the loop does not see its own output through
+//! the sensor. (Unfiltered, `tau_s` answers the command within a cycle while the
+//! acceleration estimate lags, and `kp = 5` on that difference diverges.) The sign is the
+//! person's: `e > 0` when they push towards `+q`; eq. (15)-(16) write it sensor minus model.
+//! The inertia term is what lets the outer loop lighten the arm: without it `e` would be
+//! `tau_h - M ddq`, and `kp e` would add the inertia it takes away.
+//!
+//! `u` assists the push, `kp` times its size: the person then moves the arm with
+//! `1 / (1 + kp)` of the torque the bare robot would need. Eq. (14)'s `Kd (e(t) - e(t-1))`
+//! and the integral are discrete; their gains here are per second
+//! ([`exo_rig::ZeroForceGains::paper`] converts 001's at the rig's period).
+//!
+//! # Fuzzy gains
+//!
+//! `dk` ([`crate::fuzzy`]) is read on the magnitude of the push: the tables are evaluated
+//! at `(-|e|, -sign(e) ec)`, their `e <= 0` half. As printed they are odd in sign
+//! (`sign dk(-e, -ec) = -sign dk(e, ec)`), so read literally a push in one direction raises
+//! the gains that the same push in the other lowers; with the magnitude reading a growing
+//! push raises them (PB at NB, NB: a large push that still grows) and a fading one lowers
+//! them (NM at ZO, PB), in both directions. `kp = kp0 (1 + c_p dkp)` with `c_p`
+//! `[control.fuzzy] kp_change` (and the same for `ki`, `kd`), never below zero.
+//!
+//! # Bumpless transfer
+//!
+//! On reset the filters start at the present state (`e` at its quasi-static value), the
+//! integral at zero, and the difference between the effort applied and the law's own is an
+//! offset that decays with [`crate::pd::BUMPLESS_DECAY_S`].
+
+use exo_model::any_chain::{AnyChain, link_of, with_point_mass};
+use exo_model::friction::JointFriction;
+use exo_rig::{FuzzySettings, LawKind, MAX_JOINTS, Rig, ZeroForceGains};
+
+use crate::fuzzy::FuzzyGainSchedule;
+use crate::law::{ControlLaw, LawInput, LawOutput, ParamSpec};
+use crate::pd::BUMPLESS_DECAY_S;
+
+/// Parameters of both zero-force laws, per joint.
+pub(crate) const ZERO_FORCE_PARAMS: [ParamSpec; 3] = [
+    ParamSpec {
+        name: "kp",
+        unit: "E/E",
+        min: 0.0,
+        max: 100.0,
+    },
+    ParamSpec {
+        name: "ki_per_s",
+        unit: "1/s",
+        min: 0.0,
+        max: 1e4,
+    },
+    ParamSpec {
+        name: "kd_s",
+        unit: "s",
+        min: 0.0,
+        max: 10.0,
+    },
+];
+
+type Vector = [f64; MAX_JOINTS];
+
+/// A critically damped second-order low-pass `G = w^2 / (s + w)^2`, stepped by
+/// semi-implicit Euler: `a = w^2 (x - p) - 2 w v`, `v += a dt`, `p += v dt`. Over a step,
+/// `a` is the filtered second difference of the input: `(p' - 2 p + p'') / dt^2` of the
+/// output is exactly `G` applied to the input's backward second difference, which is what
+/// makes `M a` of the angle's filter and `p` of the torques' filters consistent.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct SecondOrderFilter {
+    /// Output `G x`.
+    p: f64,
+    /// Its rate.
+    v: f64,
+}
+
+impl SecondOrderFilter {
+    /// At rest at `x`, moving at `rate`.
+    fn at(x: f64, rate: f64) -> SecondOrderFilter {
+        SecondOrderFilter { p: x, v: rate }
+    }
+
+    /// One step of `dt_s` with input `x`; returns the acceleration `a` of the step.
+    fn step(&mut self, x: f64, w: f64, dt_s: f64) -> f64 {
+        let a = w * w * (x - self.p) - 2.0 * w * self.v;
+        self.v += a * dt_s;
+        self.p += self.v * dt_s;
+        a
+    }
+}
+
+/// The interaction-torque estimate of the module doc, per joint.
+#[derive(Debug, Clone)]
+struct InteractionEstimator {
+    chain: AnyChain,
+    friction: [JointFriction; MAX_JOINTS],
+    /// Filter corner, rad/s.
+    w: f64,
+    /// `G` on the joint angle: `p` the angle, `v` the velocity, the step's `a` the
+    /// acceleration, all filtered alike.
+    angle: [SecondOrderFilter; MAX_JOINTS],
+    /// `G` on the model's `H + G + f`, N m.
+    bias: [SecondOrderFilter; MAX_JOINTS],
+    /// `G` on the sensed torque `tau_s`, N m.
+    sensed: [SecondOrderFilter; MAX_JOINTS],
+}
+
+impl InteractionEstimator {
+    /// `H + G + f` at angles `q` and velocities `dq`, N m.
+    fn model_bias(&self, n: usize, q: &Vector, dq: &Vector, out: &mut Vector) {
+        self.chain.bias_into(q, dq, out);
+        for j in 0..n {
+            out[j] += self.friction[j].torque_nm(dq[j]);
+        }
+    }
+
+    /// Filters at rest at the state of `input`; the feed-forward `H + G + f` there into
+    /// `feed_forward`.
+    fn start(&mut self, input: &LawInput, feed_forward: &mut Vector) {
+        let n = input.joint_count;
+        let (q, dq) = positions_and_velocities(input);
+        self.model_bias(n, &q, &dq, feed_forward);
+        for j in 0..n {
+            self.angle[j] = SecondOrderFilter::at(q[j], dq[j]);
+            self.bias[j] = SecondOrderFilter::at(feed_forward[j], 0.0);
+            self.sensed[j] = SecondOrderFilter::at(input.state[j].torque_nm, 0.0);
+        }
+    }
+
+    /// One period: the new estimate into `e`, and the model's feed-forward `H + G + f` at
+    /// the filtered state into `feed_forward`.
+    fn advance(&mut self, input: &LawInput, e: &mut Vector, feed_forward: &mut Vector) {
+        let n = input.joint_count;
+        let (dt, w) = (input.dt_s, self.w);
+        let (q, dq) = positions_and_velocities(input);
+        // The estimate filters the model's torque at the measured state, as it filters the
+        // sensed torque at that state.
+        let mut bias = [0.0; MAX_JOINTS];
+        self.model_bias(n, &q, &dq, &mut bias);
+        let mut acceleration = [0.0; MAX_JOINTS];
+        let mut q_filtered = [0.0; MAX_JOINTS];
+        let mut dq_filtered = [0.0; MAX_JOINTS];
+        for j in 0..n {
+            acceleration[j] = self.angle[j].step(q[j], w, dt);
+            q_filtered[j] = self.angle[j].p;
+            dq_filtered[j] = self.angle[j].v;
+            self.bias[j].step(bias[j], w, dt);
+            self.sensed[j].step(input.state[j].torque_nm, w, dt);
+        }
+        self.chain.inertial_into(&q_filtered, &acceleration, e);
+        for ((e, bias), sensed) in e.iter_mut().zip(&self.bias).zip(&self.sensed).take(n) {
+            *e += bias.p - sensed.p;
+        }
+        // The feed-forward at the filtered state: the encoder's counts make the measured
+        // velocity jump, and the model's Coulomb friction would turn each jump into a push
+        // along it.
+        self.model_bias(n, &q_filtered, &dq_filtered, feed_forward);
+    }
+}
+
+fn positions_and_velocities(input: &LawInput) -> (Vector, Vector) {
+    let mut q = [0.0; MAX_JOINTS];
+    let mut dq = [0.0; MAX_JOINTS];
+    for j in 0..input.joint_count {
+        q[j] = input.state[j].q_rad;
+        dq[j] = input.state[j].dq_rad_s;
+    }
+    (q, dq)
+}
+
+/// The fuzzy schedule and how far it may move each gain.
+#[derive(Debug, Clone)]
+struct Schedule {
+    rules: FuzzyGainSchedule,
+    change: [f64; 3],
+}
+
+/// `zero-force-pid` or `fuzzy-zero-force` on the rig's declared model and torque sensors.
+#[derive(Debug, Clone)]
+pub struct ZeroForceLaw {
+    kind: LawKind,
+    joint_count: usize,
+    gains: [ZeroForceGains; MAX_JOINTS],
+    torque_max_nm: Vector,
+    estimator: InteractionEstimator,
+    schedule: Option<Schedule>,
+    /// Interaction torque of the last step, N m.
+    interaction: Vector,
+    /// Integral of the interaction torque, N m s.
+    integral: Vector,
+    /// Gains of the last step, `[kp, ki, kd]` per joint.
+    gains_now: [[f64; 3]; MAX_JOINTS],
+    /// Bumpless offset per joint, N m, decaying.
+    offset: Vector,
+    fault_joint: Option<usize>,
+    faulted: bool,
+}
+
+impl ZeroForceLaw {
+    /// `kind` (`zero-force-pid` or `fuzzy-zero-force`) for `rig`; `None` unless the rig can
+    /// run it ([`LawKind::unmet_need`]).
+    ///
+    /// # Panics
+    /// When `kind` is not a zero-force law.
+    pub fn new(kind: LawKind, rig: &Rig) -> Option<ZeroForceLaw> {
+        assert!(
+            matches!(kind, LawKind::ZeroForcePid | LawKind::FuzzyZeroForce),
+            "{} is not a zero-force law",
+            kind.name()
+        );
+        if kind.unmet_need(rig).is_some() {
+            return None;
+        }
+        let model = rig.model.as_ref()?;
+        let mut links: Vec<_> = model.joints.iter().map(|j| link_of(&j.link)).collect();
+        if let Some(payload) = model.payload
+            && payload.joint < links.len()
+            && payload.mass_kg > 0.0
+        {
+            links[payload.joint] =
+                with_point_mass(links[payload.joint], payload.mass_kg, payload.position_m);
+        }
+        let chain = AnyChain::on_base(&links, &model.base, model.gravity_m_s2)?;
+        let settings = &rig.zero_force;
+        let smoothing = settings.estimator.coulomb_smoothing_rad_s;
+        let mut friction = [JointFriction::NONE; MAX_JOINTS];
+        for (f, m) in friction.iter_mut().zip(&model.joints) {
+            *f = JointFriction {
+                viscous_nm_s_per_rad: m.viscous_nm_s_per_rad,
+                coulomb_nm: m.coulomb_nm,
+                static_nm: m.coulomb_nm,
+                stribeck_velocity_rad_s: 0.0,
+                smoothing_velocity_rad_s: smoothing,
+            };
+        }
+        let period_s = rig.period_ns as f64 * 1e-9;
+        let mut gains = [ZeroForceGains::paper(period_s); MAX_JOINTS];
+        let mut torque_max_nm = [0.0; MAX_JOINTS];
+        for (j, joint) in rig.joints.iter().enumerate() {
+            if let Some(g) = settings.joints.get(j).copied().flatten() {
+                gains[j] = g;
+            }
+            torque_max_nm[j] = joint.actuator.effort_range().1;
+        }
+        let w = core::f64::consts::TAU * settings.estimator.cutoff_hz;
+        let schedule = (kind == LawKind::FuzzyZeroForce).then(|| schedule_of(&settings.fuzzy));
+        Some(ZeroForceLaw {
+            kind,
+            joint_count: rig.joints.len().min(model.joints.len()),
+            gains,
+            torque_max_nm,
+            estimator: InteractionEstimator {
+                chain,
+                friction,
+                w,
+                angle: [SecondOrderFilter::default(); MAX_JOINTS],
+                bias: [SecondOrderFilter::default(); MAX_JOINTS],
+                sensed: [SecondOrderFilter::default(); MAX_JOINTS],
+            },
+            schedule,
+            interaction: [0.0; MAX_JOINTS],
+            integral: [0.0; MAX_JOINTS],
+            gains_now: [[0.0; 3]; MAX_JOINTS],
+            offset: [0.0; MAX_JOINTS],
+            fault_joint: None,
+            faulted: false,
+        })
+    }
+
+    /// The interaction torque of the last step per joint, N m (`e` of the module doc).
+    pub fn interaction_nm(&self) -> &[f64] {
+        &self.interaction[..self.joint_count]
+    }
+
+    /// The gains `[kp, ki_per_s, kd_s]` of joint `joint` in the last step (the fuzzy ones
+    /// for `fuzzy-zero-force`).
+    pub fn gains_now(&self, joint: usize) -> [f64; 3] {
+        self.gains_now[joint]
+    }
+
+    /// The law's torque before the bumpless offset and the clamp, N m, for joint `j` at
+    /// interaction `e`, its rate `ec` and feed-forward `ff`; updates the gains in use.
+    fn outer_loop(&mut self, j: usize, e: f64, ec: f64, ff: f64) -> f64 {
+        let g = self.gains[j];
+        let mut k = [g.kp, g.ki_per_s, g.kd_s];
+        if let Some(schedule) = &self.schedule {
+            // The magnitude reading of the module doc.
+            let dk = schedule.rules.infer(-e.abs(), -e.signum() * ec);
+            for i in 0..3 {
+                k[i] = (k[i] * (1.0 + schedule.change[i] * dk[i])).max(0.0);
+            }
+        }
+        self.gains_now[j] = k;
+        ff + k[0] * e + k[1] * self.integral[j] + k[2] * ec
+    }
+}
+
+fn schedule_of(fuzzy: &FuzzySettings) -> Schedule {
+    Schedule {
+        rules: FuzzyGainSchedule::paper(fuzzy.error_range_nm, fuzzy.rate_range_nm_s),
+        change: [fuzzy.kp_change, fuzzy.ki_change, fuzzy.kd_change],
+    }
+}
+
+impl ControlLaw for ZeroForceLaw {
+    fn kind(&self) -> LawKind {
+        self.kind
+    }
+
+    fn reset(&mut self, input: &LawInput, effort_now: &LawOutput) {
+        self.fault_joint = None;
+        self.faulted = false;
+        let mut feed_forward = [0.0; MAX_JOINTS];
+        let mut e = [0.0; MAX_JOINTS];
+        self.estimator.start(input, &mut feed_forward);
+        for j in 0..self.joint_count {
+            // Quasi-static at the start: no acceleration yet.
+            e[j] = feed_forward[j] - input.state[j].torque_nm;
+        }
+        self.integral = [0.0; MAX_JOINTS];
+        for j in 0..self.joint_count {
+            self.interaction[j] = e[j];
+            let own = self.outer_loop(j, e[j], 0.0, feed_forward[j]);
+            let offset = effort_now.effort[j] - own;
+            self.offset[j] = if offset.is_finite() { offset } else { 0.0 };
+        }
+    }
+
+    fn step(&mut self, input: &LawInput, output: &mut LawOutput) {
+        if let Some(j) = input.first_non_finite() {
+            self.fault_joint.get_or_insert(j);
+            self.faulted = true;
+            return;
+        }
+        let n = self.joint_count;
+        let dt = input.dt_s;
+        let mut e = [0.0; MAX_JOINTS];
+        let mut feed_forward = [0.0; MAX_JOINTS];
+        self.estimator.advance(input, &mut e, &mut feed_forward);
+        let decay = (-dt / BUMPLESS_DECAY_S).exp();
+        for j in 0..n {
+            let ec = (e[j] - self.interaction[j]) / dt;
+            self.interaction[j] = e[j];
+            let tau = self.outer_loop(j, e[j], ec, feed_forward[j]) + self.offset[j];
+            self.offset[j] *= decay;
+            let limit = self.torque_max_nm[j];
+            let clamped = tau.clamp(-limit, limit);
+            // Integrate unless the drive is saturated in the direction the integral pushes.
+            if tau == clamped || (tau > limit) != (e[j] > 0.0) {
+                self.integral[j] += e[j] * dt;
+            }
+            if clamped.is_finite() {
+                output.effort[j] = clamped;
+            } else {
+                self.fault_joint.get_or_insert(j);
+                self.faulted = true;
+            }
+        }
+    }
+
+    fn fault(&self) -> bool {
+        self.faulted
+    }
+
+    fn fault_joint(&self) -> Option<usize> {
+        self.fault_joint
+    }
+
+    fn param(&self, joint: usize, param: usize) -> f64 {
+        let g = &self.gains[joint];
+        match param {
+            0 => g.kp,
+            1 => g.ki_per_s,
+            _ => g.kd_s,
+        }
+    }
+
+    fn set_param(&mut self, joint: usize, param: usize, value: f64) {
+        let g = &mut self.gains[joint];
+        match param {
+            0 => g.kp = value,
+            1 => g.ki_per_s = value,
+            _ => g.kd_s = value,
+        }
+    }
+}
