@@ -48,9 +48,13 @@
 //!
 //! # Bumpless transfer
 //!
-//! On reset the filters start at the present state (`e` at its quasi-static value), the
-//! integral at zero, and the difference between the effort applied and the law's own is an
-//! offset that decays with [`crate::pd::BUMPLESS_DECAY_S`].
+//! On reset the filters start at the present state, at rest, and the integral at zero. The
+//! command starts at the effort applied: that less the model's feed-forward is an offset
+//! that decays with [`crate::pd::BUMPLESS_DECAY_S`], and the outer loop is engaged over
+//! the same time, its output scaled by `1 - exp(-t / T)`. The estimate needs a few filter
+//! time constants to be right: at rest it cannot tell an arm that is held from one that is
+//! just let go (enabled from limp, the arm falls at `G / M`, and `e` reads the weight until
+//! the fall shows in the acceleration), and `kp` times that first reading would throw it.
 
 use exo_model::any_chain::{AnyChain, link_of, with_point_mass};
 use exo_model::friction::JointFriction;
@@ -213,8 +217,10 @@ pub struct ZeroForceLaw {
     integral: Vector,
     /// Gains of the last step, `[kp, ki, kd]` per joint.
     gains_now: [[f64; 3]; MAX_JOINTS],
-    /// Bumpless offset per joint, N m, decaying.
+    /// Bumpless offset of the command per joint, N m, decaying.
     offset: Vector,
+    /// How far the outer loop is engaged since the last reset, 0 to 1.
+    engaged: f64,
     fault_joint: Option<usize>,
     faulted: bool,
 }
@@ -285,6 +291,7 @@ impl ZeroForceLaw {
             integral: [0.0; MAX_JOINTS],
             gains_now: [[0.0; 3]; MAX_JOINTS],
             offset: [0.0; MAX_JOINTS],
+            engaged: 0.0,
             fault_joint: None,
             faulted: false,
         })
@@ -301,8 +308,9 @@ impl ZeroForceLaw {
         self.gains_now[joint]
     }
 
-    /// The law's torque before the bumpless offset and the clamp, N m, for joint `j` at
-    /// interaction `e`, its rate `ec` and feed-forward `ff`; updates the gains in use.
+    /// The law's torque before the bumpless offset, the engagement and the clamp, N m, for
+    /// joint `j` at interaction `e`, its rate `ec` and feed-forward `ff`; updates the gains
+    /// in use.
     fn outer_loop(&mut self, j: usize, e: f64, ec: f64, ff: f64) -> f64 {
         let g = self.gains[j];
         let mut k = [g.kp, g.ki_per_s, g.kd_s];
@@ -341,10 +349,11 @@ impl ControlLaw for ZeroForceLaw {
             e[j] = feed_forward[j] - input.state[j].torque_nm;
         }
         self.integral = [0.0; MAX_JOINTS];
+        self.engaged = 0.0;
         for j in 0..self.joint_count {
             self.interaction[j] = e[j];
-            let own = self.outer_loop(j, e[j], 0.0, feed_forward[j]);
-            let offset = effort_now.effort[j] - own;
+            self.outer_loop(j, e[j], 0.0, 0.0);
+            let offset = effort_now.effort[j] - feed_forward[j];
             self.offset[j] = if offset.is_finite() { offset } else { 0.0 };
         }
     }
@@ -361,16 +370,18 @@ impl ControlLaw for ZeroForceLaw {
         let mut feed_forward = [0.0; MAX_JOINTS];
         self.estimator.advance(input, &mut e, &mut feed_forward);
         let decay = (-dt / BUMPLESS_DECAY_S).exp();
+        self.engaged = 1.0 - (1.0 - self.engaged) * decay;
         for j in 0..n {
             let ec = (e[j] - self.interaction[j]) / dt;
             self.interaction[j] = e[j];
-            let tau = self.outer_loop(j, e[j], ec, feed_forward[j]) + self.offset[j];
             self.offset[j] *= decay;
+            let loop_nm = self.outer_loop(j, e[j], ec, 0.0);
+            let tau = feed_forward[j] + self.engaged * loop_nm + self.offset[j];
             let limit = self.torque_max_nm[j];
             let clamped = tau.clamp(-limit, limit);
             // Integrate unless the drive is saturated in the direction the integral pushes.
             if tau == clamped || (tau > limit) != (e[j] > 0.0) {
-                self.integral[j] += e[j] * dt;
+                self.integral[j] += self.engaged * e[j] * dt;
             }
             if clamped.is_finite() {
                 output.effort[j] = clamped;

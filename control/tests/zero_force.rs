@@ -61,9 +61,10 @@ fn a_steady_push_is_assisted_kp_times_over_the_gravity_feed_forward() {
     assert!((out.effort[0] - g0(q)).abs() < 1e-12, "{}", out.effort[0]);
     assert!(zf.interaction_nm()[0].abs() < 1e-12);
     // The person pushes +1.5 N m: the sensor shows 1.5 N m less than the weight. Once the
-    // 20 Hz filter has settled (2 s), e = 1.5 and tau = g0 + 5 * 1.5.
+    // 20 Hz filter has settled and the outer loop is engaged (0.5 s time constant; 10 s),
+    // e = 1.5 and tau = g0 + 5 * 1.5.
     let push = input(q, 0.0, g0(q) - 1.5);
-    for _ in 0..2000 {
+    for _ in 0..10_000 {
         zf.step(&push, &mut out);
     }
     assert!(

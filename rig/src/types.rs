@@ -1034,13 +1034,17 @@ pub struct ZeroForceGains {
 }
 
 impl ZeroForceGains {
-    /// 001 sec. 3's gains, `kp = 5`, `ki = 0.1`, `kd = 5`, with `ki` and `kd` read as the
-    /// coefficients of eq. (14)'s discrete sum and difference `e(t) - e(t-1)` at a period of
-    /// `period_s`: `ki_per_s = 0.1 / period`, `kd_s = 5 period`.
+    /// 001 sec. 3's gains, `kp = 5`, `ki = 0.1`, `kd = 5`. `kd` multiplies eq. (14)'s
+    /// difference `e(t) - e(t-1)`, so `kd_s = 5 period` at a period of `period_s`. 001 gives
+    /// the integral no formula; it is read as a time integral, `ki_per_s = 0.1`. (Read as a
+    /// sum per cycle it would be 100/s at 1 ms, and the loop with a person of stiffness `K`
+    /// and damping `B` on a link of inertia `J` is then unstable unless
+    /// `(1 + kp)^2 B > J ki`: 1.1 N m s/rad on the 5-DOF arm's shoulder, more than a
+    /// relaxed arm has.)
     pub fn paper(period_s: f64) -> ZeroForceGains {
         ZeroForceGains {
             kp: 5.0,
-            ki_per_s: 0.1 / period_s,
+            ki_per_s: 0.1,
             kd_s: 5.0 * period_s,
         }
     }
