@@ -799,8 +799,38 @@ pub struct SimHuman {
     pub intent_frequency_hz: f64,
     /// Constant part of the intent, N m.
     pub intent_bias_nm: f64,
-    /// When the intent starts, s.
+    /// When the intent starts, s: the torque intent and the intended motion both begin here.
     pub intent_start_s: f64,
+    /// Stiffness of the person's muscles pulling the joint towards the intended motion `q_h`,
+    /// about the human joint (`intent_stiffness_nm_per_rad`, [0, 1000], default 0), N m/rad.
+    /// With it the person's torque depends on how the robot moves, as a patient's effort
+    /// does: `K_h (q_h(t) - q)`.
+    pub intent_stiffness_nm_per_rad: f64,
+    /// Damping of the muscles towards the intended velocity, `B_h (dq_h(t) - dq)`
+    /// (`intent_damping_nm_s_per_rad`, [0, 100], default 0), N m s/rad.
+    pub intent_damping_nm_s_per_rad: f64,
+    /// Amplitude `A_h` of the intended motion (`intent_deg`, [0, 180], default 0), rad.
+    pub intent_motion_amplitude_rad: f64,
+    /// Centre of the intended motion (`intent_centre_deg`, default 0), rad.
+    pub intent_motion_centre_rad: f64,
+    /// Shape of the intended motion (`intent_profile`, default `"sine"`); its frequency and
+    /// start are `intent_frequency_hz` and `intent_start_s`.
+    pub intent_profile: SimIntentProfile,
+}
+
+/// How the intended joint angle `q_h(t)` of [`SimHuman`] moves, with `c` the centre, `A` the
+/// amplitude, `f` the intent frequency and `t_0` its start.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SimIntentProfile {
+    /// `q_h = c + A sin(2 pi f (t - t_0))` from `t_0`, `c` before (`"sine"`).
+    Sine,
+    /// Point-to-point reaching with holds (`"reach"`): from `t_0`, each period `1/f` the
+    /// target goes from `c - A` to `c + A` by a minimum-jerk move, holds, and comes back the
+    /// same way in the second half period; `c - A` before `t_0`.
+    Reach {
+        /// Duration of each move (`intent_move_s`, > 0, default 0.6, at most half a period), s.
+        move_s: f64,
+    },
 }
 
 /// A point mass carried by a link (the dumbbell of 002_c170167d71e28068.txt sec. 3.3, the

@@ -6,7 +6,7 @@ mod common;
 use common::{THREE_DOF, edit, elbow_with, issues, line_of, parse_ok, text_of};
 use exo_rig::{
     Actuator, SimActuator, SimBand, SimChain, SimDisturbance, SimDrive, SimEndStops, SimHuman,
-    SimLink, SimMdhLink, SimPamPair, SimPayload, SimSensors,
+    SimIntentProfile, SimLink, SimMdhLink, SimPamPair, SimPayload, SimSensors,
 };
 
 /// `path:line: rest`, with the line of `needle` in `text`.
@@ -462,6 +462,11 @@ fn human_payload_and_band_load_with_their_defaults() {
             intent_frequency_hz: 0.5,
             intent_bias_nm: 0.0,
             intent_start_s: 0.0,
+            intent_stiffness_nm_per_rad: 0.0,
+            intent_damping_nm_s_per_rad: 0.0,
+            intent_motion_amplitude_rad: 0.0,
+            intent_motion_centre_rad: 0.0,
+            intent_profile: SimIntentProfile::Sine,
         })
     );
     assert_eq!(
@@ -511,6 +516,130 @@ fn human_payload_and_band_load_with_their_defaults() {
                  (got \"both\")"
             ),
         ]
+    );
+}
+
+/// The virtual elbow with a `[sim.joints.human]` of `keys` (1.6 kg at 160 mm and more).
+fn elbow_with_person(keys: &str) -> String {
+    format!(
+        "{}\n[sim.joints.human]\nmass_kg = 1.6\ncom_mm = 160\n{keys}",
+        text_of(common::ELBOW)
+    )
+}
+
+#[test]
+fn a_motion_intent_loads_in_si() {
+    let text = elbow_with_person(
+        "intent_hz = 0.5\nintent_start_s = 1\nintent_stiffness_nm_per_rad = 40\n\
+         intent_damping_nm_s_per_rad = 2\nintent_deg = 30\nintent_centre_deg = 10\n\
+         intent_profile = \"reach\"\nintent_move_s = 0.8\n",
+    );
+    let human = parse_ok(&text, &[]).sim.expect("sim").joints[0]
+        .human
+        .expect("human");
+    assert_eq!(human.intent_stiffness_nm_per_rad, 40.0);
+    assert_eq!(human.intent_damping_nm_s_per_rad, 2.0);
+    assert_eq!(human.intent_motion_amplitude_rad, 30f64.to_radians());
+    assert_eq!(human.intent_motion_centre_rad, 10f64.to_radians());
+    assert_eq!(
+        human.intent_profile,
+        SimIntentProfile::Reach { move_s: 0.8 }
+    );
+    assert_eq!(
+        (human.intent_frequency_hz, human.intent_start_s),
+        (0.5, 1.0)
+    );
+    // A reach's move defaults to 0.6 s; the profile to a sine.
+    let text = elbow_with_person("intent_hz = 0.5\nintent_deg = 30\nintent_profile = \"reach\"\n");
+    let human = parse_ok(&text, &[]).sim.expect("sim").joints[0].human;
+    assert_eq!(
+        human.map(|h| h.intent_profile),
+        Some(SimIntentProfile::Reach { move_s: 0.6 })
+    );
+    let text = elbow_with_person("intent_hz = 0.5\nintent_deg = 30\n");
+    let human = parse_ok(&text, &[]).sim.expect("sim").joints[0].human;
+    assert_eq!(
+        human.map(|h| h.intent_profile),
+        Some(SimIntentProfile::Sine)
+    );
+}
+
+#[test]
+fn a_motion_intent_needs_a_frequency_and_a_move_that_fits() {
+    // No intent_hz: reported where the key would go, the table's header.
+    let text = elbow_with_person("intent_deg = 30\n");
+    assert_eq!(
+        issues(&text, &[]),
+        [at(
+            &text,
+            "[sim.joints.human]",
+            "sim.joints[0].human.intent_hz: must be > 0 Hz when intent_deg > 0 \
+             (got 0, intent_deg = 30)"
+        )]
+    );
+    // 0.5 Hz: half a period is 1 s.
+    let text = elbow_with_person(
+        "intent_hz = 0.5\nintent_deg = 30\nintent_profile = \"reach\"\nintent_move_s = 1.5\n",
+    );
+    assert_eq!(
+        issues(&text, &[]),
+        [at(
+            &text,
+            "intent_move_s",
+            "sim.joints[0].human.intent_move_s: must fit in half a period of intent_hz = \
+             0.5 Hz, 1 s (got 1.5 s): the target moves out and back once per period"
+        )]
+    );
+    let text = elbow_with_person(
+        "intent_hz = 0.5\nintent_stiffness_nm_per_rad = 2000\nintent_damping_nm_s_per_rad = -1\n\
+         intent_deg = 200\nintent_profile = \"circle\"\nintent_move_s = 0\n",
+    );
+    assert_eq!(
+        issues(&text, &[]),
+        [
+            at(
+                &text,
+                "intent_stiffness_nm_per_rad",
+                "sim.joints[0].human.intent_stiffness_nm_per_rad: must be in [0, 1000] \
+                 N m/rad (got 2000)"
+            ),
+            at(
+                &text,
+                "intent_damping_nm_s_per_rad",
+                "sim.joints[0].human.intent_damping_nm_s_per_rad: must be in [0, 100] \
+                 N m s/rad (got -1)"
+            ),
+            at(
+                &text,
+                "intent_deg",
+                "sim.joints[0].human.intent_deg: must be in [0, 180] deg (got 200)"
+            ),
+            at(
+                &text,
+                "circle",
+                "sim.joints[0].human.intent_profile: must be one of: sine, reach \
+                 (got \"circle\")"
+            ),
+            at(
+                &text,
+                "intent_move_s",
+                "sim.joints[0].human.intent_move_s: must be a finite number > 0 s (got 0)"
+            ),
+        ]
+    );
+    // The move time belongs to a reach: under a sine it is an unknown key.
+    let text = elbow_with_person("intent_hz = 0.5\nintent_deg = 30\nintent_move_s = 0.5\n");
+    assert_eq!(
+        issues(&text, &[]),
+        [at(
+            &text,
+            "intent_move_s",
+            "sim.joints[0].human.intent_move_s: unknown key (expected one of: mass_kg, com_mm, \
+             misalignment_deg, angle_offset_deg, cuff_human_mm, cuff_robot_mm, \
+             stiffness_nm_per_rad, damping_nm_s_per_rad, rest_deg, intent_nm, intent_hz, \
+             intent_bias_nm, intent_start_s, intent_stiffness_nm_per_rad, \
+             intent_damping_nm_s_per_rad, intent_deg, intent_centre_deg, intent_profile)"
+        )]
     );
 }
 

@@ -4,7 +4,7 @@
 //! can also be built in code and the integrators must never see nonsense.
 
 use exo_model::TonduLopezMuscle;
-use exo_rig::{Actuator, Joint, SimActuator, SimConfig, SimJoint, SimLink};
+use exo_rig::{Actuator, Joint, SimActuator, SimConfig, SimIntentProfile, SimJoint, SimLink};
 
 use crate::error::SimError;
 
@@ -296,8 +296,64 @@ pub(crate) fn joint(i: usize, joint: &Joint, sj: &SimJoint, chain: bool) -> Resu
                     NON_NEGATIVE,
                 ),
                 ("intent_bias_nm", h.intent_bias_nm, "N m", FINITE),
+                (
+                    "intent_stiffness_nm_per_rad",
+                    h.intent_stiffness_nm_per_rad,
+                    "N m/rad",
+                    NON_NEGATIVE,
+                ),
+                (
+                    "intent_damping_nm_s_per_rad",
+                    h.intent_damping_nm_s_per_rad,
+                    "N m s/rad",
+                    NON_NEGATIVE,
+                ),
+                (
+                    "intent_motion_amplitude_rad",
+                    h.intent_motion_amplitude_rad,
+                    "rad",
+                    NON_NEGATIVE,
+                ),
+                (
+                    "intent_motion_centre_rad",
+                    h.intent_motion_centre_rad,
+                    "rad",
+                    FINITE,
+                ),
             ],
         )?;
+        // A moving intent needs a frequency; a reach's move must fit in half its period.
+        if h.intent_motion_amplitude_rad > 0.0 {
+            check_all(
+                || format!("sim.joints[{i}].human"),
+                &[(
+                    "intent_frequency_hz",
+                    h.intent_frequency_hz,
+                    "Hz",
+                    (
+                        |v| v.is_finite() && v > 0.0,
+                        "must be > 0 when intent_motion_amplitude_rad > 0",
+                    ),
+                )],
+            )?;
+        }
+        if let SimIntentProfile::Reach { move_s } = h.intent_profile {
+            check_all(
+                || format!("sim.joints[{i}].human"),
+                &[("intent_profile.move_s", move_s, "s", POSITIVE)],
+            )?;
+            if h.intent_frequency_hz > 0.0 {
+                check_all(
+                    || format!("sim.joints[{i}].human"),
+                    &[(
+                        "intent_profile.move_s",
+                        move_s * h.intent_frequency_hz,
+                        "periods of intent_frequency_hz",
+                        (|v| v <= 0.5, "must be at most half a period"),
+                    )],
+                )?;
+            }
+        }
     }
     match (&joint.actuator, &sj.actuator) {
         (Actuator::PamValve(v), SimActuator::Muscle(m)) => {

@@ -35,7 +35,9 @@ pub struct JointReading {
     /// Load cells on the muscles (flexor or single muscle, extensor), N; 0 without muscles.
     pub muscle_force_n: [f64; 2],
     /// Force/torque sensor at the cuff: the force the person's segment presses normal to
-    /// the link, N (positive pushes `+q`); 0 without `[sim.joints.human]`.
+    /// the link, N (positive pushes `+q`); 0 without `[sim.joints.human]`. It holds all the
+    /// person exerts (weight, passive visco-elasticity, both intents), so `cuff_robot_m`
+    /// times it is the person's torque on the robot joint.
     pub cuff_force_n: f64,
 }
 
@@ -64,13 +66,19 @@ enum Mechanics {
 /// drive:    tau = tau_m (1 + a sin(N q)) + T_cog sin(N q),  tau_m lags the command
 ///           (current loop), gear friction mu |tau_m| joins the Coulomb friction
 /// loads:    - (preload + k q) + band(q) + human(q, dq, t) + external(t)
+///           human = l F = l tau_h / (l_i cos phi),  tau_h = weight(q) + passive(q, dq)
+///                   + intent(t) + K_h (q_h(t) - q) + B_h (dq_h(t) - dq)
 /// stops:    contact max(0, K x + D dq) past limit +/- margin
 /// links:    independent: J ddq = tau - m g l_c sin(q + offset) - f(dq)
 ///           chain:       M(q) ddq + H(q, dq) + G(q) = tau - f(dq)   (001_39357a64c1087311.txt eq. 3)
 /// ```
 ///
 /// `f` is viscous, smoothed Coulomb and Stribeck friction (`exo_model::friction`). The person
-/// is 003_52d394c4a6614df2.txt eq. (1)-(3) ([`crate::loads`]). The integrators are in
+/// is 003_52d394c4a6614df2.txt eq. (1)-(3) ([`crate::loads`]) with an open-loop torque intent
+/// and a motion intent `q_h(t)` the muscles pull towards as a spring-damper, so that what the
+/// person exerts depends on how the robot moves; the `dq` terms of the person join `f` (taken
+/// implicitly), the rest is a torque of `q` and `t`, and [`JointReading::cuff_force_n`] holds
+/// all of it. The integrators are in
 /// [`crate::pendulum`] (semi-implicit Euler with implicit damping, 0.1 ms substeps) and
 /// [`crate::chain`] (RK4 plus an implicit dissipative step, substep from the stiffest mode).
 ///
@@ -516,16 +524,17 @@ fn resize_delays(actuator: &mut Actuator, delay_s: f64, substep_s: f64) {
 }
 
 /// Largest stiffness the joint can see apart from its link's gravity, N m/rad: stop, spring,
-/// band, the person's segment and the actuator (its torque's slope over the whole stroke at
-/// full pressure, sampled, plus the braid friction's pre-sliding stiffness, or the drive's
-/// ripple).
+/// band, the person's segment (its weight, passive stiffness and the muscles' `K_h`) and the
+/// actuator (its torque's slope over the whole stroke at full pressure, sampled, plus the
+/// braid friction's pre-sliding stiffness, or the drive's ripple).
 fn joint_stiffness(joint: &JointPlant, sim: &SimConfig) -> f64 {
     let mut k = joint.stops.stiffness_nm_per_rad + joint.spring_nm_per_rad;
     if let Some(band) = &joint.band {
         k += band.stiffness_nm_per_rad;
     }
     if let Some(human) = &joint.human {
-        k += human.lever_ratio * (human.weight_moment_nm + human.params.stiffness_nm_per_rad);
+        // Weight, passive stiffness and the muscles' pull towards the intended motion.
+        k += human.joint_stiffness_nm_per_rad();
     }
     let (lo, hi) = (joint.stops.min_rad, joint.stops.max_rad);
     let friction = BraidFrictionParams::from(&sim.pam_hysteresis);

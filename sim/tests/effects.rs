@@ -9,7 +9,7 @@ use common::{bisect, sim_mut, virtual_elbow};
 use exo_model::TonduLopezMuscle;
 use exo_rig::{
     Actuator, PamPairProfile, Rig, SimActuator, SimBand, SimDisturbance, SimDrive, SimHuman,
-    SimLink, SimPamPair, TorqueDriveProfile,
+    SimIntentProfile, SimLink, SimPamPair, TorqueDriveProfile,
 };
 use exo_sim::{JointReading, Plant};
 
@@ -181,6 +181,11 @@ fn human() -> SimHuman {
         intent_frequency_hz: 0.0,
         intent_bias_nm: 0.0,
         intent_start_s: 0.0,
+        intent_stiffness_nm_per_rad: 0.0,
+        intent_damping_nm_s_per_rad: 0.0,
+        intent_motion_amplitude_rad: 0.0,
+        intent_motion_centre_rad: 0.0,
+        intent_profile: SimIntentProfile::Sine,
     }
 }
 
@@ -251,6 +256,170 @@ fn the_persons_intent_moves_the_joint_from_its_start() {
     );
     assert!(before.abs() < 1e-9, "no intent before 1 s");
     assert!(after > 0.05, "the person lifts the arm");
+}
+
+/// The drive elbow without gravity and friction, commanded 0 N m, with a weightless person
+/// whose muscles pull towards `profile` with `K_h = 5 N m/rad`, `B_h = 0.5 N m s/rad`
+/// (cuff at the same 250 mm on segment and link, aligned: the joint feels the person 1:1),
+/// intending 30 +/- 20 deg from t = 0 at `hz`. The joint is then the link's inertia on the
+/// person's spring-damper, `J ddq = K_h (q_h - q) + B_h (dq_h - dq)`.
+fn intending_person(profile: SimIntentProfile, hz: f64) -> (Rig, f64) {
+    let mut rig = drive_elbow();
+    let sim = sim_mut(&mut rig);
+    sim.gravity_m_s2 = 0.0;
+    let sj = &mut sim.joints[0];
+    sj.friction.viscous_nm_s_per_rad = 0.0;
+    (sj.friction.coulomb_nm, sj.friction.static_nm) = (0.0, 0.0);
+    sj.start_rad = 30f64.to_radians();
+    let SimLink::Pendulum(p) = sj.link else {
+        panic!("pendulum");
+    };
+    let inertia = p.inertia_kg_m2 + p.mass_kg * p.com_m * p.com_m;
+    sj.human = Some(SimHuman {
+        mass_kg: 0.0,
+        misalignment_rad: 0.0,
+        cuff_robot_m: 0.250,
+        damping_nm_s_per_rad: 0.0,
+        intent_frequency_hz: hz,
+        intent_stiffness_nm_per_rad: 5.0,
+        intent_damping_nm_s_per_rad: 0.5,
+        intent_motion_amplitude_rad: 20f64.to_radians(),
+        intent_motion_centre_rad: 30f64.to_radians(),
+        intent_profile: profile,
+        ..human()
+    });
+    (rig, inertia)
+}
+
+#[test]
+fn a_person_intending_a_motion_drags_the_free_joint_with_a_spring_dampers_lag() {
+    let (rig, j) = intending_person(SimIntentProfile::Sine, 1.0);
+    let (k, b, w) = (5.0, 0.5, std::f64::consts::TAU);
+    // J = 0.01 + 1.5 * 0.15^2 = 0.04375 kg m^2: w_n = 10.69 rad/s, zeta = 0.53, so the
+    // transient decays as exp(-b t / 2J) = exp(-5.7 t) and is gone (1e-10) after 4 s.
+    assert!((j - 0.04375).abs() < 1e-12);
+    // q - c follows A sin(w t) through (K + j B w) / (K - J w^2 + j B w) at 1 Hz:
+    // 1.3016 times the amplitude, 0.2040 rad (11.69 deg, 32.5 ms) behind.
+    let num = (k, b * w);
+    let den = (k - j * w * w, b * w);
+    let gain = num.0.hypot(num.1) / den.0.hypot(den.1);
+    let lag = den.1.atan2(den.0) - num.1.atan2(num.0);
+    assert!((gain - 1.3016).abs() < 1e-4 && (lag - 0.2040).abs() < 1e-4);
+
+    let mut plant = Plant::new(&rig).unwrap();
+    let trace = run(&mut plant, 6.0, 0.0);
+    // Fourier coefficients of q - c at 1 Hz over the whole periods from 4 s to 6 s.
+    let (a, c) = (20f64.to_radians(), 30f64.to_radians());
+    let (mut sin_part, mut cos_part) = (0.0, 0.0);
+    let window = &trace[4000..6000];
+    for (i, r) in window.iter().enumerate() {
+        let t = (4001 + i) as f64 * DT_S;
+        sin_part += (r.q_rad - c) * (w * t).sin();
+        cos_part += (r.q_rad - c) * (w * t).cos();
+    }
+    let n = window.len() as f64;
+    let (sin_part, cos_part) = (2.0 * sin_part / n, 2.0 * cos_part / n);
+    let sim_gain = sin_part.hypot(cos_part) / a;
+    let sim_lag = -cos_part.atan2(sin_part);
+    println!(
+        "1 Hz intent on J = {j} kg m^2: gain {sim_gain:.4} (spring-damper {gain:.4}), \
+         lag {:.3} deg (spring-damper {:.3} deg)",
+        sim_lag.to_degrees(),
+        lag.to_degrees()
+    );
+    assert!((sim_gain - gain).abs() < 1e-3 * gain, "gain {sim_gain}");
+    assert!((sim_lag - lag).abs() < 5e-4, "lag {sim_lag} rad");
+
+    // The cuff carries all the person exerts: l F = K (q_h - q) + B (dq_h - dq), here the
+    // only torque on the joint. At 6 s, q_h = c and dq_h = A w.
+    let last = trace.last().unwrap();
+    let by_hand = k * (c - last.q_rad) + b * (a * w - last.dq_rad_s);
+    println!(
+        "at 6 s: l F = {} N m, K (q_h - q) + B (dq_h - dq) = {by_hand} N m",
+        0.250 * last.cuff_force_n
+    );
+    assert!((0.250 * last.cuff_force_n - by_hand).abs() < 1e-9);
+}
+
+#[test]
+fn a_person_reaching_carries_the_free_joint_to_each_target() {
+    // 0.25 Hz: 0.6 s minimum-jerk moves between 10 and 50 deg, each held 1.4 s.
+    let (rig, _) = intending_person(SimIntentProfile::Reach { move_s: 0.6 }, 0.25);
+    let mut plant = Plant::new(&rig).unwrap();
+    // The intent holds at c - A = 10 deg before t_0 = 0: the joint starts 20 deg above it
+    // and is pulled down first.
+    let trace = run(&mut plant, 8.0, 0.0);
+    let q_deg = |t: f64| trace[(t / DT_S).round() as usize - 1].q_rad.to_degrees();
+    println!(
+        "reach: {:.3} deg at 1.9 s, {:.3} deg at 3.9 s, {:.3} deg at 5.9 s, {:.3} deg at 7.9 s",
+        q_deg(1.9),
+        q_deg(3.9),
+        q_deg(5.9),
+        q_deg(7.9)
+    );
+    // Ends of the holds, 1.3 s after each move: the transient is down to exp(-5.7 * 1.3)
+    // = 6e-4 of the 40 deg step (and the move is smooth, so much less in practice).
+    assert!((q_deg(1.9) - 50.0).abs() < 0.05);
+    assert!((q_deg(3.9) - 10.0).abs() < 0.05);
+    assert!((q_deg(5.9) - 50.0).abs() < 0.05);
+    assert!((q_deg(7.9) - 10.0).abs() < 0.05);
+    // Mid-move, the joint lags the target (10 -> 50 deg, 30 deg at 0.3 s) but is moving.
+    let mid = q_deg(4.3);
+    assert!(mid > 10.0 && mid < 30.0, "{mid} deg at mid-move");
+}
+
+#[test]
+fn a_motion_intent_the_plant_cannot_follow_is_refused_and_its_stiffness_counted() {
+    let refused = |edit: fn(&mut SimHuman)| {
+        let (mut rig, _) = intending_person(SimIntentProfile::Sine, 1.0);
+        edit(sim_mut(&mut rig).joints[0].human.as_mut().unwrap());
+        Plant::new(&rig).unwrap_err().to_string()
+    };
+    assert_eq!(
+        refused(|h| h.intent_frequency_hz = 0.0),
+        "sim.joints[0].human.intent_frequency_hz = 0 Hz: must be > 0 when \
+         intent_motion_amplitude_rad > 0"
+    );
+    assert_eq!(
+        refused(|h| {
+            h.intent_frequency_hz = 0.25;
+            h.intent_profile = SimIntentProfile::Reach { move_s: 3.0 };
+        }),
+        "sim.joints[0].human.intent_profile.move_s = 0.75 periods of intent_frequency_hz: \
+         must be at most half a period"
+    );
+    assert_eq!(
+        refused(|h| h.intent_stiffness_nm_per_rad = -1.0),
+        "sim.joints[0].human.intent_stiffness_nm_per_rad = -1 N m/rad: must be finite and >= 0"
+    );
+
+    // The substep check sees the muscles' K_h through the lever: a link too light for its
+    // stops reports 1.04 * 800 N m/rad more with the person (cuff 260 mm / 250 mm).
+    let too_stiff = |k_h: Option<f64>| {
+        let (mut rig, _) = intending_person(SimIntentProfile::Sine, 1.0);
+        let sj = &mut sim_mut(&mut rig).joints[0];
+        let SimLink::Pendulum(p) = &mut sj.link else {
+            panic!("pendulum");
+        };
+        (p.com_m, p.inertia_kg_m2) = (0.0, 1e-5);
+        match k_h {
+            Some(k) => {
+                let h = sj.human.as_mut().unwrap();
+                h.intent_stiffness_nm_per_rad = k;
+                h.cuff_robot_m = 0.260;
+            }
+            None => sj.human = None,
+        }
+        match Plant::new(&rig) {
+            Err(exo_sim::SimError::TooStiff {
+                stiffness_nm_per_rad,
+                ..
+            }) => stiffness_nm_per_rad,
+            other => panic!("expected TooStiff, got {other:?}"),
+        }
+    };
+    let added = too_stiff(Some(800.0)) - too_stiff(None);
+    assert!((added - 832.0).abs() < 1e-9, "{added} N m/rad");
 }
 
 #[test]

@@ -11,8 +11,8 @@ use super::super::reader::{Issues, Range, Table, TableArray};
 use super::super::{ActuatorKind, JointParts};
 use crate::errors::ConfigIssue;
 use crate::types::{
-    SimActuator, SimBand, SimDrive, SimFriction, SimHuman, SimJoint, SimLink, SimMdhLink,
-    SimMuscle, SimPamPair, SimPayload, SimPendulum, SimSensors,
+    SimActuator, SimBand, SimDrive, SimFriction, SimHuman, SimIntentProfile, SimJoint, SimLink,
+    SimMdhLink, SimMuscle, SimPamPair, SimPayload, SimPendulum, SimSensors,
 };
 
 /// What one `[[sim.joints]]` entry is read against.
@@ -510,7 +510,9 @@ fn read_human(issues: &mut Issues, mut t: Table) -> Option<SimHuman> {
     let intent_hz = t.opt_f64(issues, "intent_hz", Range::closed(0.0, 20.0), "Hz", 0.0);
     let intent_bias = t.opt_f64(issues, "intent_bias_nm", Range::FINITE, "N m", 0.0);
     let intent_start = t.opt_f64(issues, "intent_start_s", Range::at_least(0.0), "s", 0.0);
+    let motion = read_intended_motion(issues, &mut t, intent_hz);
     t.finish(issues);
+    let motion = motion?;
     Some(SimHuman {
         mass_kg: mass?,
         com_m: com? / 1000.0,
@@ -525,6 +527,83 @@ fn read_human(issues: &mut Issues, mut t: Table) -> Option<SimHuman> {
         intent_frequency_hz: intent_hz?,
         intent_bias_nm: intent_bias?,
         intent_start_s: intent_start?,
+        intent_stiffness_nm_per_rad: motion.stiffness_nm_per_rad,
+        intent_damping_nm_s_per_rad: motion.damping_nm_s_per_rad,
+        intent_motion_amplitude_rad: motion.amplitude_deg.to_radians(),
+        intent_motion_centre_rad: motion.centre_deg.to_radians(),
+        intent_profile: motion.profile,
+    })
+}
+
+/// The motion-intent keys of `[sim.joints.human]`, in the file's units.
+struct IntendedMotion {
+    stiffness_nm_per_rad: f64,
+    damping_nm_s_per_rad: f64,
+    amplitude_deg: f64,
+    centre_deg: f64,
+    profile: SimIntentProfile,
+}
+
+/// The intended motion `q_h(t)` and the muscle impedance that pulls towards it; `intent_hz`
+/// is the table's, read by the caller. A motion (`intent_deg > 0`) needs a frequency, and a
+/// reach's move must fit in half a period, or the target would have to be in two places at
+/// once. `intent_move_s` belongs to `"reach"` only: under `"sine"` it is an unknown key.
+fn read_intended_motion(
+    issues: &mut Issues,
+    t: &mut Table,
+    intent_hz: Option<f64>,
+) -> Option<IntendedMotion> {
+    let stiffness = t.opt_f64(
+        issues,
+        "intent_stiffness_nm_per_rad",
+        Range::closed(0.0, 1000.0),
+        "N m/rad",
+        0.0,
+    );
+    let damping = t.opt_f64(
+        issues,
+        "intent_damping_nm_s_per_rad",
+        Range::closed(0.0, 100.0),
+        "N m s/rad",
+        0.0,
+    );
+    let mut amplitude = t.opt_f64(issues, "intent_deg", Range::closed(0.0, 180.0), "deg", 0.0);
+    let centre = t.opt_f64(issues, "intent_centre_deg", Range::FINITE, "deg", 0.0);
+    let kind = t.opt_choice(issues, "intent_profile", &["sine", "reach"], "sine");
+    if let (Some(a), Some(f)) = (amplitude, intent_hz)
+        && a > 0.0
+        && f <= 0.0
+    {
+        let reason = format!("must be > 0 Hz when intent_deg > 0 (got {f}, intent_deg = {a})");
+        t.report(issues, "intent_hz", reason);
+        amplitude = None;
+    }
+    // NOTE: with an unknown profile the move is still read, so that its own problems show.
+    let profile = match kind {
+        Some("sine") => Some(SimIntentProfile::Sine),
+        _ => {
+            let mut move_s = t.opt_f64(issues, "intent_move_s", Range::above(0.0), "s", 0.6);
+            if let (Some(m), Some(f)) = (move_s, intent_hz)
+                && f > 0.0
+                && m > 0.5 / f
+            {
+                let half = 0.5 / f;
+                let reason = format!(
+                    "must fit in half a period of intent_hz = {f} Hz, {half} s (got {m} s): \
+                     the target moves out and back once per period"
+                );
+                t.report(issues, "intent_move_s", reason);
+                move_s = None;
+            }
+            kind.and(move_s.map(|move_s| SimIntentProfile::Reach { move_s }))
+        }
+    };
+    Some(IntendedMotion {
+        stiffness_nm_per_rad: stiffness?,
+        damping_nm_s_per_rad: damping?,
+        amplitude_deg: amplitude?,
+        centre_deg: centre?,
+        profile: profile?,
     })
 }
 
