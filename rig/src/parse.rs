@@ -19,10 +19,10 @@ use tree::Node;
 
 use crate::errors::{ConfigIssue, Origin, RigErrors};
 use crate::types::{
-    Actuator, AnnUkfSettings, BusConfig, ControlConfig, Encoder, HiddenInit, Joint, JointLimits,
-    LawKind, MAX_JOINTS, OverrunPolicy, PamPairProfile, PdAdaptiveSettings, PdConfig, PdGains,
-    PdRobustSettings, PidGains, Rig, RtSettings, StopBehaviour, TorqueDriveProfile, TorqueSensor,
-    ValveProfile,
+    Actuator, AnnUkfSettings, BusConfig, ControlConfig, CuffSensor, Encoder, HiddenInit, Joint,
+    JointLimits, LawKind, MAX_JOINTS, OverrunPolicy, PamPairProfile, PdAdaptiveSettings, PdConfig,
+    PdGains, PdRobustSettings, PidGains, Rig, RtSettings, StopBehaviour, TorqueDriveProfile,
+    TorqueSensor, ValveProfile,
 };
 
 impl Rig {
@@ -432,6 +432,7 @@ struct JointParts {
     actuator_kind: Option<ActuatorKind>,
     actuator: Option<Actuator>,
     torque_sensor: Option<Option<TorqueSensor>>,
+    cuff_sensor: Option<Option<CuffSensor>>,
     pid: Option<PidGains>,
     /// `[joints.pd]`: `Some(None)` when absent.
     pd: Option<Option<PdGains>>,
@@ -445,6 +446,7 @@ impl JointParts {
             encoder: self.encoder?,
             actuator: self.actuator?,
             torque_sensor: self.torque_sensor?,
+            cuff_sensor: self.cuff_sensor?,
             pid: self.pid?,
         })
     }
@@ -488,6 +490,7 @@ fn read_joint(issues: &mut Issues, mut t: Table, earlier: &[JointParts]) -> Join
         Some(None) => Some(None),
         None => None,
     };
+    let cuff_sensor = t.maybe_read(issues, "cuff_sensor", read_cuff_sensor);
     let pid = t.req_table(issues, "pid").and_then(|p| read_pid(issues, p));
     // NOTE: `pd` is asked for only when present, so that the "unknown key (expected one of:
     // ...)" list of a joint without it stays as before (rig/tests/errors.rs pins it).
@@ -505,6 +508,7 @@ fn read_joint(issues: &mut Issues, mut t: Table, earlier: &[JointParts]) -> Join
         actuator_kind,
         actuator,
         torque_sensor,
+        cuff_sensor,
         pid,
         pd,
     }
@@ -691,6 +695,30 @@ fn read_torque_sensor(issues: &mut Issues, mut t: Table) -> Option<TorqueSensor>
     Some(TorqueSensor {
         nm_per_count: scale?,
         offset_counts: offset?,
+    })
+}
+
+/// `[joints.cuff_sensor]`: the scale and offset as for a torque sensor, and the lever that
+/// turns its force into the torque on the joint.
+fn read_cuff_sensor(issues: &mut Issues, mut t: Table) -> Option<CuffSensor> {
+    let mut scale = t.req_f64(issues, "n_per_count", Range::FINITE, "N");
+    if scale == Some(0.0) {
+        t.report(issues, "n_per_count", "must be non-zero (got 0)");
+        scale = None;
+    }
+    let offset = t.opt_int(
+        issues,
+        "offset_counts",
+        IntRange::new(-32_768, 32_767),
+        "counts",
+        0,
+    );
+    let lever = t.req_f64(issues, "lever_mm", Range::above(0.0), "mm");
+    t.finish(issues);
+    Some(CuffSensor {
+        n_per_count: scale?,
+        offset_counts: offset?,
+        lever_m: lever? / 1000.0,
     })
 }
 

@@ -288,6 +288,9 @@ pub struct Joint {
     pub actuator: Actuator,
     /// Joint torque sensor (`[joints.torque_sensor]`, optional).
     pub torque_sensor: Option<TorqueSensor>,
+    /// Force sensor at the cuff where the person is strapped to the link
+    /// (`[joints.cuff_sensor]`, optional).
+    pub cuff_sensor: Option<CuffSensor>,
     /// PID gains (`[joints.pid]`).
     pub pid: PidGains,
 }
@@ -419,6 +422,21 @@ pub struct TorqueSensor {
     pub nm_per_count: f64,
     /// ADC count at zero torque (`offset_counts`, default 0).
     pub offset_counts: i16,
+}
+
+/// Force sensor at the cuff, its normal axis read through an ADC: the interaction force of
+/// 003_52d394c4a6614df2.txt eq. (2), positive when the person pushes the link towards `+q`.
+/// With the lever it gives the torque the person puts on the robot joint, `l F` (eq. 3),
+/// which is what a law or a score of the person's effort needs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CuffSensor {
+    /// Force per ADC count (`n_per_count`, non-zero), N.
+    pub n_per_count: f64,
+    /// ADC count at zero force (`offset_counts`, default 0).
+    pub offset_counts: i16,
+    /// Distance from the robot joint's axis to the cuff, `l` of eq. (2)-(3) (`lever_mm`,
+    /// > 0), m.
+    pub lever_m: f64,
 }
 
 /// PID gains of one joint, in effort units (Pa for a valve, N m for a torque drive).

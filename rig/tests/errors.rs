@@ -358,6 +358,76 @@ fn torque_sensor_scale_must_be_non_zero() {
     );
 }
 
+/// The virtual elbow with a `[joints.cuff_sensor]` of `keys` after its torque sensor.
+fn elbow_with_cuff(keys: &str) -> String {
+    elbow_with(&[(
+        "offset_counts = 0\n",
+        &format!("offset_counts = 0\n\n[joints.cuff_sensor]\n{keys}"),
+    )])
+}
+
+#[test]
+fn cuff_sensor_loads_in_si() {
+    let text = elbow_with_cuff("n_per_count = 0.0061\noffset_counts = -12\nlever_mm = 165\n");
+    let rig = common::parse(&text, &[]).unwrap_or_else(|err| panic!("{err}"));
+    assert_eq!(
+        rig.joints[0].cuff_sensor,
+        Some(exo_rig::CuffSensor {
+            n_per_count: 0.0061,
+            offset_counts: -12,
+            lever_m: 0.165,
+        })
+    );
+    let text = elbow_with_cuff("n_per_count = -0.01\nlever_mm = 200\n");
+    let rig = common::parse(&text, &[]).unwrap_or_else(|err| panic!("{err}"));
+    assert_eq!(rig.joints[0].cuff_sensor.map(|s| s.offset_counts), Some(0));
+    let rig = common::parse(&text_of(common::ELBOW), &[]).unwrap();
+    assert_eq!(rig.joints[0].cuff_sensor, None);
+}
+
+#[test]
+fn cuff_sensor_needs_a_scale_and_a_lever() {
+    let text = elbow_with_cuff("n_per_count = 0\noffset_counts = 40000\nlever_mm = -165\n");
+    assert_eq!(
+        issues(&text, &[]),
+        [
+            at(
+                &text,
+                "n_per_count = 0",
+                "joints[0].cuff_sensor.n_per_count: must be non-zero (got 0)"
+            ),
+            at(
+                &text,
+                "offset_counts = 40000",
+                "joints[0].cuff_sensor.offset_counts: must be in [-32768, 32767] counts \
+                 (got 40000)"
+            ),
+            at(
+                &text,
+                "lever_mm",
+                "joints[0].cuff_sensor.lever_mm: must be a finite number > 0 mm (got -165)"
+            ),
+        ]
+    );
+    let text = elbow_with_cuff("n_per_count = 0.0061\nlever_m = 0.165\n");
+    assert_eq!(
+        issues(&text, &[]),
+        [
+            at(
+                &text,
+                "[joints.cuff_sensor]",
+                "joints[0].cuff_sensor.lever_mm: missing required key"
+            ),
+            at(
+                &text,
+                "lever_m =",
+                "joints[0].cuff_sensor.lever_m: unknown key (expected one of: n_per_count, \
+                 offset_counts, lever_mm)"
+            ),
+        ]
+    );
+}
+
 #[test]
 fn wrong_table_type_is_reported() {
     let text = elbow_with(&[
@@ -376,7 +446,7 @@ fn wrong_table_type_is_reported() {
                 &text,
                 "[joints.pid_gains]",
                 "joints[0].pid_gains: unknown key (expected one of: name, limits, encoder, \
-                 actuator, torque_sensor, pid)",
+                 actuator, torque_sensor, cuff_sensor, pid)",
             ),
         ]
     );

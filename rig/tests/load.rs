@@ -123,6 +123,23 @@ fn three_dof_rig_loads_its_joints_in_order() {
 }
 
 #[test]
+fn able_elbow_reads_its_cuff_force_at_the_simulated_cuff() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../config/rigs/able-elbow.toml"
+    );
+    let rig = Rig::load(Path::new(path), &[]).expect("able-elbow.toml is valid");
+    let cuff = rig.joints[0].cuff_sensor.expect("a cuff sensor");
+    // +/-200 N over 16 bits; the lever is where the simulated person's cuff sits.
+    assert_eq!(cuff.n_per_count, 0.0061);
+    assert_eq!(cuff.offset_counts, 0);
+    assert_eq!(cuff.lever_m, 0.165);
+    let human = rig.sim.expect("sim").joints[0].human.expect("the person");
+    assert_eq!(cuff.lever_m, human.cuff_robot_m);
+    assert!((cuff.n_per_count * f64::from(i16::MAX) - 199.9).abs() < 0.1);
+}
+
+#[test]
 fn unreadable_file_is_one_issue() {
     let err = Rig::load(Path::new("/nonexistent/rig.toml"), &[]).expect_err("no such file");
     assert_eq!(err.issues.len(), 1);

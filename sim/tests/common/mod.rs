@@ -71,6 +71,7 @@ pub fn virtual_elbow() -> Rig {
                 nm_per_count: 0.001,
                 offset_counts: 0,
             }),
+            cuff_sensor: None,
             pid: PidGains {
                 kp: 34377.5,
                 ki: 687549.4,
