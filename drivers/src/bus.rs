@@ -13,6 +13,8 @@ pub struct InputImage {
     pub pressure_counts: [i16; MAX_JOINTS],
     /// Torque-sensor ADC count (0 when the joint has no sensor).
     pub torque_counts: [i16; MAX_JOINTS],
+    /// Cuff force-sensor ADC count (0 when the joint has no cuff sensor).
+    pub cuff_counts: [i16; MAX_JOINTS],
 }
 
 /// Raw outputs of one cycle, one slot per joint in rig order.

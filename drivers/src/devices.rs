@@ -5,7 +5,8 @@ use exo_rig::{Actuator, MAX_JOINTS, Rig};
 
 use crate::bus::{InputImage, OutputImage};
 use crate::profiles::{
-    EncoderProfile, PressureFeedbackProfile, SetpointProfile, TorqueSensorProfile,
+    CuffSensorProfile, EncoderProfile, PressureFeedbackProfile, SetpointProfile,
+    TorqueSensorProfile,
 };
 
 /// One joint's measurement in SI, before velocity estimation.
@@ -17,6 +18,9 @@ pub struct JointMeasurement {
     pub pressure_pa: f64,
     /// Joint torque (0 without a torque sensor), N m.
     pub torque_nm: f64,
+    /// Force the person presses on the cuff, normal to the link, positive towards `+q`
+    /// (0 without a cuff sensor), N.
+    pub cuff_force_n: f64,
 }
 
 /// What is wrong with a sensor reading.
@@ -41,6 +45,13 @@ pub enum DeviceFaultKind {
         /// The raw count.
         counts: i16,
     },
+    /// The cuff force sensor's ADC is saturated: the person pushes harder than the sensor
+    /// can tell, or it is broken.
+    #[error("cuff force sensor saturated at count {counts}")]
+    CuffSaturated {
+        /// The raw count.
+        counts: i16,
+    },
 }
 
 /// A sensor fault on a joint.
@@ -58,6 +69,7 @@ struct JointDevices {
     encoder: EncoderProfile,
     pressure: Option<PressureFeedbackProfile>,
     torque: Option<TorqueSensorProfile>,
+    cuff: Option<CuffSensorProfile>,
     setpoint: SetpointProfile,
     max_counts_per_cycle: i64,
 }
@@ -91,6 +103,7 @@ impl Devices {
                         Actuator::TorqueDrive(_) => None,
                     },
                     torque: joint.torque_sensor.as_ref().map(TorqueSensorProfile::new),
+                    cuff: joint.cuff_sensor.as_ref().map(CuffSensorProfile::new),
                     setpoint: SetpointProfile::new(&joint.actuator),
                     max_counts_per_cycle: (max_step_rad / encoder.resolution_rad()).ceil() as i64
                         + 1,
@@ -156,8 +169,30 @@ impl Devices {
                 }
                 None => 0.0,
             };
+            out.cuff_force_n = match dev.cuff {
+                Some(profile) => {
+                    let counts = input.cuff_counts[j];
+                    if !profile.plausible(counts) {
+                        return Err(DeviceFault {
+                            joint: j,
+                            kind: DeviceFaultKind::CuffSaturated { counts },
+                        });
+                    }
+                    profile.to_n(counts)
+                }
+                None => 0.0,
+            };
         }
         Ok(())
+    }
+
+    /// The torque the person puts on joint `joint` through its cuff, N m in `+q`: the
+    /// measured cuff force times the sensor's lever (003_52d394c4a6614df2.txt eq. 3); 0
+    /// without a cuff sensor.
+    pub fn interaction_nm(&self, joint: usize, measurement: &JointMeasurement) -> f64 {
+        self.joints[joint]
+            .cuff
+            .map_or(0.0, |profile| profile.torque_nm(measurement.cuff_force_n))
     }
 
     /// Converts SI efforts (Pa or N m per joint) to raw outputs, clamped to each actuator's range.
@@ -183,6 +218,75 @@ impl Devices {
             input.torque_counts[j] = dev
                 .torque
                 .map_or(0, |profile| profile.to_counts(values[j].torque_nm));
+            input.cuff_counts[j] = dev
+                .cuff
+                .map_or(0, |profile| profile.to_counts(values[j].cuff_force_n));
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::*;
+
+    fn rig(file: &str) -> Rig {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../config/rigs")
+            .join(file);
+        Rig::load(&path, &[]).expect("a shipped rig")
+    }
+
+    #[test]
+    fn the_cuff_channel_decodes_to_force_and_interaction_torque() {
+        // able-elbow: 0.0061 N per count, 165 mm lever.
+        let mut devices = Devices::new(&rig("able-elbow.toml"));
+        let mut input = InputImage::default();
+        devices.encode_inputs(
+            &[JointMeasurement {
+                cuff_force_n: -18.93,
+                ..JointMeasurement::default()
+            }],
+            &mut input,
+        );
+        assert_eq!(input.cuff_counts[0], -3103);
+        let mut out = [JointMeasurement::default()];
+        devices.decode(&input, &mut out).unwrap();
+        assert!((out[0].cuff_force_n - -18.9283).abs() < 1e-9);
+        // l F: -3.1232 N m, the forearm's weight pushing the link down.
+        assert!((devices.interaction_nm(0, &out[0]) - -3.123_169_5).abs() < 1e-9);
+
+        // A saturated ADC is a fault of that joint, not a force of 200 N.
+        input.cuff_counts[0] = i16::MAX;
+        let fault = devices.decode(&input, &mut out).unwrap_err();
+        assert_eq!(
+            fault,
+            DeviceFault {
+                joint: 0,
+                kind: DeviceFaultKind::CuffSaturated { counts: i16::MAX },
+            }
+        );
+        assert_eq!(
+            fault.to_string(),
+            "joint 0: cuff force sensor saturated at count 32767"
+        );
+    }
+
+    #[test]
+    fn without_a_cuff_sensor_there_is_no_interaction() {
+        let mut devices = Devices::new(&rig("virtual-elbow.toml"));
+        let mut input = InputImage::default();
+        let measured = JointMeasurement {
+            cuff_force_n: 50.0,
+            ..JointMeasurement::default()
+        };
+        devices.encode_inputs(&[measured], &mut input);
+        assert_eq!(input.cuff_counts[0], 0);
+        input.cuff_counts[0] = i16::MAX; // whatever the slot holds, it is not read
+        let mut out = [JointMeasurement::default()];
+        devices.decode(&input, &mut out).unwrap();
+        assert_eq!(out[0].cuff_force_n, 0.0);
+        assert_eq!(devices.interaction_nm(0, &measured), 0.0);
     }
 }

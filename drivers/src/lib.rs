@@ -12,5 +12,8 @@ mod virtual_bus;
 
 pub use bus::{Bus, BusError, Injection, InputImage, NotSimulated, OutputImage};
 pub use devices::{DeviceFault, DeviceFaultKind, Devices, JointMeasurement};
-pub use profiles::{EncoderProfile, PressureFeedbackProfile, SetpointProfile, TorqueSensorProfile};
+pub use profiles::{
+    CuffSensorProfile, EncoderProfile, PressureFeedbackProfile, SetpointProfile,
+    TorqueSensorProfile,
+};
 pub use virtual_bus::VirtualBus;

@@ -5,7 +5,7 @@
 
 use std::f64::consts::TAU;
 
-use exo_rig::{Actuator, Encoder, TorqueSensor, ValveProfile};
+use exo_rig::{Actuator, CuffSensor, Encoder, TorqueSensor, ValveProfile};
 
 /// Incremental encoder: signed multi-turn count to joint angle.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -168,6 +168,46 @@ impl TorqueSensorProfile {
     }
 }
 
+/// Force sensor at the cuff: ADC count to the force normal to the link, and the lever that
+/// makes it a torque on the joint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CuffSensorProfile {
+    n_per_count: f64,
+    offset_counts: i16,
+    lever_m: f64,
+}
+
+impl CuffSensorProfile {
+    /// Profile of a rig-file cuff sensor.
+    pub fn new(sensor: &CuffSensor) -> CuffSensorProfile {
+        CuffSensorProfile {
+            n_per_count: sensor.n_per_count,
+            offset_counts: sensor.offset_counts,
+            lever_m: sensor.lever_m,
+        }
+    }
+
+    /// Force of a count, N (positive pushes the link towards `+q`).
+    pub fn to_n(&self, counts: i16) -> f64 {
+        (f64::from(counts) - f64::from(self.offset_counts)) * self.n_per_count
+    }
+
+    /// The count the ADC shows at `force_n`.
+    pub fn to_counts(&self, force_n: f64) -> i16 {
+        saturate_i16((force_n / self.n_per_count + f64::from(self.offset_counts)).round())
+    }
+
+    /// The torque a cuff force puts on the joint, `l F`, N m in `+q`.
+    pub fn torque_nm(&self, force_n: f64) -> f64 {
+        self.lever_m * force_n
+    }
+
+    /// A saturated ADC means the force is unknown, not that it equals full scale.
+    pub fn plausible(&self, counts: i16) -> bool {
+        counts != i16::MAX && counts != i16::MIN
+    }
+}
+
 fn saturate_i32(value: f64) -> i32 {
     // `as` saturates and maps NaN to 0, which is what a raw channel should carry.
     value as i32
@@ -221,6 +261,28 @@ mod tests {
         assert!((encoder.to_rad(2500) - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
     }
 
+    #[test]
+    fn cuff_sensor_golden_values_and_saturation() {
+        // The ABLE elbow's +/-200 N over 16 bits, 165 mm from the joint, 10 counts of offset.
+        let p = CuffSensorProfile::new(&CuffSensor {
+            n_per_count: 0.0061,
+            offset_counts: 10,
+            lever_m: 0.165,
+        });
+        // -18.93 N (the relaxed forearm of 003 eq. 2) is -3103.3 counts from the offset.
+        assert_eq!(p.to_counts(-18.93), -3093);
+        assert!((p.to_n(-3093) - -18.9283).abs() < 1e-9);
+        assert!((p.to_n(10)).abs() < 1e-12, "the offset count reads 0 N");
+        // l F: 100 N at the cuff is 16.5 N m on the joint.
+        assert!((p.torque_nm(100.0) - 16.5).abs() < 1e-12);
+        // Beyond +/-199.9 N the ADC saturates, and a saturated count is not a force.
+        assert_eq!(p.to_counts(500.0), i16::MAX);
+        assert_eq!(p.to_counts(-500.0), i16::MIN);
+        assert_eq!(p.to_counts(f64::NAN), 0);
+        assert!(!p.plausible(i16::MAX) && !p.plausible(i16::MIN));
+        assert!(p.plausible(32766) && p.plausible(-32767) && p.plausible(0));
+    }
+
     proptest! {
         #[test]
         fn encoder_round_trip_is_within_half_a_count(
@@ -246,6 +308,18 @@ mod tests {
         fn torque_round_trip(counts in -32767i16..32767, offset in -100i16..100) {
             let p = TorqueSensorProfile::new(&TorqueSensor { nm_per_count: 0.001, offset_counts: offset });
             prop_assert_eq!(p.to_counts(p.to_nm(counts)), counts);
+        }
+
+        #[test]
+        fn cuff_round_trip(
+            counts in -32767i16..32767, offset in -100i16..100, inverted: bool,
+        ) {
+            let n_per_count = if inverted { -0.0061 } else { 0.0061 };
+            let p = CuffSensorProfile::new(&CuffSensor { n_per_count, offset_counts: offset, lever_m: 0.165 });
+            prop_assert_eq!(p.to_counts(p.to_n(counts)), counts);
+            // Within half a count of any force inside the range.
+            let force = p.to_n(counts) + 0.3 * n_per_count;
+            prop_assert!((p.to_n(p.to_counts(force)) - force).abs() <= 0.5 * 0.0061 + 1e-12);
         }
     }
 }

@@ -49,6 +49,7 @@ impl Bus for VirtualBus {
                 q_rad: reading.q_rad,
                 pressure_pa: reading.pressure_pa,
                 torque_nm: reading.torque_nm,
+                cuff_force_n: reading.cuff_force_n,
             };
         }
         self.devices.encode_inputs(&self.measured[..n], input);
