@@ -15,6 +15,11 @@ pub struct JointState {
     pub torque_nm: f64,
     /// Measured valve pressure (0 for a torque drive), Pa.
     pub pressure_pa: f64,
+    /// Torque the person puts on the joint through the cuff, N m in `+q`: the cuff force
+    /// sensor's force times its lever, 003_52d394c4a6614df2.txt eq. (3) (0 without a cuff
+    /// sensor). Weight, passive and active muscle torque alike: what a weight-support or
+    /// transparency law drives to a target, and what a score of the person's effort sums.
+    pub interaction_nm: f64,
 }
 
 /// Desired motion of one joint, SI.

@@ -401,6 +401,7 @@ impl Cycle {
                 dq_rad_s: dq,
                 torque_nm: m.torque_nm,
                 pressure_pa: m.pressure_pa,
+                interaction_nm: self.devices.interaction_nm(j, &m),
             };
         }
     }
@@ -578,6 +579,7 @@ impl Cycle {
                 torque_nm: state.torque_nm,
                 effort_command: self.effort[j],
                 pressure_pa: state.pressure_pa,
+                interaction_nm: state.interaction_nm,
             };
         }
         self.sample.layout_version = LAYOUT_VERSION;

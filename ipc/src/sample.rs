@@ -23,6 +23,9 @@ pub struct JointSample {
     pub effort_command: f64,
     /// Measured valve pressure (0 for a torque drive), Pa.
     pub pressure_pa: f64,
+    /// Torque the person puts on the joint through the cuff, cuff force times lever
+    /// (0 without a cuff sensor), N m in `+q`.
+    pub interaction_nm: f64,
 }
 
 /// Loop timing of the cycle that produced a sample.
@@ -44,7 +47,7 @@ pub struct LoopStats {
 /// Everything one cycle saw and did. Published on `exo/<rig>/state` every cycle.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("exo.StateSample.v2")]
+#[type_name("exo.StateSample.v3")]
 pub struct StateSample {
     /// [`LAYOUT_VERSION`] of the writer.
     pub layout_version: u32,
@@ -90,5 +93,23 @@ impl StateSample {
     /// The valid joints.
     pub fn joints(&self) -> &[JointSample] {
         &self.joints[..(self.joint_count as usize).min(MAX_JOINTS)]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn layout_is_the_one_of_this_version() {
+        // v3: eight f64 per joint, no padding; a change here is a change of LAYOUT_VERSION.
+        assert_eq!(LAYOUT_VERSION, 3);
+        assert_eq!(size_of::<JointSample>(), 8 * 8);
+        assert_eq!(align_of::<JointSample>(), 8);
+        assert_eq!(core::mem::offset_of!(JointSample, interaction_nm), 7 * 8);
+        assert_eq!(
+            core::mem::offset_of!(StateSample, joints) + MAX_JOINTS * size_of::<JointSample>(),
+            size_of::<StateSample>()
+        );
     }
 }

@@ -60,6 +60,7 @@ pub fn template() -> StateSample {
         torque_nm: 0.0,
         effort_command: 250_000.0,
         pressure_pa: 300_000.0,
+        interaction_nm: 0.0,
     };
     s.joints[1] = JointSample {
         q_rad: -0.25,
@@ -69,6 +70,7 @@ pub fn template() -> StateSample {
         torque_nm: 3.25,
         effort_command: -1.5,
         pressure_pa: 0.0,
+        interaction_nm: -0.75,
     };
     s
 }
