@@ -26,7 +26,9 @@ pub const POLL: Duration = Duration::from_millis(10);
 /// No sample for this long means exod is gone.
 pub const SILENCE_LIMIT: Duration = Duration::from_secs(1);
 
-/// The CSV header for `describe`'s joints, without the line end.
+/// The CSV header for `describe`'s joints, without the line end. The interaction torques
+/// (`<joint>.interaction_nm`, the person's torque through the cuff) come after every other
+/// column, so that the columns older readers index by position keep their place.
 pub fn header(describe: &Describe) -> String {
     let mut columns: Vec<String> = ["sequence", "t_s", "mode", "state", "stop_cause"]
         .map(String::from)
@@ -59,6 +61,9 @@ pub fn header(describe: &Describe) -> String {
         ]
         .map(String::from),
     );
+    for joint in &describe.joints {
+        columns.push(format!("{}.interaction_nm", joint.name));
+    }
     columns.join(",")
 }
 
@@ -182,6 +187,9 @@ impl<W: Write> Recorder<W> {
                 .monotonic_ns
                 .saturating_sub(sample.supervisor_heartbeat_ns);
             let _ = write!(line, "{}", age_ns as f64 / 1e6);
+        }
+        for j in sample.joints().iter().take(self.actuators.len()) {
+            let _ = write!(line, ",{}", j.interaction_nm);
         }
         line.push('\n');
         self.out.write_all(line.as_bytes())?;
@@ -367,6 +375,7 @@ mod tests {
             ..JointSample::default()
         };
         s.joints[1].effort_command = 1.25;
+        s.joints[1].interaction_nm = -0.75;
         s.stats.wake_latency_ns = 12_500;
         s.stats.compute_ns = 3_000;
         s.stats.overruns = 2;
@@ -382,7 +391,8 @@ mod tests {
              elbow.valve_setpoint_mpa,elbow.pressure_mpa,\
              wrist.q_deg,wrist.dq_deg_s,wrist.ref_deg,wrist.err_deg,wrist.torque_nm,\
              wrist.torque_cmd_nm,\
-             wake_latency_us,compute_us,overruns,sample_overflows,supervisor_heartbeat_age_ms"
+             wake_latency_us,compute_us,overruns,sample_overflows,supervisor_heartbeat_age_ms,\
+             elbow.interaction_nm,wrist.interaction_nm"
         );
     }
 
@@ -396,7 +406,7 @@ mod tests {
         assert_eq!(lines.len(), 3);
         assert_eq!(
             lines[1],
-            "7,0,pid,enabled,none,180,0,0,0,0,0.2,0.15,0,0,0,0,0,1.25,12.5,3,2,0,"
+            "7,0,pid,enabled,none,180,0,0,0,0,0.2,0.15,0,0,0,0,0,1.25,12.5,3,2,0,,0,-0.75"
         );
         assert!(lines[2].starts_with("8,0.001,"), "{}", lines[2]);
         let columns = lines[0].split(',').count();

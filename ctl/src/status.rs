@@ -98,6 +98,9 @@ pub struct JointReport {
     pub effort_unit: &'static str,
     /// Measured valve pressure (0 for a drive), MPa.
     pub pressure_mpa: f64,
+    /// Torque the person puts on the joint through the cuff, force times lever (0 without a
+    /// cuff sensor), N m in `+q`.
+    pub interaction_nm: f64,
 }
 
 /// The law name of a sample's `mode` index (`LawKind::ALL` order).
@@ -146,6 +149,7 @@ impl StatusReport {
                 effort: d.actuator.effort_in_unit(j.effort_command),
                 effort_unit: d.actuator.effort_unit(),
                 pressure_mpa: j.pressure_pa / 1e6,
+                interaction_nm: j.interaction_nm,
             })
             .collect();
         let stats = &sample.stats;
@@ -229,8 +233,8 @@ impl StatusReport {
         let _ = writeln!(out, "supervisor  {required}, last heartbeat {heartbeat}");
         let _ = writeln!(
             out,
-            "{:<12} {:>9} {:>9} {:>8} {:>10}  {:<20} effort cmd",
-            "joint", "q deg", "ref deg", "err deg", "dq deg/s", "measured"
+            "{:<12} {:>9} {:>9} {:>8} {:>10}  {:<20} {:<16} interaction",
+            "joint", "q deg", "ref deg", "err deg", "dq deg/s", "measured", "effort cmd"
         );
         for j in &self.joints {
             let measured = match j.actuator {
@@ -238,17 +242,18 @@ impl StatusReport {
                 ActuatorKind::PamPair => format!("dp {:+.3} MPa", j.pressure_mpa),
                 ActuatorKind::TorqueDrive => format!("torque {:.2} N m", j.torque_nm),
             };
+            let effort = format!("{:.3} {}", j.effort, j.effort_unit);
             let _ = writeln!(
                 out,
-                "{:<12} {:>9.2} {:>9.2} {:>+8.2} {:>10.2}  {:<20} {:.3} {}",
+                "{:<12} {:>9.2} {:>9.2} {:>+8.2} {:>10.2}  {:<20} {:<16} {:+.2} N m",
                 j.name,
                 j.q_deg,
                 j.ref_deg,
                 j.err_deg,
                 j.dq_deg_s,
                 measured,
-                j.effort,
-                j.effort_unit
+                effort,
+                j.interaction_nm
             );
         }
         out
@@ -339,6 +344,7 @@ mod tests {
         s.joints[1] = JointSample {
             torque_nm: 2.0,
             effort_command: -1.5,
+            interaction_nm: -3.25,
             ..JointSample::default()
         };
         s
@@ -369,6 +375,20 @@ mod tests {
         );
         assert!(text.contains("torque 2.00 N m"), "{text}");
         assert!(text.contains("p 0.112 MPa"), "{text}");
+        // The person's torque through the cuff ends each joint's row.
+        assert_eq!(r.joints[0].interaction_nm, 0.0);
+        assert_eq!(r.joints[1].interaction_nm, -3.25);
+        let wrist = text
+            .lines()
+            .find(|l| l.starts_with("wrist"))
+            .expect("wrist row");
+        assert!(wrist.ends_with("-1.500 N m       -3.25 N m"), "{wrist:?}");
+        let elbow = text
+            .lines()
+            .find(|l| l.starts_with("elbow"))
+            .expect("elbow row");
+        assert!(elbow.ends_with("0.150 MPa        +0.00 N m"), "{elbow:?}");
+        assert!(text.contains("effort cmd       interaction\n"), "{text}");
     }
 
     #[test]

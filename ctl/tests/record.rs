@@ -11,7 +11,8 @@ const HEADER: &str = "sequence,t_s,mode,state,stop_cause,\
     elbow.q_deg,elbow.dq_deg_s,elbow.ref_deg,elbow.err_deg,elbow.torque_nm,\
     elbow.valve_setpoint_mpa,elbow.pressure_mpa,\
     wrist.q_deg,wrist.dq_deg_s,wrist.ref_deg,wrist.err_deg,wrist.torque_nm,wrist.torque_cmd_nm,\
-    wake_latency_us,compute_us,overruns,sample_overflows,supervisor_heartbeat_age_ms";
+    wake_latency_us,compute_us,overruns,sample_overflows,supervisor_heartbeat_age_ms,\
+    elbow.interaction_nm,wrist.interaction_nm";
 
 fn sequences(csv: &str) -> Vec<u64> {
     csv.lines()
@@ -65,7 +66,8 @@ fn one_second_at_1khz_is_exactly_1000_contiguous_rows() {
     assert_eq!(first[10], "0.25");
     assert_eq!(first[11], "0.3");
     assert_eq!(first[17], "-1.5");
-    assert_eq!(&first[18..], ["41.5", "12", "3", "0", ""]); // no heartbeat yet
+    assert_eq!(&first[18..23], ["41.5", "12", "3", "0", ""]); // no heartbeat yet
+    assert_eq!(&first[23..], ["0", "-0.75"]); // the person's torque through each cuff
 
     assert_eq!(
         stdout(&out),

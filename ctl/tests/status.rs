@@ -81,6 +81,8 @@ fn json_converts_units_and_names_an_exod_stop() {
     close(&wrist["effort"], -1.5);
     assert_eq!(wrist["effort_unit"], "N m");
     close(&wrist["pressure_mpa"], 0.0);
+    close(&elbow["interaction_nm"], 0.0);
+    close(&wrist["interaction_nm"], -0.75);
 
     // The joint names came from exod's Describe.
     assert!(
@@ -141,7 +143,10 @@ fn json_and_text_name_a_supervisor_stop_and_the_heartbeat_age() {
         elbow.contains(&format!("{:.2}", 0.5_f64.to_degrees())),
         "{elbow}"
     );
-    assert!(elbow.ends_with("0.250 MPa"), "{elbow}");
+    // The effort, then the person's torque through the cuff (none on the valve joint).
+    assert!(elbow.ends_with("0.250 MPa        +0.00 N m"), "{elbow}");
+    let wrist = text.lines().find(|l| l.starts_with("wrist")).unwrap();
+    assert!(wrist.ends_with("-1.500 N m       -0.75 N m"), "{wrist}");
 }
 
 #[test]
