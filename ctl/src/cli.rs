@@ -40,7 +40,9 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum SimAction {
     /// Step exod's cycle on the virtual bus as fast as possible (rig time, deterministic) and
-    /// write every cycle as `exoctl record` does. Here --rig names a rig FILE.
+    /// write every cycle as `exoctl record` does. Here --rig names a rig FILE. The rig is
+    /// enabled at start when a trajectory is given, or when the law follows the person
+    /// (zero-force-pid, fuzzy-zero-force).
     Run {
         /// Override a rig-file value, validated like the file (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]

@@ -42,7 +42,8 @@ pub struct Offline {
 
 impl Offline {
     /// `rig` on its simulator under `law`, following `trajectories` (as `exod --traj`, or
-    /// `csv:file=PATH`). The rig is enabled at start when any trajectory is given.
+    /// `csv:file=PATH`). The rig is enabled at start when any trajectory is given, or when
+    /// the law follows the person rather than references (the zero-force laws).
     ///
     /// # Errors
     /// A law the rig cannot run, a refused trajectory, a rig without a usable `[sim]`.
@@ -58,7 +59,7 @@ impl Offline {
             let command = plan::reference_command(text, rig)?;
             link.push(0, command).map_err(|_| OfflineError::QueueFull)?;
         }
-        if !trajectories.is_empty() {
+        if !trajectories.is_empty() || !law.tracks_reference() {
             link.push(0, Command::Enable)
                 .map_err(|_| OfflineError::QueueFull)?;
         }

@@ -271,6 +271,12 @@ impl LawKind {
         )
     }
 
+    /// Whether the law follows the joint references. The zero-force laws do not: they
+    /// follow the person.
+    pub fn tracks_reference(self) -> bool {
+        !matches!(self, LawKind::ZeroForcePid | LawKind::FuzzyZeroForce)
+    }
+
     /// What `rig` lacks for this law, said so that a person can fix the rig file (it names
     /// the section, the joint and the sensor); `None` when the law can run.
     pub fn unmet_need(self, rig: &Rig) -> Option<String> {
@@ -1129,13 +1135,14 @@ pub struct FuzzySettings {
     /// Range of its rate `ec` (`rate_range_nm_s`, (0, 1e5], default 20), N m/s.
     pub rate_range_nm_s: f64,
     /// Largest change of `kp`, as a fraction of the joint's own `kp` (`kp_change`, [0, 10],
-    /// default 0.6): the centre of PB of the output `dkp`.
+    /// default 1): the centre of PB of the output `dkp`. 001 gives no output universe; by
+    /// default it is the gain itself, so PB doubles it and NB takes it away.
     pub kp_change: f64,
     /// Largest change of `ki`, a fraction of the joint's `ki` (`ki_change`, [0, 10], default
-    /// 0.6).
+    /// 1).
     pub ki_change: f64,
     /// Largest change of `kd`, a fraction of the joint's `kd` (`kd_change`, [0, 10], default
-    /// 0.6).
+    /// 1).
     pub kd_change: f64,
 }
 
@@ -1144,9 +1151,9 @@ impl Default for FuzzySettings {
         FuzzySettings {
             error_range_nm: 10.0,
             rate_range_nm_s: 20.0,
-            kp_change: 0.6,
-            ki_change: 0.6,
-            kd_change: 0.6,
+            kp_change: 1.0,
+            ki_change: 1.0,
+            kd_change: 1.0,
         }
     }
 }
