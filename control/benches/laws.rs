@@ -9,6 +9,9 @@
 //! The zero-force laws of 001_39357a64c1087311.txt run on `upper-limb-5dof-torque` (five
 //! joints, its declared model): `zero_force/<mode>_step_5_joints`, and the fuzzy inference
 //! alone, `zero_force/fuzzy_inference`.
+//!
+//! The weight-support laws of 003_52d394c4a6614df2.txt run on `able-elbow` (one joint, its
+//! declared model and cuff sensor): `weight_support/<mode>_step`.
 
 use std::hint::black_box;
 use std::path::Path;
@@ -146,5 +149,38 @@ fn zero_force(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, ann_ukf, pd_family, zero_force);
+/// One step of each weight-support law with the forearm moving and the cuff loaded.
+fn weight_support(c: &mut Criterion) {
+    let rig = exo_rig::Rig::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/rigs/able-elbow.toml"),
+        &[],
+    )
+    .expect("rig file");
+    for kind in [
+        LawKind::Transparent,
+        LawKind::WeightSupportBc,
+        LawKind::WeightSupportFftf,
+        LawKind::WeightSupportFfcm,
+    ] {
+        let mut law = build_law(kind, &rig).expect("the rig declares a model and a cuff sensor");
+        let mut input = LawInput::new(1, 1e-3);
+        let mut output = LawOutput::default();
+        law.reset(&input, &output);
+        let mut k = 0u64;
+        c.bench_function(&format!("weight_support/{}_step", kind.name()), |b| {
+            b.iter(|| {
+                k += 1;
+                let phase = 2.0 * std::f64::consts::PI * (k % 5000) as f64 / 5000.0;
+                input.state[0].q_rad = -0.35 + 0.5 * phase.sin();
+                input.state[0].dq_rad_s = 0.5 * phase.cos();
+                input.state[0].interaction_nm = -3.0 + 0.2 * phase.cos();
+                law.step(black_box(&input), &mut output);
+            })
+        });
+        assert!(!law.fault());
+        black_box(output);
+    }
+}
+
+criterion_group!(benches, ann_ukf, pd_family, zero_force, weight_support);
 criterion_main!(benches);

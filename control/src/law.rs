@@ -139,12 +139,17 @@ pub fn law_params(kind: LawKind) -> &'static [ParamSpec] {
         LawKind::PdRobust => &crate::pd::PD_ROBUST_PARAMS,
         LawKind::PdAdaptiveGravity => &crate::pd::PD_ADAPTIVE_PARAMS,
         LawKind::ZeroForcePid | LawKind::FuzzyZeroForce => &crate::zero_force::ZERO_FORCE_PARAMS,
+        LawKind::Transparent
+        | LawKind::WeightSupportBc
+        | LawKind::WeightSupportFftf
+        | LawKind::WeightSupportFfcm => &crate::weight_support::WEIGHT_SUPPORT_PARAMS,
     }
 }
 
 /// Whether law `kind` can run on `rig` ([`LawKind::unmet_need`] says why not): the PD family
 /// needs the rig's declared model (`[model]`), the zero-force laws that and a torque drive
-/// with a torque sensor on every joint; the others run on every rig.
+/// with a torque sensor on every joint, the weight-support laws a torque drive, a cuff
+/// sensor and `[joints.weight_support]` on every joint; the others run on every rig.
 pub fn law_available(kind: LawKind, rig: &Rig) -> bool {
     kind.unmet_need(rig).is_none()
 }
@@ -161,6 +166,12 @@ pub fn build_law(kind: LawKind, rig: &Rig) -> Option<Box<dyn ControlLaw>> {
         }
         LawKind::ZeroForcePid | LawKind::FuzzyZeroForce => {
             Box::new(crate::zero_force::ZeroForceLaw::new(kind, rig)?)
+        }
+        LawKind::Transparent
+        | LawKind::WeightSupportBc
+        | LawKind::WeightSupportFftf
+        | LawKind::WeightSupportFfcm => {
+            Box::new(crate::weight_support::WeightSupportLaw::new(kind, rig)?)
         }
     })
 }

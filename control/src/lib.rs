@@ -14,6 +14,7 @@ pub mod table;
 pub mod task_space;
 pub mod trajectory;
 pub mod velocity;
+pub mod weight_support;
 pub mod zero_force;
 
 pub use ann_ukf::{AnnUkfAxis, AnnUkfConfig, AnnUkfLaw};
@@ -28,4 +29,5 @@ pub use table::{ReferenceTable, TableError};
 pub use task_space::{Circle, TaskError, TaskSampling, TaskTrajectory};
 pub use trajectory::{Trajectory, TrajectorySpec, TrajectorySpecError};
 pub use velocity::VelocityFilter;
+pub use weight_support::{WeightSupportLaw, fit_line};
 pub use zero_force::ZeroForceLaw;

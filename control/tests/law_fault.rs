@@ -89,30 +89,34 @@ fn check_fault(rig: &Rig, kind: LawKind, good: &LawInput, bad: &LawInput, joint:
     assert!(all_finite(rig, &output), "{name}");
 }
 
-/// A non-finite angle on joint 1 faults every law, on that joint (the model-based laws'
-/// results go non-finite on every joint, the fault names the input's); the flag stays up
-/// with good inputs again and goes with `reset`. The lift rig has `[model]`, so every law
-/// but the zero-force ones runs on it; they run on the 5-DOF torque rig.
+/// A non-finite angle on the last joint faults every law, on that joint (the model-based
+/// laws' results go non-finite on every joint, the fault names the input's); the flag stays
+/// up with good inputs again and goes with `reset`. Each law on the first shipped rig that
+/// runs it: the lift rig (with `[model]`), the 5-DOF torque arm (the zero-force laws), the
+/// ABLE elbow (the weight-support laws).
 #[test]
 fn every_law_faults_on_a_non_finite_angle_until_reset() {
     assert!(counter_works(), "the counting allocator is installed");
-    let lift = shipped("lift-3dof-pam.toml", &[]);
-    let arm = shipped("upper-limb-5dof-torque.toml", &[]);
+    let rigs = [
+        shipped("lift-3dof-pam.toml", &[]),
+        shipped("upper-limb-5dof-torque.toml", &[]),
+        shipped("able-elbow.toml", &[]),
+    ];
     let mut tested = 0;
     for kind in LawKind::ALL {
         if reads_the_map_at_the_measured_angle(kind) {
             continue;
         }
-        let rig = if law_available(kind, &lift) {
-            &lift
-        } else {
-            &arm
-        };
+        let rig = rigs
+            .iter()
+            .find(|rig| law_available(kind, rig))
+            .expect("a shipped rig runs every law");
+        let joint = rig.joints.len() - 1;
         let good = input(rig, 0.05, 0.1);
         for value in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
             let mut bad = good;
-            bad.state[1].q_rad = value;
-            check_fault(rig, kind, &good, &bad, 1);
+            bad.state[joint].q_rad = value;
+            check_fault(rig, kind, &good, &bad, joint);
         }
         tested += 1;
     }

@@ -277,12 +277,13 @@ fn the_pd_family_needs_a_model() {
             "{kind:?}"
         );
     }
-    // The rod has a model and a torque drive but no torque sensor: every law but the
-    // zero-force ones, which need the sensor, runs on it.
+    // The rod has a model and a torque drive but no torque or cuff sensor: every law but the
+    // zero-force and weight-support ones, which need them, runs on it.
     let rig = rod(&[]);
     for kind in LawKind::ALL {
-        let zero_force = matches!(kind, LawKind::ZeroForcePid | LawKind::FuzzyZeroForce);
-        assert_eq!(build_law(kind, &rig).is_some(), !zero_force, "{kind:?}");
+        let needs_sensor = matches!(kind, LawKind::ZeroForcePid | LawKind::FuzzyZeroForce)
+            || kind.is_weight_support();
+        assert_eq!(build_law(kind, &rig).is_some(), !needs_sensor, "{kind:?}");
     }
 }
 

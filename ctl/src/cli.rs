@@ -179,12 +179,14 @@ pub enum Command {
 pub enum ParamAction {
     /// Print a parameter's value (SI).
     Get {
-        /// `law.joint.name`, as `exoctl param list` prints them.
+        /// `law.joint.name`, as `exoctl param list` prints them, or a bare `name` for the
+        /// active law's parameter (the same on every joint).
         name: String,
     },
     /// Set a parameter (SI); exod checks its range.
     Set {
-        /// `law.joint.name`.
+        /// `law.joint.name`, or a bare `name` (e.g. `alpha`): the active law's parameter on
+        /// every joint.
         name: String,
         /// New value, SI.
         #[arg(allow_negative_numbers = true, value_parser = parse_finite)]

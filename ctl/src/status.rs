@@ -496,6 +496,7 @@ mod tests {
     #[test]
     fn unknown_mode_index_is_shown_not_hidden() {
         assert_eq!(mode_name(0), "pid");
-        assert_eq!(mode_name(9), "unknown(9)");
+        assert_eq!(mode_name(12), "weight-support-ffcm");
+        assert_eq!(mode_name(13), "unknown(13)");
     }
 }

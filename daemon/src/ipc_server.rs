@@ -261,28 +261,83 @@ impl IpcServer {
         unit.replace('E', self.rig.joints[joint].actuator.effort_unit())
     }
 
+    /// The full names `law.joint.param` a name stands for: itself, or for a bare parameter
+    /// name (`alpha`) that parameter of the active law on every joint.
+    fn expand_param(&self, name: &str) -> Result<Vec<String>, Refused> {
+        if name.contains('.') {
+            return Ok(vec![name.to_string()]);
+        }
+        let law = self
+            .latest
+            .as_ref()
+            .and_then(|sample| LawKind::ALL.get(usize::from(sample.mode)))
+            .ok_or_else(|| Refused(format!("{name}: no state from exod yet to tell the mode")))?;
+        let specs = law_params(*law);
+        if !specs.iter().any(|spec| spec.name == name) {
+            let names: Vec<&str> = specs.iter().map(|spec| spec.name).collect();
+            return Err(Refused(format!(
+                "{name}: the active law {} has no such parameter (it has: {})",
+                law.name(),
+                names.join(", ")
+            )));
+        }
+        Ok(self
+            .rig
+            .joints
+            .iter()
+            .map(|joint| format!("{}.{}.{name}", law.name(), joint.name))
+            .collect())
+    }
+
     fn param_get(&mut self, name: &str) -> Result<(f64, String), Refused> {
-        let (law, joint, param, unit) = self.resolve_param(name)?;
-        let value = self.ask(Command::ParamGet { law, joint, param })?;
-        Ok((value, unit))
+        let names = self.expand_param(name)?;
+        let mut values = Vec::with_capacity(names.len());
+        let mut unit = String::new();
+        for full in &names {
+            let (law, joint, param, u) = self.resolve_param(full)?;
+            values.push(self.ask(Command::ParamGet { law, joint, param })?);
+            unit = u;
+        }
+        if values.iter().any(|v| *v != values[0]) {
+            let each: Vec<String> = names
+                .iter()
+                .zip(&values)
+                .map(|(n, v)| format!("{n} = {v}"))
+                .collect();
+            return Err(Refused(format!(
+                "{name}: differs between the joints ({}); ask for one",
+                each.join(", ")
+            )));
+        }
+        Ok((values[0], unit))
     }
 
     fn param_set(&mut self, name: &str, value: f64) -> Result<String, Refused> {
-        let (law, joint, param, unit) = self.resolve_param(name)?;
-        let spec = law_params(LawKind::ALL[law])[param];
-        if !spec.allows(value) {
-            return Err(Refused(format!(
-                "{name}: must be in [{}, {}] {unit} (got {value})",
-                spec.min, spec.max
-            )));
+        let names = self.expand_param(name)?;
+        // Every name is checked before any is set, so a refusal changes nothing.
+        let mut resolved = Vec::with_capacity(names.len());
+        for full in &names {
+            let (law, joint, param, unit) = self.resolve_param(full)?;
+            let spec = law_params(LawKind::ALL[law])[param];
+            if !spec.allows(value) {
+                return Err(Refused(format!(
+                    "{full}: must be in [{}, {}] {unit} (got {value})",
+                    spec.min, spec.max
+                )));
+            }
+            resolved.push((law, joint, param, unit));
         }
-        self.ask(Command::ParamSet {
-            law,
-            joint,
-            param,
-            value,
-        })?;
-        Ok(format!("{name} = {value} {unit}"))
+        let mut lines = Vec::with_capacity(names.len());
+        for (full, (law, joint, param, unit)) in names.iter().zip(resolved) {
+            self.ask(Command::ParamSet {
+                law,
+                joint,
+                param,
+                value,
+            })?;
+            lines.push(format!("{full} = {value} {unit}"));
+        }
+        Ok(lines.join("\n"))
     }
 
     fn list_params(&mut self) -> Result<String, Refused> {

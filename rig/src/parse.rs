@@ -23,7 +23,7 @@ use crate::types::{
     HiddenInit, InteractionEstimatorSettings, Joint, JointLimits, LawKind, MAX_JOINTS,
     OverrunPolicy, PamPairProfile, PdAdaptiveSettings, PdConfig, PdGains, PdRobustSettings,
     PidGains, Rig, RtSettings, StopBehaviour, TorqueDriveProfile, TorqueSensor, ValveProfile,
-    ZeroForceConfig, ZeroForceGains,
+    WeightSupport, ZeroForceConfig, ZeroForceGains,
 };
 
 impl Rig {
@@ -523,6 +523,8 @@ struct JointParts {
     pd: Option<Option<PdGains>>,
     /// `[joints.zero_force]`: `Some(None)` when absent.
     zero_force: Option<Option<ZeroForceGains>>,
+    /// `[joints.weight_support]`: `Some(None)` when absent.
+    weight_support: Option<Option<WeightSupport>>,
 }
 
 impl JointParts {
@@ -535,6 +537,7 @@ impl JointParts {
             torque_sensor: self.torque_sensor?,
             cuff_sensor: self.cuff_sensor?,
             pid: self.pid?,
+            weight_support: self.weight_support.clone()?,
         })
     }
 }
@@ -591,6 +594,11 @@ fn read_joint(issues: &mut Issues, mut t: Table, earlier: &[JointParts]) -> Join
     } else {
         Some(None)
     };
+    let weight_support = if t.has("weight_support") {
+        t.maybe_read(issues, "weight_support", read_weight_support)
+    } else {
+        Some(None)
+    };
     t.finish(issues);
     JointParts {
         name,
@@ -604,6 +612,7 @@ fn read_joint(issues: &mut Issues, mut t: Table, earlier: &[JointParts]) -> Join
         pid,
         pd,
         zero_force,
+        weight_support,
     }
 }
 
@@ -862,6 +871,54 @@ fn read_zero_force(issues: &mut Issues, mut t: Table) -> Option<ZeroForceGains> 
         kp: kp?,
         ki_per_s: ki?,
         kd_s: kd?,
+    })
+}
+
+/// `[joints.weight_support]`: the identified weight model is required, the rest has
+/// defaults (see [`WeightSupport`]).
+fn read_weight_support(issues: &mut Issues, mut t: Table) -> Option<WeightSupport> {
+    let m_eq = t.req_f64(issues, "m_eq_kg", Range::closed(0.0, 50.0), "kg");
+    let phi = t.req_f64(
+        issues,
+        "misalignment_deg",
+        Range::closed(-45.0, 45.0),
+        "deg",
+    );
+    let offset = t.opt_f64(
+        issues,
+        "angle_offset_deg",
+        Range::closed(-360.0, 360.0),
+        "deg",
+        0.0,
+    );
+    let kp = t.opt_f64(issues, "kp", Range::closed(0.0, 100.0), "", 2.0);
+    let ki = t.opt_f64(issues, "ki_per_s", Range::closed(0.0, 1000.0), "1/s", 10.0);
+    let alpha = t.opt_f64(issues, "alpha", Range::closed(0.0, 1.0), "", 1.0);
+    let slope = Range::closed(-10.0, 10.0);
+    let torque = Range::closed(-100.0, 100.0);
+    let ff_tau = t.opt_f64(issues, "ff_theoretical", slope, "", 0.0);
+    let ff_tau0 = t.opt_f64(issues, "ff_theoretical_nm", torque, "N m", 0.0);
+    let ff_q = t.opt_f64(issues, "ff_position_nm_per_deg", slope, "N m/deg", 0.0);
+    let ff_q0 = t.opt_f64(issues, "ff_position_nm", torque, "N m", 0.0);
+    let source = if t.has("feedforward_source") {
+        t.req_str(issues, "feedforward_source")
+            .map(|s| Some(s.to_string()))
+    } else {
+        Some(None)
+    };
+    t.finish(issues);
+    Some(WeightSupport {
+        m_eq_kg: m_eq?,
+        misalignment_rad: phi?.to_radians(),
+        angle_offset_rad: offset?.to_radians(),
+        kp: kp?,
+        ki_per_s: ki?,
+        alpha: alpha?,
+        ff_theoretical: ff_tau?,
+        ff_theoretical_nm: ff_tau0?,
+        ff_position_nm_per_rad: ff_q?.to_degrees(),
+        ff_position_nm: ff_q0?,
+        feedforward_source: source?,
     })
 }
 

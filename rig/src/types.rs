@@ -220,11 +220,24 @@ pub enum LawKind {
     /// The same with gains scheduled by a Mamdani fuzzy system (`"fuzzy-zero-force"`),
     /// 001_39357a64c1087311.txt eq. (17)-(21), Tables 3-5.
     FuzzyZeroForce,
+    /// Force feedback on the cuff sensor towards zero over the model's compensation of the
+    /// robot (`"transparent"`), 003_52d394c4a6614df2.txt sec. 2.3: weight support at
+    /// `alpha = 0`.
+    Transparent,
+    /// Weight support, basic compensation (`"weight-support-bc"`): a PI on the cuff torque
+    /// towards the weight model's, 003_52d394c4a6614df2.txt eq. (7)-(9).
+    WeightSupportBc,
+    /// BC plus the feed-forward learnt on the theoretical torque (`"weight-support-fftf"`),
+    /// 003_52d394c4a6614df2.txt eq. (10).
+    WeightSupportFftf,
+    /// FFTF plus the feed-forward learnt on the angle (`"weight-support-ffcm"`),
+    /// 003_52d394c4a6614df2.txt eq. (11)-(12).
+    WeightSupportFfcm,
 }
 
 impl LawKind {
     /// Every law, in the order `list-modes` shows them.
-    pub const ALL: [LawKind; 9] = [
+    pub const ALL: [LawKind; 13] = [
         LawKind::Pid,
         LawKind::AnnUkf,
         LawKind::AnnUkfNoXi,
@@ -234,6 +247,10 @@ impl LawKind {
         LawKind::PdAdaptiveGravity,
         LawKind::ZeroForcePid,
         LawKind::FuzzyZeroForce,
+        LawKind::Transparent,
+        LawKind::WeightSupportBc,
+        LawKind::WeightSupportFftf,
+        LawKind::WeightSupportFfcm,
     ];
 
     /// The name used in rig files and on the command line.
@@ -248,6 +265,10 @@ impl LawKind {
             LawKind::PdAdaptiveGravity => "pd-adaptive-gravity",
             LawKind::ZeroForcePid => "zero-force-pid",
             LawKind::FuzzyZeroForce => "fuzzy-zero-force",
+            LawKind::Transparent => "transparent",
+            LawKind::WeightSupportBc => "weight-support-bc",
+            LawKind::WeightSupportFftf => "weight-support-fftf",
+            LawKind::WeightSupportFfcm => "weight-support-ffcm",
         }
     }
 
@@ -268,6 +289,22 @@ impl LawKind {
                 | LawKind::PdAdaptiveGravity
                 | LawKind::ZeroForcePid
                 | LawKind::FuzzyZeroForce
+                | LawKind::Transparent
+                | LawKind::WeightSupportBc
+                | LawKind::WeightSupportFftf
+                | LawKind::WeightSupportFfcm
+        )
+    }
+
+    /// Whether the law is one of 003's weight-support family (`transparent` included): a PI
+    /// on the cuff sensor's torque.
+    pub fn is_weight_support(self) -> bool {
+        matches!(
+            self,
+            LawKind::Transparent
+                | LawKind::WeightSupportBc
+                | LawKind::WeightSupportFftf
+                | LawKind::WeightSupportFfcm
         )
     }
 
@@ -275,6 +312,7 @@ impl LawKind {
     /// follow the person.
     pub fn tracks_reference(self) -> bool {
         !matches!(self, LawKind::ZeroForcePid | LawKind::FuzzyZeroForce)
+            && !self.is_weight_support()
     }
 
     /// What `rig` lacks for this law, said so that a person can fix the rig file (it names
@@ -288,9 +326,31 @@ impl LawKind {
                 self.name()
             ));
         }
-        if matches!(self, LawKind::ZeroForcePid | LawKind::FuzzyZeroForce) {
+        if self.is_weight_support() {
             for joint in &rig.joints {
-                if joint.torque_sensor.is_none() {
+                if joint.cuff_sensor.is_none() {
+                    return Some(format!(
+                        "law '{}' needs a force sensor at the cuff of every joint, and joint \
+                         '{}' in {file} has none ([joints.cuff_sensor])",
+                        self.name(),
+                        joint.name
+                    ));
+                }
+                if joint.weight_support.is_none() {
+                    return Some(format!(
+                        "law '{}' needs the person's weight model and gains of every joint, \
+                         and joint '{}' in {file} has none ([joints.weight_support])",
+                        self.name(),
+                        joint.name
+                    ));
+                }
+            }
+        }
+        if matches!(self, LawKind::ZeroForcePid | LawKind::FuzzyZeroForce)
+            || self.is_weight_support()
+        {
+            for joint in &rig.joints {
+                if joint.torque_sensor.is_none() && !self.is_weight_support() {
                     return Some(format!(
                         "law '{}' needs a joint torque sensor on every joint, and joint '{}' \
                          in {file} has none ([joints.torque_sensor])",
@@ -353,6 +413,9 @@ pub struct Joint {
     pub cuff_sensor: Option<CuffSensor>,
     /// PID gains (`[joints.pid]`).
     pub pid: PidGains,
+    /// The person's weight model and the weight-support gains (`[joints.weight_support]`,
+    /// optional).
+    pub weight_support: Option<WeightSupport>,
 }
 
 /// Joint limits, checked by the in-loop interlock.
@@ -1155,5 +1218,50 @@ impl Default for FuzzySettings {
             ki_change: 1.0,
             kd_change: 1.0,
         }
+    }
+}
+
+/// Weight support of the person's segment on one joint, 003_52d394c4a6614df2.txt sec. 2
+/// (`[joints.weight_support]`): the identified weight model, the PI of eq. (8), the level
+/// `alpha` of eq. (7) and the feed-forward terms of eq. (10)-(11).
+#[derive(Debug, Clone, PartialEq)]
+pub struct WeightSupport {
+    /// Equivalent mass `m_eq = m x_g / l_i` (`m_eq_kg`, [0, 50]), kg: 003 eq. (5).
+    pub m_eq_kg: f64,
+    /// Joint misalignment `phi_h` (`misalignment_deg`, [-45, 45]), rad.
+    pub misalignment_rad: f64,
+    /// The segment's angle from the downward vertical at `q = 0`, before the misalignment
+    /// (`angle_offset_deg`, default 0; 90 when `q = 0` is the horizontal, as in 003), rad.
+    pub angle_offset_rad: f64,
+    /// Proportional gain on the cuff torque's error (`kp`, [0, 100], default 2), 1.
+    pub kp: f64,
+    /// Integral gain (`ki_per_s`, [0, 1000], default 10), 1/s.
+    pub ki_per_s: f64,
+    /// Compensation level `alpha` (`alpha`, [0, 1], default 1): 1 carries the whole weight,
+    /// 0 is transparent (eq. 7).
+    pub alpha: f64,
+    /// Feed-forward slope on the theoretical torque, `K_FF,tau` of eq. (10)
+    /// (`ff_theoretical`, [-10, 10], default 0), 1.
+    pub ff_theoretical: f64,
+    /// Its intercept `tau_FF,tau0` (`ff_theoretical_nm`, [-100, 100], default 0), N m.
+    pub ff_theoretical_nm: f64,
+    /// Feed-forward slope on the angle, `K_FF,q` of eq. (11) (`ff_position_nm_per_deg`,
+    /// [-10, 10] N m/deg, default 0), N m/rad.
+    pub ff_position_nm_per_rad: f64,
+    /// Its intercept `tau_FF,q0` (`ff_position_nm`, [-100, 100], default 0), N m.
+    pub ff_position_nm: f64,
+    /// Which recordings the feed-forward terms were fitted on (`feedforward_source`,
+    /// optional): the provenance 003 sec. 2.2 keeps, written by whoever ran the fit.
+    pub feedforward_source: Option<String>,
+}
+
+impl WeightSupport {
+    /// The support torque the weight model asks at `q_rad`, before `alpha`, with the cuff
+    /// `lever_m` out (003 eq. 3 with the angle of the segment from the downward vertical):
+    /// `l m_eq g sin(q + offset + phi) / cos(phi)`, N m in `+q` on the person.
+    pub fn weight_torque_nm(&self, q_rad: f64, lever_m: f64, gravity_m_s2: f64) -> f64 {
+        let phi = self.misalignment_rad;
+        lever_m * self.m_eq_kg * gravity_m_s2 * (q_rad + self.angle_offset_rad + phi).sin()
+            / phi.cos()
     }
 }

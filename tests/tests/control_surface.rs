@@ -180,7 +180,8 @@ fn exoctl_drives_the_rig_and_every_refusal_says_why() {
     rig.refused(
         &["mode", "nonsense"],
         "unknown mode 'nonsense' (valid: pid, ann-ukf, ann-ukf-noxi, pd, pd-gravity, pd-robust, \
-         pd-adaptive-gravity, zero-force-pid, fuzzy-zero-force)",
+         pd-adaptive-gravity, zero-force-pid, fuzzy-zero-force, transparent, weight-support-bc, \
+         weight-support-fftf, weight-support-ffcm)",
     );
     assert_eq!(
         rig.ok(&["list-modes"])
@@ -196,7 +197,11 @@ fn exoctl_drives_the_rig_and_every_refusal_says_why() {
             "pd-robust",
             "pd-adaptive-gravity",
             "zero-force-pid",
-            "fuzzy-zero-force"
+            "fuzzy-zero-force",
+            "transparent",
+            "weight-support-bc",
+            "weight-support-fftf",
+            "weight-support-ffcm"
         ]
     );
     rig.ok(&["mode", "ann-ukf"]);
@@ -254,6 +259,16 @@ fn exoctl_drives_the_rig_and_every_refusal_says_why() {
     );
     rig.ok(&["param", "set", "pid.elbow.kp", "40000"]);
     assert!(rig.ok(&["param", "get", "pid.elbow.kp"]).contains("40000"));
+    // A bare name is the active law's parameter on every joint.
+    assert!(
+        rig.ok(&["param", "set", "kp", "38000"])
+            .contains("pid.elbow.kp = 38000")
+    );
+    assert!(rig.ok(&["param", "get", "kp"]).contains("38000"));
+    rig.refused(
+        &["param", "set", "alpha", "0.5"],
+        "alpha: the active law pid has no such parameter (it has: kp, ki, kd",
+    );
 
     rig.ok(&["stop"]);
     let stopped = rig.status();
@@ -265,10 +280,12 @@ fn exoctl_drives_the_rig_and_every_refusal_says_why() {
     );
     rig.ok(&["reset"]);
     assert_eq!(rig.status()["state"], "disabled");
-    // The vented arm falls back; enabling while it is faster than its velocity limit is
-    // refused with the reason, and works once it has settled.
+    // The vented arm falls back; enabling while it is faster than its velocity limit, or
+    // while it swings past its -5 deg limit, is refused with the reason, and works once it
+    // has settled (slow and inside the limits: a swing's turning point is slow too).
     rig.wait_for(Duration::from_secs(10), "the arm settles", |s| {
-        s.status()["joints"][0]["dq_deg_s"].as_f64().unwrap().abs() < 5.0
+        let joint = &s.status()["joints"][0];
+        joint["dq_deg_s"].as_f64().unwrap().abs() < 5.0 && joint["q_deg"].as_f64().unwrap() > -4.5
     });
     rig.ok(&["enable"]);
     assert_eq!(rig.status()["state"], "enabled");

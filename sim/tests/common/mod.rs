@@ -72,6 +72,7 @@ pub fn virtual_elbow() -> Rig {
                 offset_counts: 0,
             }),
             cuff_sensor: None,
+            weight_support: None,
             pid: PidGains {
                 kp: 34377.5,
                 ki: 687549.4,

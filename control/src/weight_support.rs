@@ -1,0 +1,304 @@
+//! Weight support of the person's segment, 003_52d394c4a6614df2.txt sec. 2, on the cuff's
+//! force sensor and the declared model:
+//!
+//! | mode                  | command                                                   | 003          |
+//! |-----------------------|-----------------------------------------------------------|--------------|
+//! | `transparent`         | `tau_comp + PI(0 - tau_i)`                                | sec. 2.3     |
+//! | `weight-support-bc`   | `tau_comp + PI(tau_w - tau_i)`                            | eq. (7)-(9)  |
+//! | `weight-support-fftf` | `... + K_FF,tau tau_w + alpha tau_FF,tau0`                | eq. (10)     |
+//! | `weight-support-ffcm` | `... + alpha (K_FF,q q + tau_FF,q0)`                      | eq. (11)-(12)|
+//!
+//! - `tau_w = alpha l m_eq g sin(q + offset + phi) / cos(phi)`: the support the weight model
+//!   asks (eq. 3 and 7, the segment's angle taken from the downward vertical), N m in `+q`
+//!   on the person, `l` the cuff sensor's lever ([`exo_rig::CuffSensor`]).
+//! - `tau_i`: the support the robot gives, the cuff sensor's torque with the sign turned
+//!   (the sensor reports the person's push on the robot, [`crate::JointState::interaction_nm`]).
+//! - `tau_comp = H(q, dq) + G(q) + f(dq)` of the declared model (eq. 9 without the inertia,
+//!   as 003 runs it: "the angular acceleration thereby estimated is too noisy").
+//! - PI: `kp e + ki int e`, `e = tau_w - tau_i` (003 drops the D: "the derivative coefficient
+//!   generated instabilities").
+//!
+//! The feed-forward terms are what a residual analysis of recorded runs gives
+//! ([`fit_line`]): FFTF's the mean error of BC runs against `tau_w`, FFCM's the mean error
+//! of FFTF runs against `q`. They are learnt at full support and scaled with it: at
+//! `alpha = 0` every weight-support mode is `transparent`.
+//!
+//! Bumpless: on reset the integral starts at zero and the difference between the effort
+//! applied and the law's own is an offset that decays with [`BUMPLESS_DECAY_S`], 50 ms: a
+//! limp forearm enabled into weight support is caught within a few degrees (its weight
+//! accelerates ABLE's elbow at about 35 rad/s^2; over 0.5 s, the PD family's time, it fell
+//! into the velocity limit).
+
+use exo_model::any_chain::{AnyChain, link_of};
+use exo_model::friction::JointFriction;
+use exo_rig::{LawKind, MAX_JOINTS, Rig, WeightSupport};
+
+use crate::law::{ControlLaw, LawInput, LawOutput, ParamSpec};
+
+/// Time constant of the bumpless offset, s.
+pub const BUMPLESS_DECAY_S: f64 = 0.05;
+
+/// Parameters of the weight-support family, per joint.
+pub(crate) const WEIGHT_SUPPORT_PARAMS: [ParamSpec; 3] = [
+    ParamSpec {
+        name: "kp",
+        unit: "E/E",
+        min: 0.0,
+        max: 100.0,
+    },
+    ParamSpec {
+        name: "ki_per_s",
+        unit: "1/s",
+        min: 0.0,
+        max: 1000.0,
+    },
+    ParamSpec {
+        name: "alpha",
+        unit: "",
+        min: 0.0,
+        max: 1.0,
+    },
+];
+
+type Vector = [f64; MAX_JOINTS];
+
+/// Least-squares line `y = slope x + intercept` through the points; `None` for fewer than
+/// two points or no spread in `x`. What 003 sec. 2.2 fits its feed-forward terms with.
+pub fn fit_line(points: impl IntoIterator<Item = (f64, f64)>) -> Option<(f64, f64)> {
+    let (mut n, mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for (x, y) in points {
+        n += 1.0;
+        sx += x;
+        sy += y;
+        sxx += x * x;
+        sxy += x * y;
+    }
+    let spread = n * sxx - sx * sx;
+    if n < 2.0 || spread.abs() <= 1e-12 * n * sxx.max(1e-300) {
+        return None;
+    }
+    let slope = (n * sxy - sx * sy) / spread;
+    Some((slope, (sy - slope * sx) / n))
+}
+
+/// The weight-support family on the rig's declared model and cuff sensors.
+#[derive(Debug, Clone)]
+pub struct WeightSupportLaw {
+    kind: LawKind,
+    joint_count: usize,
+    chain: AnyChain,
+    friction: [JointFriction; MAX_JOINTS],
+    gravity_m_s2: f64,
+    lever_m: Vector,
+    torque_max_nm: Vector,
+    settings: Vec<WeightSupport>,
+    /// Integral of the error, N m s.
+    integral: Vector,
+    /// Bumpless offset, N m, decaying.
+    offset: Vector,
+    /// Error of the last step, N m.
+    error: Vector,
+    fault_joint: Option<usize>,
+    faulted: bool,
+}
+
+impl WeightSupportLaw {
+    /// `kind` (one of [`LawKind::is_weight_support`]) for `rig`; `None` unless the rig can
+    /// run it ([`LawKind::unmet_need`]).
+    ///
+    /// # Panics
+    /// When `kind` is not of the weight-support family.
+    pub fn new(kind: LawKind, rig: &Rig) -> Option<WeightSupportLaw> {
+        assert!(
+            kind.is_weight_support(),
+            "{} is not a weight-support law",
+            kind.name()
+        );
+        if kind.unmet_need(rig).is_some() {
+            return None;
+        }
+        let model = rig.model.as_ref()?;
+        let links: Vec<_> = model.joints.iter().map(|j| link_of(&j.link)).collect();
+        let chain = AnyChain::on_base(&links, &model.base, model.gravity_m_s2)?;
+        let smoothing = rig.zero_force.estimator.coulomb_smoothing_rad_s;
+        let mut friction = [JointFriction::NONE; MAX_JOINTS];
+        for (f, m) in friction.iter_mut().zip(&model.joints) {
+            *f = JointFriction {
+                viscous_nm_s_per_rad: m.viscous_nm_s_per_rad,
+                coulomb_nm: m.coulomb_nm,
+                static_nm: m.coulomb_nm,
+                stribeck_velocity_rad_s: 0.0,
+                smoothing_velocity_rad_s: smoothing,
+            };
+        }
+        let mut lever_m = [0.0; MAX_JOINTS];
+        let mut torque_max_nm = [0.0; MAX_JOINTS];
+        let mut settings = Vec::with_capacity(rig.joints.len());
+        for (j, joint) in rig.joints.iter().enumerate() {
+            lever_m[j] = joint.cuff_sensor?.lever_m;
+            torque_max_nm[j] = joint.actuator.effort_range().1;
+            settings.push(joint.weight_support.clone()?);
+        }
+        Some(WeightSupportLaw {
+            kind,
+            joint_count: rig.joints.len().min(model.joints.len()),
+            chain,
+            friction,
+            gravity_m_s2: model.gravity_m_s2,
+            lever_m,
+            torque_max_nm,
+            settings,
+            integral: [0.0; MAX_JOINTS],
+            offset: [0.0; MAX_JOINTS],
+            error: [0.0; MAX_JOINTS],
+            fault_joint: None,
+            faulted: false,
+        })
+    }
+
+    /// The error `tau_w - tau_i` of the last step per joint, N m.
+    pub fn error_nm(&self) -> &[f64] {
+        &self.error[..self.joint_count]
+    }
+
+    /// The support the law aims at on joint `j` at `q_rad`, `tau_w` (0 for `transparent`).
+    pub fn target_nm(&self, j: usize, q_rad: f64) -> f64 {
+        let ws = &self.settings[j];
+        match self.kind {
+            LawKind::Transparent => 0.0,
+            _ => ws.alpha * ws.weight_torque_nm(q_rad, self.lever_m[j], self.gravity_m_s2),
+        }
+    }
+
+    /// The feed-forward of eq. (10)-(11) on joint `j` at `q_rad` for the target `tau_w`.
+    fn feed_forward_nm(&self, j: usize, q_rad: f64, target_nm: f64) -> f64 {
+        let ws = &self.settings[j];
+        let theoretical = ws.ff_theoretical * target_nm + ws.alpha * ws.ff_theoretical_nm;
+        let position = ws.alpha * (ws.ff_position_nm_per_rad * q_rad + ws.ff_position_nm);
+        match self.kind {
+            LawKind::WeightSupportFftf => theoretical,
+            LawKind::WeightSupportFfcm => theoretical + position,
+            _ => 0.0,
+        }
+    }
+
+    /// The command before the bumpless offset and the clamp, with `compensation` the model's
+    /// `tau_comp`; the step's error into `error`.
+    fn command_nm(&mut self, j: usize, input: &LawInput, compensation: f64) -> f64 {
+        let state = &input.state[j];
+        let target = self.target_nm(j, state.q_rad);
+        let error = target + state.interaction_nm;
+        self.error[j] = error;
+        let ws = &self.settings[j];
+        compensation
+            + ws.kp * error
+            + ws.ki_per_s * self.integral[j]
+            + self.feed_forward_nm(j, state.q_rad, target)
+    }
+
+    /// `tau_comp` of every joint at the state of `input`.
+    fn compensation(&self, input: &LawInput, out: &mut Vector) {
+        let mut q = [0.0; MAX_JOINTS];
+        let mut dq = [0.0; MAX_JOINTS];
+        for j in 0..input.joint_count {
+            q[j] = input.state[j].q_rad;
+            dq[j] = input.state[j].dq_rad_s;
+        }
+        self.chain.bias_into(&q, &dq, out);
+        for (o, (f, v)) in out.iter_mut().zip(self.friction.iter().zip(&dq)) {
+            *o += f.torque_nm(*v);
+        }
+    }
+}
+
+impl ControlLaw for WeightSupportLaw {
+    fn kind(&self) -> LawKind {
+        self.kind
+    }
+
+    fn reset(&mut self, input: &LawInput, effort_now: &LawOutput) {
+        self.fault_joint = None;
+        self.faulted = false;
+        self.integral = [0.0; MAX_JOINTS];
+        let mut compensation = [0.0; MAX_JOINTS];
+        self.compensation(input, &mut compensation);
+        for (j, &compensation) in compensation.iter().enumerate().take(self.joint_count) {
+            let own = self.command_nm(j, input, compensation);
+            let offset = effort_now.effort[j] - own;
+            self.offset[j] = if offset.is_finite() { offset } else { 0.0 };
+        }
+    }
+
+    fn step(&mut self, input: &LawInput, output: &mut LawOutput) {
+        let bad_sensor =
+            (0..self.joint_count).find(|&j| !input.state[j].interaction_nm.is_finite());
+        if let Some(j) = input.first_non_finite().or(bad_sensor) {
+            self.fault_joint.get_or_insert(j);
+            self.faulted = true;
+            return;
+        }
+        let mut compensation = [0.0; MAX_JOINTS];
+        self.compensation(input, &mut compensation);
+        let decay = (-input.dt_s / BUMPLESS_DECAY_S).exp();
+        for (j, &compensation) in compensation.iter().enumerate().take(self.joint_count) {
+            let tau = self.command_nm(j, input, compensation) + self.offset[j];
+            self.offset[j] *= decay;
+            let limit = self.torque_max_nm[j];
+            let clamped = tau.clamp(-limit, limit);
+            let error = self.error[j];
+            if tau == clamped || (tau > limit) != (error > 0.0) {
+                self.integral[j] += error * input.dt_s;
+            }
+            if clamped.is_finite() {
+                output.effort[j] = clamped;
+            } else {
+                self.fault_joint.get_or_insert(j);
+                self.faulted = true;
+            }
+        }
+    }
+
+    fn fault(&self) -> bool {
+        self.faulted
+    }
+
+    fn fault_joint(&self) -> Option<usize> {
+        self.fault_joint
+    }
+
+    fn param(&self, joint: usize, param: usize) -> f64 {
+        let ws = &self.settings[joint];
+        match param {
+            0 => ws.kp,
+            1 => ws.ki_per_s,
+            _ => ws.alpha,
+        }
+    }
+
+    fn set_param(&mut self, joint: usize, param: usize, value: f64) {
+        let ws = &mut self.settings[joint];
+        match param {
+            0 => ws.kp = value,
+            1 => ws.ki_per_s = value,
+            _ => ws.alpha = value,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fit_line;
+
+    #[test]
+    fn a_line_through_points_by_hand() {
+        // y = 2x - 1 with symmetric noise +-0.1 that cancels.
+        let points = [(0.0, -0.9), (1.0, 0.9), (2.0, 3.1), (3.0, 4.9)];
+        let (slope, intercept) = fit_line(points).expect("a line");
+        // Sums: n 4, sx 6, sy 8, sxx 14, sxy 0.9 + 6.2 + 14.7 = 21.8;
+        // slope = (4 * 21.8 - 48) / (56 - 36) = 1.96, intercept = (8 - 11.76) / 4 = -0.94.
+        assert!((slope - 1.96).abs() < 1e-12, "{slope}");
+        assert!((intercept + 0.94).abs() < 1e-12, "{intercept}");
+        assert_eq!(fit_line([(1.0, 2.0)]), None);
+        assert_eq!(fit_line([(1.0, 2.0), (1.0, 3.0)]), None);
+    }
+}
