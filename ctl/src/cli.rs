@@ -166,6 +166,13 @@ pub enum Command {
         #[command(subcommand)]
         action: crate::task::TaskAction,
     },
+    /// Offline analysis of recorded runs against the rig's models. Here --rig names a rig
+    /// FILE.
+    Model {
+        /// What to fit.
+        #[command(subcommand)]
+        action: crate::model::ModelAction,
+    },
     /// Print a shell completion script (for example: exoctl completions bash >
     /// /etc/bash_completion.d/exoctl).
     Completions {

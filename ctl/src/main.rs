@@ -11,6 +11,7 @@ mod connection;
 mod describe;
 mod error;
 mod latency;
+mod model;
 mod record;
 mod sim;
 mod status;
@@ -117,6 +118,7 @@ fn run(cli: Cli) -> Result<(), CtlError> {
             })?);
         }
         Command::Task { action } => return print(&task::run(rig, &action)?),
+        Command::Model { action } => return print(&model::run(rig, &action)?),
         Command::Status { json } => {
             let connection = Connection::open(rig, false)?;
             return print(&status::status(&connection, json)?);

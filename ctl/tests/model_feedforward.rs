@@ -1,0 +1,164 @@
+//! `exoctl model feedforward`: 003's learning of the weight-support feed-forward, on
+//! recordings that `exoctl sim run` writes of `able-elbow` with a participant making reaches
+//! and a drive whose cables pull back like a spring that the model lacks.
+
+use std::process::Command;
+
+fn exoctl(args: &[String]) -> String {
+    let output = Command::new(env!("CARGO_BIN_EXE_exoctl"))
+        .args(args)
+        .output()
+        .expect("exoctl runs");
+    assert!(
+        output.status.success(),
+        "exoctl {args:?}: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    String::from_utf8_lossy(&output.stdout).into_owned()
+}
+
+fn args(list: &[&str]) -> Vec<String> {
+    list.iter().map(|s| s.to_string()).collect()
+}
+
+/// The participant and the undeclared cable spring, as `--set` pairs.
+fn participant() -> Vec<String> {
+    let h = "sim.joints[elbow].human";
+    let sets = [
+        format!("{h}.intent_stiffness_nm_per_rad=15"),
+        format!("{h}.intent_damping_nm_s_per_rad=1"),
+        format!("{h}.intent_deg=30"),
+        format!("{h}.intent_centre_deg=-20"),
+        format!("{h}.intent_profile=reach"),
+        format!("{h}.intent_hz={}", 1.0 / 5.2),
+        format!("{h}.intent_move_s=0.6"),
+        format!("{h}.intent_start_s=1"),
+        "sim.joints[elbow].start_deg=-50".to_string(),
+        "sim.joints[elbow].spring_nm_per_rad=1.0".to_string(),
+        "sim.joints[elbow].spring_preload_nm=0.3".to_string(),
+    ];
+    sets.iter()
+        .flat_map(|s| ["--set".to_string(), s.clone()])
+        .collect()
+}
+
+fn rig() -> String {
+    format!(
+        "{}/../config/rigs/able-elbow.toml",
+        env!("CARGO_MANIFEST_DIR")
+    )
+}
+
+/// Records `law` for 20 s with `extra` overrides into a temporary CSV.
+fn record(law: &str, extra: &[String], tag: &str) -> std::path::PathBuf {
+    let out = std::env::temp_dir().join(format!("exoctl-ff-{tag}-{}.csv", std::process::id()));
+    let mut a = args(&[
+        "--rig",
+        &rig(),
+        "sim",
+        "run",
+        "--law",
+        law,
+        "--for",
+        "20s",
+        "--out",
+    ]);
+    a.push(out.display().to_string());
+    a.extend(participant());
+    a.extend(extra.iter().cloned());
+    exoctl(&a);
+    out
+}
+
+/// `exoctl model feedforward` of `term` on `recording`: its stdout.
+fn fit(recording: &std::path::Path, term: &str, extra: &[String]) -> String {
+    let mut a = args(&[
+        "--rig",
+        &rig(),
+        "model",
+        "feedforward",
+        "--term",
+        term,
+        "--from",
+        "3s",
+    ]);
+    a.extend(["--recording".to_string(), recording.display().to_string()]);
+    a.extend(participant());
+    a.extend(extra.iter().cloned());
+    exoctl(&a)
+}
+
+/// The `key = value` lines of a fit as `--set joints[elbow].weight_support.key=value`, and
+/// the MAE its source line reports.
+fn as_overrides(fit: &str) -> (Vec<String>, f64) {
+    let mut sets = Vec::new();
+    let mut mae = f64::NAN;
+    for line in fit.lines().filter(|l| !l.starts_with('#')) {
+        let (key, value) = line.split_once(" = ").expect("key = value");
+        if key == "feedforward_source" {
+            let at = value.find("MAE ").expect("the MAE in the source") + 4;
+            mae = value[at..].split(' ').next().unwrap().parse().unwrap();
+        } else {
+            sets.push("--set".to_string());
+            sets.push(format!("joints[elbow].weight_support.{key}={value}"));
+        }
+    }
+    (sets, mae)
+}
+
+#[test]
+fn fitted_feed_forward_lowers_the_error_of_the_next_run() {
+    let bc = record("weight-support-bc", &[], "bc");
+    let fftf_fit = fit(&bc, "theoretical", &[]);
+    println!("{fftf_fit}");
+    assert!(fftf_fit.starts_with("# add to [joints.weight_support] of joint elbow\n"));
+    assert!(fftf_fit.contains("feedforward_source = \""), "{fftf_fit}");
+    let (fftf_sets, bc_mae) = as_overrides(&fftf_fit);
+    assert_eq!(fftf_sets.len(), 4, "two keys: {fftf_sets:?}");
+
+    let fftf = record("weight-support-fftf", &fftf_sets, "fftf");
+    let ffcm_fit = fit(&fftf, "angle", &fftf_sets);
+    println!("{ffcm_fit}");
+    let (ffcm_sets, fftf_mae) = as_overrides(&ffcm_fit);
+    assert!(ffcm_fit.contains("ff_position_nm_per_deg = "), "{ffcm_fit}");
+
+    let mut both = fftf_sets.clone();
+    both.extend(ffcm_sets);
+    let ffcm = record("weight-support-ffcm", &both, "ffcm");
+    // A fit on the FFCM run reports that run's MAE.
+    let (_, ffcm_mae) = as_overrides(&fit(&ffcm, "angle", &both));
+    println!("MAE: bc {bc_mae} fftf {fftf_mae} ffcm {ffcm_mae} N m");
+    assert!(fftf_mae < 0.85 * bc_mae, "bc {bc_mae} fftf {fftf_mae}");
+    assert!(
+        ffcm_mae < 0.85 * fftf_mae,
+        "fftf {fftf_mae} ffcm {ffcm_mae}"
+    );
+    for file in [bc, fftf, ffcm] {
+        let _ = std::fs::remove_file(file);
+    }
+}
+
+#[test]
+fn a_recording_without_weight_support_rows_is_refused() {
+    let transparent = record("transparent", &[], "tr");
+    let output = Command::new(env!("CARGO_BIN_EXE_exoctl"))
+        .args(args(&[
+            "--rig",
+            &rig(),
+            "model",
+            "feedforward",
+            "--term",
+            "angle",
+        ]))
+        .arg("--recording")
+        .arg(&transparent)
+        .output()
+        .expect("exoctl runs");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("0 enabled weight-support rows from 0 s"),
+        "{stderr}"
+    );
+    let _ = std::fs::remove_file(transparent);
+}
