@@ -76,6 +76,44 @@ pub struct LawOutput {
     pub effort: [f64; MAX_JOINTS],
 }
 
+/// The fault of a law ([`ControlLaw::fault`]): latched with the first joint at fault until
+/// cleared by a reset.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub(crate) struct FaultLatch {
+    latched: bool,
+    joint: Option<usize>,
+}
+
+impl FaultLatch {
+    /// Latches a fault on `joint` (the first one stays).
+    pub(crate) fn latch(&mut self, joint: usize) {
+        self.latched = true;
+        self.joint.get_or_insert(joint);
+    }
+
+    /// Clears it.
+    pub(crate) fn clear(&mut self) {
+        *self = FaultLatch::default();
+    }
+
+    /// Whether a fault is latched.
+    pub(crate) fn is_latched(&self) -> bool {
+        self.latched
+    }
+
+    /// The first joint at fault.
+    pub(crate) fn joint(&self) -> Option<usize> {
+        self.joint
+    }
+}
+
+/// `tau` clamped to `+-limit`, and whether the integral of `error` may grow this step: not
+/// when the drive is saturated in the direction the error pushes (anti-windup).
+pub(crate) fn clamp_with_windup(tau: f64, limit: f64, error: f64) -> (f64, bool) {
+    let clamped = tau.clamp(-limit, limit);
+    (clamped, tau == clamped || (tau > limit) != (error > 0.0))
+}
+
 /// A tunable parameter of a law, the same for every joint. Values are SI; `unit` is written
 /// relative to the joint's effort unit (`E`): `E/rad` is Pa/rad for a valve joint.
 #[derive(Debug, Clone, Copy, PartialEq)]

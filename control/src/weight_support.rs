@@ -33,7 +33,8 @@ use exo_model::any_chain::{AnyChain, link_of};
 use exo_model::friction::JointFriction;
 use exo_rig::{LawKind, MAX_JOINTS, Rig, WeightSupport};
 
-use crate::law::{ControlLaw, LawInput, LawOutput, ParamSpec};
+use crate::law::{ControlLaw, FaultLatch, LawInput, LawOutput, ParamSpec, clamp_with_windup};
+use crate::zero_force::model_friction;
 
 /// Time constant of the bumpless offset, s.
 pub const BUMPLESS_DECAY_S: f64 = 0.05;
@@ -98,8 +99,7 @@ pub struct WeightSupportLaw {
     offset: Vector,
     /// Error of the last step, N m.
     error: Vector,
-    fault_joint: Option<usize>,
-    faulted: bool,
+    fault: FaultLatch,
 }
 
 impl WeightSupportLaw {
@@ -120,17 +120,7 @@ impl WeightSupportLaw {
         let model = rig.model.as_ref()?;
         let links: Vec<_> = model.joints.iter().map(|j| link_of(&j.link)).collect();
         let chain = AnyChain::on_base(&links, &model.base, model.gravity_m_s2)?;
-        let smoothing = rig.zero_force.estimator.coulomb_smoothing_rad_s;
-        let mut friction = [JointFriction::NONE; MAX_JOINTS];
-        for (f, m) in friction.iter_mut().zip(&model.joints) {
-            *f = JointFriction {
-                viscous_nm_s_per_rad: m.viscous_nm_s_per_rad,
-                coulomb_nm: m.coulomb_nm,
-                static_nm: m.coulomb_nm,
-                stribeck_velocity_rad_s: 0.0,
-                smoothing_velocity_rad_s: smoothing,
-            };
-        }
+        let friction = model_friction(model, rig.zero_force.estimator.coulomb_smoothing_rad_s);
         let mut lever_m = [0.0; MAX_JOINTS];
         let mut torque_max_nm = [0.0; MAX_JOINTS];
         let mut settings = Vec::with_capacity(rig.joints.len());
@@ -151,8 +141,7 @@ impl WeightSupportLaw {
             integral: [0.0; MAX_JOINTS],
             offset: [0.0; MAX_JOINTS],
             error: [0.0; MAX_JOINTS],
-            fault_joint: None,
-            faulted: false,
+            fault: FaultLatch::default(),
         })
     }
 
@@ -217,8 +206,7 @@ impl ControlLaw for WeightSupportLaw {
     }
 
     fn reset(&mut self, input: &LawInput, effort_now: &LawOutput) {
-        self.fault_joint = None;
-        self.faulted = false;
+        self.fault.clear();
         self.integral = [0.0; MAX_JOINTS];
         let mut compensation = [0.0; MAX_JOINTS];
         self.compensation(input, &mut compensation);
@@ -233,8 +221,7 @@ impl ControlLaw for WeightSupportLaw {
         let bad_sensor =
             (0..self.joint_count).find(|&j| !input.state[j].interaction_nm.is_finite());
         if let Some(j) = input.first_non_finite().or(bad_sensor) {
-            self.fault_joint.get_or_insert(j);
-            self.faulted = true;
+            self.fault.latch(j);
             return;
         }
         let mut compensation = [0.0; MAX_JOINTS];
@@ -243,27 +230,25 @@ impl ControlLaw for WeightSupportLaw {
         for (j, &compensation) in compensation.iter().enumerate().take(self.joint_count) {
             let tau = self.command_nm(j, input, compensation) + self.offset[j];
             self.offset[j] *= decay;
-            let limit = self.torque_max_nm[j];
-            let clamped = tau.clamp(-limit, limit);
             let error = self.error[j];
-            if tau == clamped || (tau > limit) != (error > 0.0) {
+            let (clamped, integrate) = clamp_with_windup(tau, self.torque_max_nm[j], error);
+            if integrate {
                 self.integral[j] += error * input.dt_s;
             }
             if clamped.is_finite() {
                 output.effort[j] = clamped;
             } else {
-                self.fault_joint.get_or_insert(j);
-                self.faulted = true;
+                self.fault.latch(j);
             }
         }
     }
 
     fn fault(&self) -> bool {
-        self.faulted
+        self.fault.is_latched()
     }
 
     fn fault_joint(&self) -> Option<usize> {
-        self.fault_joint
+        self.fault.joint()
     }
 
     fn param(&self, joint: usize, param: usize) -> f64 {

@@ -58,10 +58,10 @@
 
 use exo_model::any_chain::{AnyChain, link_of, with_point_mass};
 use exo_model::friction::JointFriction;
-use exo_rig::{FuzzySettings, LawKind, MAX_JOINTS, Rig, ZeroForceGains};
+use exo_rig::{FuzzySettings, LawKind, MAX_JOINTS, ModelConfig, Rig, ZeroForceGains};
 
 use crate::fuzzy::FuzzyGainSchedule;
-use crate::law::{ControlLaw, LawInput, LawOutput, ParamSpec};
+use crate::law::{ControlLaw, FaultLatch, LawInput, LawOutput, ParamSpec, clamp_with_windup};
 use crate::pd::BUMPLESS_DECAY_S;
 
 /// Parameters of both zero-force laws, per joint.
@@ -185,6 +185,25 @@ impl InteractionEstimator {
     }
 }
 
+/// The declared model's joint friction (viscous and Coulomb), the Coulomb part smoothed
+/// below `smoothing_rad_s`.
+pub(crate) fn model_friction(
+    model: &ModelConfig,
+    smoothing_rad_s: f64,
+) -> [JointFriction; MAX_JOINTS] {
+    let mut friction = [JointFriction::NONE; MAX_JOINTS];
+    for (f, m) in friction.iter_mut().zip(&model.joints) {
+        *f = JointFriction {
+            viscous_nm_s_per_rad: m.viscous_nm_s_per_rad,
+            coulomb_nm: m.coulomb_nm,
+            static_nm: m.coulomb_nm,
+            stribeck_velocity_rad_s: 0.0,
+            smoothing_velocity_rad_s: smoothing_rad_s,
+        };
+    }
+    friction
+}
+
 fn positions_and_velocities(input: &LawInput) -> (Vector, Vector) {
     let mut q = [0.0; MAX_JOINTS];
     let mut dq = [0.0; MAX_JOINTS];
@@ -221,8 +240,7 @@ pub struct ZeroForceLaw {
     offset: Vector,
     /// How far the outer loop is engaged since the last reset, 0 to 1.
     engaged: f64,
-    fault_joint: Option<usize>,
-    faulted: bool,
+    fault: FaultLatch,
 }
 
 impl ZeroForceLaw {
@@ -251,17 +269,7 @@ impl ZeroForceLaw {
         }
         let chain = AnyChain::on_base(&links, &model.base, model.gravity_m_s2)?;
         let settings = &rig.zero_force;
-        let smoothing = settings.estimator.coulomb_smoothing_rad_s;
-        let mut friction = [JointFriction::NONE; MAX_JOINTS];
-        for (f, m) in friction.iter_mut().zip(&model.joints) {
-            *f = JointFriction {
-                viscous_nm_s_per_rad: m.viscous_nm_s_per_rad,
-                coulomb_nm: m.coulomb_nm,
-                static_nm: m.coulomb_nm,
-                stribeck_velocity_rad_s: 0.0,
-                smoothing_velocity_rad_s: smoothing,
-            };
-        }
+        let friction = model_friction(model, settings.estimator.coulomb_smoothing_rad_s);
         let period_s = rig.period_ns as f64 * 1e-9;
         let mut gains = [ZeroForceGains::paper(period_s); MAX_JOINTS];
         let mut torque_max_nm = [0.0; MAX_JOINTS];
@@ -292,8 +300,7 @@ impl ZeroForceLaw {
             gains_now: [[0.0; 3]; MAX_JOINTS],
             offset: [0.0; MAX_JOINTS],
             engaged: 0.0,
-            fault_joint: None,
-            faulted: false,
+            fault: FaultLatch::default(),
         })
     }
 
@@ -339,8 +346,7 @@ impl ControlLaw for ZeroForceLaw {
     }
 
     fn reset(&mut self, input: &LawInput, effort_now: &LawOutput) {
-        self.fault_joint = None;
-        self.faulted = false;
+        self.fault.clear();
         let mut feed_forward = [0.0; MAX_JOINTS];
         let mut e = [0.0; MAX_JOINTS];
         self.estimator.start(input, &mut feed_forward);
@@ -360,8 +366,7 @@ impl ControlLaw for ZeroForceLaw {
 
     fn step(&mut self, input: &LawInput, output: &mut LawOutput) {
         if let Some(j) = input.first_non_finite() {
-            self.fault_joint.get_or_insert(j);
-            self.faulted = true;
+            self.fault.latch(j);
             return;
         }
         let n = self.joint_count;
@@ -377,27 +382,24 @@ impl ControlLaw for ZeroForceLaw {
             self.offset[j] *= decay;
             let loop_nm = self.outer_loop(j, e[j], ec, 0.0);
             let tau = feed_forward[j] + self.engaged * loop_nm + self.offset[j];
-            let limit = self.torque_max_nm[j];
-            let clamped = tau.clamp(-limit, limit);
-            // Integrate unless the drive is saturated in the direction the integral pushes.
-            if tau == clamped || (tau > limit) != (e[j] > 0.0) {
+            let (clamped, integrate) = clamp_with_windup(tau, self.torque_max_nm[j], e[j]);
+            if integrate {
                 self.integral[j] += self.engaged * e[j] * dt;
             }
             if clamped.is_finite() {
                 output.effort[j] = clamped;
             } else {
-                self.fault_joint.get_or_insert(j);
-                self.faulted = true;
+                self.fault.latch(j);
             }
         }
     }
 
     fn fault(&self) -> bool {
-        self.faulted
+        self.fault.is_latched()
     }
 
     fn fault_joint(&self) -> Option<usize> {
-        self.fault_joint
+        self.fault.joint()
     }
 
     fn param(&self, joint: usize, param: usize) -> f64 {

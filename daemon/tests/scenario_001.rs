@@ -18,10 +18,11 @@
 //! none. 001 scores the sensor-minus-model torque (its "green curve", sec. 4), which is the
 //! same quantity as the robot sees it.
 
+mod common;
+
 use std::path::Path;
 
 use exo_daemon::{Offline, RunLength};
-use exo_ipc::StopState;
 use exo_model::any_chain::{AnyChain, link_of, with_point_mass};
 use exo_rig::{LawKind, MAX_JOINTS, Rig, SimLink};
 
@@ -196,21 +197,8 @@ fn run(law: LawKind, sets: &[String], case: &str) -> Score {
     let cycles = (RUN_S / period_s).round() as u64;
     let mut q = [0.0; MAX_JOINTS];
     for cycle in 0..cycles {
-        offline.run(1);
-        let mut newest = None;
-        while let Some(sample) = offline.link.samples.pop() {
-            newest = Some(sample);
-        }
-        while offline.link.replies.pop().is_some() {}
-        let sample = newest.expect("a sample per cycle");
         let t_s = cycle as f64 * period_s;
-        assert_eq!(
-            sample.stop_state,
-            StopState::Enabled,
-            "{case}, {}: {:?} at {t_s:.3} s",
-            law.name(),
-            sample.stop_cause
-        );
+        let sample = common::enabled_cycle(&mut offline, &format!("{case}, {}", law.name()), t_s);
         if t_s < SCORED_FROM_S {
             continue;
         }

@@ -17,11 +17,12 @@
 //! run (error against the angle, eq. 11), each a least-squares line
 //! ([`exo_control::fit_line`]) added as it is. Then the three laws run the same movements.
 
+mod common;
+
 use std::path::Path;
 
 use exo_control::fit_line;
 use exo_daemon::{Offline, RunLength};
-use exo_ipc::StopState;
 use exo_rig::{LawKind, Rig};
 
 const RUN_S: f64 = 30.0;
@@ -87,21 +88,8 @@ fn record(law: LawKind, rig: &Rig) -> Recording {
         error_nm: Vec::new(),
     };
     for cycle in 0..(RUN_S / period_s).round() as u64 {
-        offline.run(1);
-        let mut newest = None;
-        while let Some(sample) = offline.link.samples.pop() {
-            newest = Some(sample);
-        }
-        while offline.link.replies.pop().is_some() {}
-        let sample = newest.expect("a sample per cycle");
         let t_s = cycle as f64 * period_s;
-        assert_eq!(
-            sample.stop_state,
-            StopState::Enabled,
-            "{}: {:?} at {t_s:.3} s",
-            law.name(),
-            sample.stop_cause
-        );
+        let sample = common::enabled_cycle(&mut offline, law.name(), t_s);
         if t_s < SCORED_FROM_S {
             continue;
         }

@@ -1,6 +1,28 @@
-//! What the scenario tests share.
+//! What the scenario tests share. Each test binary uses part of it.
+#![allow(dead_code)]
 
+use exo_daemon::Offline;
+use exo_ipc::{StateSample, StopState};
 use exo_rig::{Rig, SimLink};
+
+/// Runs one cycle of `offline` and returns its sample, dropping the command replies.
+/// Panics, naming `what` and the time `t_s`, unless the rig is still enabled.
+pub fn enabled_cycle(offline: &mut Offline, what: &str, t_s: f64) -> StateSample {
+    offline.run(1);
+    let mut newest = None;
+    while let Some(sample) = offline.link.samples.pop() {
+        newest = Some(sample);
+    }
+    while offline.link.replies.pop().is_some() {}
+    let sample = newest.expect("a sample per cycle");
+    assert_eq!(
+        sample.stop_state,
+        StopState::Enabled,
+        "{what}: {:?} at {t_s:.3} s",
+        sample.stop_cause
+    );
+    sample
+}
 
 /// The `--set` overrides that scale the simulated plant's braid hysteresis, valve time
 /// constant, link masses (with their inertias) and payloads by `k`, one named case each,
