@@ -504,6 +504,7 @@ fn a_tighter_supervisor_limit_catches_it_first_and_the_cause_says_so() {
     assert_eq!(status["supervisor_check"], "joint_limit");
     assert_eq!(status["stop_detected_by"], "exo-supervisor");
     assert_eq!(status["stop_joint"], "elbow");
-    // It stopped near the supervisor's 60 deg, well before the interlock's 85 deg.
-    assert!(status["joints"][0]["q_deg"].as_f64().unwrap() < 85.0);
+    // The cause is the supervisor's: it saw 60 deg crossed before the interlock saw its
+    // 85 deg. (Where the arm is by the time this status is read is not asserted: the
+    // injection keeps pushing the vented arm, and a loaded machine polls late.)
 }
