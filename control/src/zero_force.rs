@@ -7,9 +7,10 @@
 //! | `zero-force-pid`   | `u = kp e + ki sum(e) dt + kd de/dt`, fixed gains             | eq. (14)-(16)|
 //! | `fuzzy-zero-force` | the same with `k = k0 (1 + c dk(e, ec))`, `dk` from Tables 3-5 | eq. (17)-(21)|
 //!
-//! The command is `tau = tau_ff(q, dq) + u`, with `tau_ff = H(q, dq) + G(q) + f(dq)` the
-//! declared model's Coriolis, gravity and friction at the measured state (`[model]`: the
-//! identified model when the rig file carries one, the nominal otherwise).
+//! The command is `tau = tau_ff + u`, with `tau_ff = H + G + f` the declared model's
+//! Coriolis, gravity and friction at the filtered state (`[model]`: the identified model
+//! when the rig file carries one, the nominal otherwise). At the raw state each encoder
+//! count would be a velocity jump, and the model's Coulomb friction a push along it.
 //!
 //! # The interaction torque
 //!
@@ -21,20 +22,20 @@
 //! ```
 //!
 //! 001's "error between sensor torque data and calculated torque data, representing the
-//! additional interactive force provided by the patient" (sec. 4). `F` is one first-order
-//! low-pass (`[control.zero_force] cutoff_hz`), and `F[ddq]` is the derivative of `F[dq]`,
-//! so that every term has the same delay: then a change of the command moves `F[tau_s]`
-//! and `M F[ddq]` alike and cancels in `e`, and the loop does not see its own output through
-//! the sensor. (Unfiltered, `tau_s` answers the command within a cycle while the
+//! additional interactive force provided by the patient" (sec. 4). `F` is one critically
+//! damped second-order low-pass (`[control.zero_force] cutoff_hz`), and `F[ddq]` is the
+//! acceleration of the angle's own filter, so that every term has the same delay: then a
+//! change of the command moves `F[tau_s]` and `M F[ddq]` alike and cancels in `e`, and the
+//! loop does not see its own output through the sensor. (Unfiltered, `tau_s` answers the command within a cycle while the
 //! acceleration estimate lags, and `kp = 5` on that difference diverges.) The sign is the
 //! person's: `e > 0` when they push towards `+q`; eq. (15)-(16) write it sensor minus model.
 //! The inertia term is what lets the outer loop lighten the arm: without it `e` would be
 //! `tau_h - M ddq`, and `kp e` would add the inertia it takes away.
 //!
 //! `u` assists the push, `kp` times its size: the person then moves the arm with
-//! `1 / (1 + kp)` of the torque the bare robot would need. Eq. (14)'s `Kd (e(t) - e(t-1))`
-//! and the integral are discrete; their gains here are per second
-//! ([`exo_rig::ZeroForceGains::paper`] converts 001's at the rig's period).
+//! `1 / (1 + kp)` of the torque the bare robot would need. The gains are SI: `kd` in s
+//! (eq. 14's `Kd (e(t) - e(t-1))` per cycle), `ki` per s ([`exo_rig::ZeroForceGains::paper`]
+//! says how 001's values are read).
 //!
 //! # Fuzzy gains
 //!

@@ -1171,11 +1171,12 @@ impl ZeroForceGains {
 /// and the declared model (`[control.zero_force]`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InteractionEstimatorSettings {
-    /// Corner of the first-order filter on the estimate (`cutoff_hz`, (0, 500], default
-    /// 20), Hz.
+    /// Corner of the critically damped second-order filter on every term of the estimate
+    /// (`cutoff_hz`, (0, 500], default 20), Hz.
     pub cutoff_hz: f64,
     /// Velocity below which the model's Coulomb friction fades to zero
-    /// (`coulomb_smoothing_deg_s`, (0, 100], default 2), rad/s.
+    /// (`coulomb_smoothing_deg_s`, (0, 100], default 2), rad/s. The weight-support laws
+    /// compensate the model's friction with it too.
     pub coulomb_smoothing_rad_s: f64,
 }
 
