@@ -172,3 +172,52 @@ fn with_the_ipc_side_publishing_alongside_the_cycle_still_allocates_nothing() {
     assert_eq!(cycle.sample_overflows(), 0, "the IPC side kept up");
     assert_eq!(published, 2_200, "every sample was published");
 }
+
+/// The laws that follow the person (zero-force on the 5-DOF arm with its simulated wearer,
+/// weight support on the ABLE elbow with its relaxed forearm): 10,000 cycles of each,
+/// enabled from the start, allocate nothing and keep the rig enabled. The weight-support
+/// laws get a feed-forward of the whole modelled support (`ff_theoretical = 1`): with eq.
+/// (8)'s soft PI alone (BC) or no support (transparent) the relaxed forearm falls into the
+/// limits, as it should.
+#[test]
+fn the_laws_that_follow_the_person_allocate_nothing_in_the_cycle() {
+    assert!(counter_works(), "the counting allocator is installed");
+    for (rig_file, law) in [
+        ("upper-limb-5dof-torque.toml", LawKind::ZeroForcePid),
+        ("upper-limb-5dof-torque.toml", LawKind::FuzzyZeroForce),
+        ("able-elbow.toml", LawKind::WeightSupportFftf),
+        ("able-elbow.toml", LawKind::WeightSupportFfcm),
+    ] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../config/rigs")
+            .join(rig_file);
+        let overrides = if law.is_weight_support() {
+            vec!["joints[elbow].weight_support.ff_theoretical=1.0".to_string()]
+        } else {
+            Vec::new()
+        };
+        let rig = Rig::load(&path, &overrides).expect("shipped rig file loads");
+        let mut offline = Offline::new(&rig, law, RunLength::UntilSignal, &[]).unwrap();
+        let mut clock = ManualClock::new(1_000_000_000);
+        let shutdown = AtomicBool::new(false);
+        offline.cycle.run(&mut clock, &shutdown, 1_000); // warm-up
+        let allocations = allocations_during(|| {
+            for _ in 0..10 {
+                offline.cycle.run(&mut clock, &shutdown, 1_000);
+                while offline.link.samples.pop().is_some() {}
+            }
+        });
+        let name = law.name();
+        assert_eq!(
+            allocations, 0,
+            "{rig_file} under {name}: the RT cycle allocated"
+        );
+        let sample = offline.cycle.last_sample();
+        assert_eq!(
+            sample.stop_state,
+            exo_ipc::StopState::Enabled,
+            "{rig_file} under {name}: {:?}",
+            sample.stop_cause
+        );
+    }
+}
