@@ -66,17 +66,6 @@ fn fuzzify(x: f64, range: f64) -> Membership {
     }
 }
 
-/// Triangular membership of eq. (17), `f(x; a, b, c)`, for tests and documentation.
-pub fn triangle(x: f64, a: f64, b: f64, c: f64) -> f64 {
-    if x <= a || x >= c {
-        0.0
-    } else if x <= b {
-        (x - a) / (b - a)
-    } else {
-        (c - x) / (c - b)
-    }
-}
-
 /// The fuzzy gain schedule: three rule tables over `e` and `ec`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FuzzyGainSchedule {
@@ -158,6 +147,17 @@ fn defuzzify_max_membership(strength: &[f64; SETS]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Triangular membership of eq. (17), `f(x; a, b, c)`, written out as printed.
+    fn triangle(x: f64, a: f64, b: f64, c: f64) -> f64 {
+        if x <= a || x >= c {
+            0.0
+        } else if x <= b {
+            (x - a) / (b - a)
+        } else {
+            (c - x) / (c - b)
+        }
+    }
 
     #[test]
     fn fuzzification_is_eq_17_on_the_two_covering_sets() {

@@ -91,6 +91,16 @@ impl FaultLatch {
         self.joint.get_or_insert(joint);
     }
 
+    /// Writes `effort` into `slot` when it is finite; otherwise leaves `slot` and latches a
+    /// fault on `joint`.
+    pub(crate) fn put(&mut self, slot: &mut f64, joint: usize, effort: f64) {
+        if effort.is_finite() {
+            *slot = effort;
+        } else {
+            self.latch(joint);
+        }
+    }
+
     /// Clears it.
     pub(crate) fn clear(&mut self) {
         *self = FaultLatch::default();

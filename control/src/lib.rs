@@ -5,6 +5,7 @@
 //! recording replayed offline gives the same outputs as the live loop.
 
 pub mod ann_ukf;
+mod declared;
 pub mod fuzzy;
 pub mod law;
 pub mod metrics;

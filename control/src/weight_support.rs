@@ -29,12 +29,10 @@
 //! accelerates ABLE's elbow at about 35 rad/s^2; over 0.5 s, the PD family's time, it fell
 //! into the velocity limit).
 
-use exo_model::any_chain::{AnyChain, link_of};
-use exo_model::friction::JointFriction;
 use exo_rig::{LawKind, MAX_JOINTS, Rig, WeightSupport};
 
+use crate::declared::{DeclaredDynamics, Vector, positions_and_velocities};
 use crate::law::{ControlLaw, FaultLatch, LawInput, LawOutput, ParamSpec, clamp_with_windup};
-use crate::zero_force::model_friction;
 
 /// Time constant of the bumpless offset, s.
 pub const BUMPLESS_DECAY_S: f64 = 0.05;
@@ -61,8 +59,6 @@ pub(crate) const WEIGHT_SUPPORT_PARAMS: [ParamSpec; 3] = [
     },
 ];
 
-type Vector = [f64; MAX_JOINTS];
-
 /// Least-squares line `y = slope x + intercept` through the points; `None` for fewer than
 /// two points or no spread in `x`. What 003 sec. 2.2 fits its feed-forward terms with.
 pub fn fit_line(points: impl IntoIterator<Item = (f64, f64)>) -> Option<(f64, f64)> {
@@ -87,8 +83,7 @@ pub fn fit_line(points: impl IntoIterator<Item = (f64, f64)>) -> Option<(f64, f6
 pub struct WeightSupportLaw {
     kind: LawKind,
     joint_count: usize,
-    chain: AnyChain,
-    friction: [JointFriction; MAX_JOINTS],
+    model: DeclaredDynamics,
     gravity_m_s2: f64,
     lever_m: Vector,
     torque_max_nm: Vector,
@@ -118,9 +113,6 @@ impl WeightSupportLaw {
             return None;
         }
         let model = rig.model.as_ref()?;
-        let links: Vec<_> = model.joints.iter().map(|j| link_of(&j.link)).collect();
-        let chain = AnyChain::on_base(&links, &model.base, model.gravity_m_s2)?;
-        let friction = model_friction(model, rig.zero_force.estimator.coulomb_smoothing_rad_s);
         let mut lever_m = [0.0; MAX_JOINTS];
         let mut torque_max_nm = [0.0; MAX_JOINTS];
         let mut settings = Vec::with_capacity(rig.joints.len());
@@ -132,8 +124,7 @@ impl WeightSupportLaw {
         Some(WeightSupportLaw {
             kind,
             joint_count: rig.joints.len().min(model.joints.len()),
-            chain,
-            friction,
+            model: DeclaredDynamics::of(model)?,
             gravity_m_s2: model.gravity_m_s2,
             lever_m,
             torque_max_nm,
@@ -184,20 +175,6 @@ impl WeightSupportLaw {
             + ws.ki_per_s * self.integral[j]
             + self.feed_forward_nm(j, state.q_rad, target)
     }
-
-    /// `tau_comp` of every joint at the state of `input`.
-    fn compensation(&self, input: &LawInput, out: &mut Vector) {
-        let mut q = [0.0; MAX_JOINTS];
-        let mut dq = [0.0; MAX_JOINTS];
-        for j in 0..input.joint_count {
-            q[j] = input.state[j].q_rad;
-            dq[j] = input.state[j].dq_rad_s;
-        }
-        self.chain.bias_into(&q, &dq, out);
-        for (o, (f, v)) in out.iter_mut().zip(self.friction.iter().zip(&dq)) {
-            *o += f.torque_nm(*v);
-        }
-    }
 }
 
 impl ControlLaw for WeightSupportLaw {
@@ -209,7 +186,8 @@ impl ControlLaw for WeightSupportLaw {
         self.fault.clear();
         self.integral = [0.0; MAX_JOINTS];
         let mut compensation = [0.0; MAX_JOINTS];
-        self.compensation(input, &mut compensation);
+        let (q, dq) = positions_and_velocities(input);
+        self.model.bias_into(&q, &dq, &mut compensation);
         for (j, &compensation) in compensation.iter().enumerate().take(self.joint_count) {
             let own = self.command_nm(j, input, compensation);
             let offset = effort_now.effort[j] - own;
@@ -225,7 +203,8 @@ impl ControlLaw for WeightSupportLaw {
             return;
         }
         let mut compensation = [0.0; MAX_JOINTS];
-        self.compensation(input, &mut compensation);
+        let (q, dq) = positions_and_velocities(input);
+        self.model.bias_into(&q, &dq, &mut compensation);
         let decay = (-input.dt_s / BUMPLESS_DECAY_S).exp();
         for (j, &compensation) in compensation.iter().enumerate().take(self.joint_count) {
             let tau = self.command_nm(j, input, compensation) + self.offset[j];
@@ -235,11 +214,7 @@ impl ControlLaw for WeightSupportLaw {
             if integrate {
                 self.integral[j] += error * input.dt_s;
             }
-            if clamped.is_finite() {
-                output.effort[j] = clamped;
-            } else {
-                self.fault.latch(j);
-            }
+            self.fault.put(&mut output.effort[j], j, clamped);
         }
     }
 

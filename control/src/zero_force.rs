@@ -57,9 +57,9 @@
 //! just let go (enabled from limp, the arm falls at `G / M`, and `e` reads the weight until
 //! the fall shows in the acceleration), and `kp` times that first reading would throw it.
 
-use exo_model::any_chain::{AnyChain, link_of, with_point_mass};
-use exo_model::friction::JointFriction;
-use exo_rig::{FuzzySettings, LawKind, MAX_JOINTS, ModelConfig, Rig, ZeroForceGains};
+use exo_rig::{FuzzySettings, LawKind, MAX_JOINTS, Rig, ZeroForceGains};
+
+use crate::declared::{DeclaredDynamics, Vector, positions_and_velocities};
 
 use crate::fuzzy::FuzzyGainSchedule;
 use crate::law::{ControlLaw, FaultLatch, LawInput, LawOutput, ParamSpec, clamp_with_windup};
@@ -86,8 +86,6 @@ pub(crate) const ZERO_FORCE_PARAMS: [ParamSpec; 3] = [
         max: 10.0,
     },
 ];
-
-type Vector = [f64; MAX_JOINTS];
 
 /// A critically damped second-order low-pass `G = w^2 / (s + w)^2`, stepped by
 /// semi-implicit Euler: `a = w^2 (x - p) - 2 w v`, `v += a dt`, `p += v dt`. Over a step,
@@ -120,8 +118,7 @@ impl SecondOrderFilter {
 /// The interaction-torque estimate of the module doc, per joint.
 #[derive(Debug, Clone)]
 struct InteractionEstimator {
-    chain: AnyChain,
-    friction: [JointFriction; MAX_JOINTS],
+    model: DeclaredDynamics,
     /// Filter corner, rad/s.
     w: f64,
     /// `G` on the joint angle: `p` the angle, `v` the velocity, the step's `a` the
@@ -134,20 +131,12 @@ struct InteractionEstimator {
 }
 
 impl InteractionEstimator {
-    /// `H + G + f` at angles `q` and velocities `dq`, N m.
-    fn model_bias(&self, n: usize, q: &Vector, dq: &Vector, out: &mut Vector) {
-        self.chain.bias_into(q, dq, out);
-        for j in 0..n {
-            out[j] += self.friction[j].torque_nm(dq[j]);
-        }
-    }
-
     /// Filters at rest at the state of `input`; the feed-forward `H + G + f` there into
     /// `feed_forward`.
     fn start(&mut self, input: &LawInput, feed_forward: &mut Vector) {
         let n = input.joint_count;
         let (q, dq) = positions_and_velocities(input);
-        self.model_bias(n, &q, &dq, feed_forward);
+        self.model.bias_into(&q, &dq, feed_forward);
         for j in 0..n {
             self.angle[j] = SecondOrderFilter::at(q[j], dq[j]);
             self.bias[j] = SecondOrderFilter::at(feed_forward[j], 0.0);
@@ -164,7 +153,7 @@ impl InteractionEstimator {
         // The estimate filters the model's torque at the measured state, as it filters the
         // sensed torque at that state.
         let mut bias = [0.0; MAX_JOINTS];
-        self.model_bias(n, &q, &dq, &mut bias);
+        self.model.bias_into(&q, &dq, &mut bias);
         let mut acceleration = [0.0; MAX_JOINTS];
         let mut q_filtered = [0.0; MAX_JOINTS];
         let mut dq_filtered = [0.0; MAX_JOINTS];
@@ -175,44 +164,16 @@ impl InteractionEstimator {
             self.bias[j].step(bias[j], w, dt);
             self.sensed[j].step(input.state[j].torque_nm, w, dt);
         }
-        self.chain.inertial_into(&q_filtered, &acceleration, e);
+        self.model.inertial_into(&q_filtered, &acceleration, e);
         for ((e, bias), sensed) in e.iter_mut().zip(&self.bias).zip(&self.sensed).take(n) {
             *e += bias.p - sensed.p;
         }
         // The feed-forward at the filtered state: the encoder's counts make the measured
         // velocity jump, and the model's Coulomb friction would turn each jump into a push
         // along it.
-        self.model_bias(n, &q_filtered, &dq_filtered, feed_forward);
+        self.model
+            .bias_into(&q_filtered, &dq_filtered, feed_forward);
     }
-}
-
-/// The declared model's joint friction (viscous and Coulomb), the Coulomb part smoothed
-/// below `smoothing_rad_s`.
-pub(crate) fn model_friction(
-    model: &ModelConfig,
-    smoothing_rad_s: f64,
-) -> [JointFriction; MAX_JOINTS] {
-    let mut friction = [JointFriction::NONE; MAX_JOINTS];
-    for (f, m) in friction.iter_mut().zip(&model.joints) {
-        *f = JointFriction {
-            viscous_nm_s_per_rad: m.viscous_nm_s_per_rad,
-            coulomb_nm: m.coulomb_nm,
-            static_nm: m.coulomb_nm,
-            stribeck_velocity_rad_s: 0.0,
-            smoothing_velocity_rad_s: smoothing_rad_s,
-        };
-    }
-    friction
-}
-
-fn positions_and_velocities(input: &LawInput) -> (Vector, Vector) {
-    let mut q = [0.0; MAX_JOINTS];
-    let mut dq = [0.0; MAX_JOINTS];
-    for j in 0..input.joint_count {
-        q[j] = input.state[j].q_rad;
-        dq[j] = input.state[j].dq_rad_s;
-    }
-    (q, dq)
 }
 
 /// The fuzzy schedule and how far it may move each gain.
@@ -252,7 +213,7 @@ impl ZeroForceLaw {
     /// When `kind` is not a zero-force law.
     pub fn new(kind: LawKind, rig: &Rig) -> Option<ZeroForceLaw> {
         assert!(
-            matches!(kind, LawKind::ZeroForcePid | LawKind::FuzzyZeroForce),
+            kind.is_zero_force(),
             "{} is not a zero-force law",
             kind.name()
         );
@@ -260,17 +221,7 @@ impl ZeroForceLaw {
             return None;
         }
         let model = rig.model.as_ref()?;
-        let mut links: Vec<_> = model.joints.iter().map(|j| link_of(&j.link)).collect();
-        if let Some(payload) = model.payload
-            && payload.joint < links.len()
-            && payload.mass_kg > 0.0
-        {
-            links[payload.joint] =
-                with_point_mass(links[payload.joint], payload.mass_kg, payload.position_m);
-        }
-        let chain = AnyChain::on_base(&links, &model.base, model.gravity_m_s2)?;
         let settings = &rig.zero_force;
-        let friction = model_friction(model, settings.estimator.coulomb_smoothing_rad_s);
         let period_s = rig.period_ns as f64 * 1e-9;
         let mut gains = [ZeroForceGains::paper(period_s); MAX_JOINTS];
         let mut torque_max_nm = [0.0; MAX_JOINTS];
@@ -288,8 +239,7 @@ impl ZeroForceLaw {
             gains,
             torque_max_nm,
             estimator: InteractionEstimator {
-                chain,
-                friction,
+                model: DeclaredDynamics::of(model)?,
                 w,
                 angle: [SecondOrderFilter::default(); MAX_JOINTS],
                 bias: [SecondOrderFilter::default(); MAX_JOINTS],
@@ -316,10 +266,9 @@ impl ZeroForceLaw {
         self.gains_now[joint]
     }
 
-    /// The law's torque before the bumpless offset, the engagement and the clamp, N m, for
-    /// joint `j` at interaction `e`, its rate `ec` and feed-forward `ff`; updates the gains
-    /// in use.
-    fn outer_loop(&mut self, j: usize, e: f64, ec: f64, ff: f64) -> f64 {
+    /// The outer loop's torque `u`, N m, for joint `j` at interaction `e` and its rate `ec`;
+    /// updates the gains in use.
+    fn outer_loop(&mut self, j: usize, e: f64, ec: f64) -> f64 {
         let g = self.gains[j];
         let mut k = [g.kp, g.ki_per_s, g.kd_s];
         if let Some(schedule) = &self.schedule {
@@ -330,7 +279,7 @@ impl ZeroForceLaw {
             }
         }
         self.gains_now[j] = k;
-        ff + k[0] * e + k[1] * self.integral[j] + k[2] * ec
+        k[0] * e + k[1] * self.integral[j] + k[2] * ec
     }
 }
 
@@ -349,18 +298,16 @@ impl ControlLaw for ZeroForceLaw {
     fn reset(&mut self, input: &LawInput, effort_now: &LawOutput) {
         self.fault.clear();
         let mut feed_forward = [0.0; MAX_JOINTS];
-        let mut e = [0.0; MAX_JOINTS];
         self.estimator.start(input, &mut feed_forward);
-        for j in 0..self.joint_count {
-            // Quasi-static at the start: no acceleration yet.
-            e[j] = feed_forward[j] - input.state[j].torque_nm;
-        }
         self.integral = [0.0; MAX_JOINTS];
         self.engaged = 0.0;
-        for j in 0..self.joint_count {
-            self.interaction[j] = e[j];
-            self.outer_loop(j, e[j], 0.0, 0.0);
-            let offset = effort_now.effort[j] - feed_forward[j];
+        for (j, &feed_forward) in feed_forward.iter().enumerate().take(self.joint_count) {
+            // Quasi-static at the start: no acceleration yet. The outer loop's output is
+            // not engaged yet; it is evaluated for the gains it would use.
+            let e = feed_forward - input.state[j].torque_nm;
+            self.interaction[j] = e;
+            self.outer_loop(j, e, 0.0);
+            let offset = effort_now.effort[j] - feed_forward;
             self.offset[j] = if offset.is_finite() { offset } else { 0.0 };
         }
     }
@@ -381,17 +328,13 @@ impl ControlLaw for ZeroForceLaw {
             let ec = (e[j] - self.interaction[j]) / dt;
             self.interaction[j] = e[j];
             self.offset[j] *= decay;
-            let loop_nm = self.outer_loop(j, e[j], ec, 0.0);
+            let loop_nm = self.outer_loop(j, e[j], ec);
             let tau = feed_forward[j] + self.engaged * loop_nm + self.offset[j];
             let (clamped, integrate) = clamp_with_windup(tau, self.torque_max_nm[j], e[j]);
             if integrate {
                 self.integral[j] += self.engaged * e[j] * dt;
             }
-            if clamped.is_finite() {
-                output.effort[j] = clamped;
-            } else {
-                self.fault.latch(j);
-            }
+            self.fault.put(&mut output.effort[j], j, clamped);
         }
     }
 

@@ -281,8 +281,7 @@ fn the_pd_family_needs_a_model() {
     // zero-force and weight-support ones, which need them, runs on it.
     let rig = rod(&[]);
     for kind in LawKind::ALL {
-        let needs_sensor = matches!(kind, LawKind::ZeroForcePid | LawKind::FuzzyZeroForce)
-            || kind.is_weight_support();
+        let needs_sensor = kind.is_zero_force() || kind.is_weight_support();
         assert_eq!(build_law(kind, &rig).is_some(), !needs_sensor, "{kind:?}");
     }
 }

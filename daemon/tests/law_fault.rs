@@ -12,6 +12,8 @@
 //!
 //! The rig follows a sine under `pid`, then switches to the broken `ann-ukf` in mid-motion.
 
+mod common;
+
 use std::path::Path;
 
 use exo_daemon::link::{Outcome, Refusal, Reply};
@@ -71,20 +73,10 @@ fn moving(rig: &Rig) -> Offline {
     Offline::new(rig, LawKind::Pid, RunLength::UntilSignal, &specs).expect("offline")
 }
 
-/// One cycle and its sample.
-fn cycle(offline: &mut Offline) -> StateSample {
-    offline.run(1);
-    let mut newest = None;
-    while let Some(sample) = offline.link.samples.pop() {
-        newest = Some(sample);
-    }
-    newest.expect("a sample per cycle")
-}
-
 /// `command` applied in one cycle; its outcome and the cycle's sample.
 fn ask(offline: &mut Offline, command: Command) -> (Outcome, StateSample) {
     offline.command(command).expect("queue");
-    let sample = cycle(offline);
+    let sample = common::newest_sample(offline);
     let Reply { outcome, .. } = offline.link.replies.pop().expect("a reply");
     (outcome, sample)
 }
@@ -92,9 +84,9 @@ fn ask(offline: &mut Offline, command: Command) -> (Outcome, StateSample) {
 /// Runs `pid` for [`PID_CYCLES`], switches to the broken `ann-ukf`: the last sample before,
 /// the samples from the switch's cycle on, and the allocations of the fault's cycle.
 fn fault_in_mid_motion(offline: &mut Offline) -> (StateSample, Vec<StateSample>, u64) {
-    let mut before = cycle(offline);
+    let mut before = common::newest_sample(offline);
     for _ in 1..PID_CYCLES {
-        before = cycle(offline);
+        before = common::newest_sample(offline);
     }
     assert_eq!(before.stop_state, StopState::Enabled);
     assert!(
@@ -111,7 +103,7 @@ fn fault_in_mid_motion(offline: &mut Offline) -> (StateSample, Vec<StateSample>,
         after.push(sample);
     }
     while after.len() < AFTER_CYCLES {
-        after.push(cycle(offline));
+        after.push(common::newest_sample(offline));
     }
     while offline.link.replies.pop().is_some() {}
     (before, after, allocations)
@@ -204,15 +196,15 @@ fn a_faulted_law_ramps_to_zero_and_the_rig_needs_a_reset() {
 
     // After a reset, another law runs normally.
     for _ in 0..200 {
-        cycle(&mut offline);
+        common::newest_sample(&mut offline);
     }
     assert_eq!(ask(&mut offline, Command::Reset).0, Outcome::Done);
     assert_eq!(ask(&mut offline, Command::Mode(pid())).0, Outcome::Done);
     let (outcome, _) = ask(&mut offline, Command::Enable);
     assert_eq!(outcome, Outcome::Done);
-    let mut last = cycle(&mut offline);
+    let mut last = common::newest_sample(&mut offline);
     for _ in 0..1_000 {
-        last = cycle(&mut offline);
+        last = common::newest_sample(&mut offline);
         assert_eq!(last.stop_state, StopState::Enabled);
     }
     assert!(last.joints().iter().any(|j| j.effort_command > 0.0));

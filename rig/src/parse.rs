@@ -292,7 +292,7 @@ fn read_control(issues: &mut Issues, mut t: Table, model_given: bool) -> Option<
     })
 }
 
-/// `[control.zero_force]`: both keys optional, defaults from
+/// `[control.zero_force]`: `cutoff_hz`, optional, default from
 /// [`InteractionEstimatorSettings::default`].
 fn read_interaction_estimator(
     issues: &mut Issues,
@@ -306,18 +306,8 @@ fn read_interaction_estimator(
         "Hz",
         d.cutoff_hz,
     );
-    let smoothing = t.opt_f64(
-        issues,
-        "coulomb_smoothing_deg_s",
-        Range::open_closed(0.0, 100.0),
-        "deg/s",
-        d.coulomb_smoothing_rad_s.to_degrees(),
-    );
     t.finish(issues);
-    Some(InteractionEstimatorSettings {
-        cutoff_hz: cutoff?,
-        coulomb_smoothing_rad_s: smoothing?.to_radians(),
-    })
+    Some(InteractionEstimatorSettings { cutoff_hz: cutoff? })
 }
 
 /// `[control.fuzzy]`: every key optional, defaults from [`FuzzySettings::default`].

@@ -296,6 +296,12 @@ impl LawKind {
         )
     }
 
+    /// Whether the law is one of 001's zero-force laws: a PID on the interaction torque the
+    /// joint torque sensors and the model give.
+    pub fn is_zero_force(self) -> bool {
+        matches!(self, LawKind::ZeroForcePid | LawKind::FuzzyZeroForce)
+    }
+
     /// Whether the law is one of 003's weight-support family (`transparent` included): a PI
     /// on the cuff sensor's torque.
     pub fn is_weight_support(self) -> bool {
@@ -308,11 +314,10 @@ impl LawKind {
         )
     }
 
-    /// Whether the law follows the joint references. The zero-force laws do not: they
-    /// follow the person.
+    /// Whether the law follows the joint references. The zero-force and weight-support
+    /// laws do not: they follow the person.
     pub fn tracks_reference(self) -> bool {
-        !matches!(self, LawKind::ZeroForcePid | LawKind::FuzzyZeroForce)
-            && !self.is_weight_support()
+        !self.is_zero_force() && !self.is_weight_support()
     }
 
     /// What `rig` lacks for this law, said so that a person can fix the rig file (it names
@@ -346,11 +351,9 @@ impl LawKind {
                 }
             }
         }
-        if matches!(self, LawKind::ZeroForcePid | LawKind::FuzzyZeroForce)
-            || self.is_weight_support()
-        {
+        if self.is_zero_force() || self.is_weight_support() {
             for joint in &rig.joints {
-                if joint.torque_sensor.is_none() && !self.is_weight_support() {
+                if joint.torque_sensor.is_none() && self.is_zero_force() {
                     return Some(format!(
                         "law '{}' needs a joint torque sensor on every joint, and joint '{}' \
                          in {file} has none ([joints.torque_sensor])",
@@ -1015,6 +1018,10 @@ pub struct ModelConfig {
     pub joints: Vec<ModelJoint>,
     /// The point mass whose size the laws do not know (`[model.payload]`, optional).
     pub payload: Option<ModelPayload>,
+    /// Velocity below which the joints' Coulomb friction fades to zero, `v_eps` of
+    /// `exo_model::friction` (`coulomb_smoothing_deg_s`, (0, 100], default 2), rad/s: a
+    /// friction compensation on a noisy velocity must not flip sign at every count.
+    pub coulomb_smoothing_rad_s: f64,
 }
 
 /// One joint of the declared model: its link and its actuator.
@@ -1167,25 +1174,18 @@ impl ZeroForceGains {
     }
 }
 
-/// How the zero-force laws estimate the interaction torque from the joint torque sensors
-/// and the declared model (`[control.zero_force]`).
+/// How the zero-force laws filter the interaction torque they estimate from the joint
+/// torque sensors and the declared model (`[control.zero_force]`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InteractionEstimatorSettings {
     /// Corner of the critically damped second-order filter on every term of the estimate
     /// (`cutoff_hz`, (0, 500], default 20), Hz.
     pub cutoff_hz: f64,
-    /// Velocity below which the model's Coulomb friction fades to zero
-    /// (`coulomb_smoothing_deg_s`, (0, 100], default 2), rad/s. The weight-support laws
-    /// compensate the model's friction with it too.
-    pub coulomb_smoothing_rad_s: f64,
 }
 
 impl Default for InteractionEstimatorSettings {
     fn default() -> Self {
-        InteractionEstimatorSettings {
-            cutoff_hz: 20.0,
-            coulomb_smoothing_rad_s: 2f64.to_radians(),
-        }
+        InteractionEstimatorSettings { cutoff_hz: 20.0 }
     }
 }
 

@@ -5,16 +5,21 @@ use exo_daemon::Offline;
 use exo_ipc::{StateSample, StopState};
 use exo_rig::{Rig, SimLink};
 
-/// Runs one cycle of `offline` and returns its sample, dropping the command replies.
-/// Panics, naming `what` and the time `t_s`, unless the rig is still enabled.
-pub fn enabled_cycle(offline: &mut Offline, what: &str, t_s: f64) -> StateSample {
+/// Runs one cycle of `offline` and returns its sample (the command replies stay queued).
+pub fn newest_sample(offline: &mut Offline) -> StateSample {
     offline.run(1);
     let mut newest = None;
     while let Some(sample) = offline.link.samples.pop() {
         newest = Some(sample);
     }
+    newest.expect("a sample per cycle")
+}
+
+/// Runs one cycle of `offline` and returns its sample, dropping the command replies.
+/// Panics, naming `what` and the time `t_s`, unless the rig is still enabled.
+pub fn enabled_cycle(offline: &mut Offline, what: &str, t_s: f64) -> StateSample {
+    let sample = newest_sample(offline);
     while offline.link.replies.pop().is_some() {}
-    let sample = newest.expect("a sample per cycle");
     assert_eq!(
         sample.stop_state,
         StopState::Enabled,

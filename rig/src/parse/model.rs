@@ -32,12 +32,20 @@ fn read_model(issues: &mut Issues, mut t: Table, joints: &[JointParts]) -> Optio
     let payload = t.maybe_read(issues, "payload", |issues, p| {
         read_payload(issues, p, joints)
     });
+    let smoothing = t.opt_f64(
+        issues,
+        "coulomb_smoothing_deg_s",
+        Range::open_closed(0.0, 100.0),
+        "deg/s",
+        2.0,
+    );
     t.finish(issues);
     Some(ModelConfig {
         base: base?,
         gravity_m_s2: gravity?,
         joints: model_joints?,
         payload: payload?,
+        coulomb_smoothing_rad_s: smoothing?.to_radians(),
     })
 }
 
