@@ -20,6 +20,10 @@ pub struct JointState {
     /// sensor). Weight, passive and active muscle torque alike: what a weight-support or
     /// transparency law drives to a target, and what a score of the person's effort sums.
     pub interaction_nm: f64,
+    /// Pull of the joint's muscles measured by their load cells (flexor, extensor), N
+    /// (0 without `[joints.load_cells]`): what 002_c170167d71e28068.txt eq. (9) turns into
+    /// the actuator torque.
+    pub muscle_force_n: [f64; 2],
 }
 
 /// Desired motion of one joint, SI.
@@ -74,6 +78,22 @@ impl LawInput {
 pub struct LawOutput {
     /// Effort per joint.
     pub effort: [f64; MAX_JOINTS],
+    /// Nominal pressure `P0` of an antagonistic pair, which sets its stiffness
+    /// (002_c170167d71e28068.txt sec. 3.4), Pa; `None` keeps the rig file's
+    /// `nominal_pressure_mpa`. The daemon clears it before every step, so a law that does not
+    /// set it never inherits another's.
+    pub nominal_pressure_pa: [Option<f64>; MAX_JOINTS],
+}
+
+/// What a law tells about one joint beyond its command, published in the state sample.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct JointReport {
+    /// The law's estimate of the torque the person puts on the joint, N m in `+q` (0 for a
+    /// law that makes none).
+    pub human_torque_nm: f64,
+    /// The joint's compliance as the law sets it, rad/(N m) (0 for a law that does not
+    /// set one).
+    pub compliance_rad_per_nm: f64,
 }
 
 /// The fault of a law ([`ControlLaw::fault`]): latched with the first joint at fault until
@@ -176,6 +196,12 @@ pub trait ControlLaw: Send {
     fn param(&self, joint: usize, param: usize) -> f64;
     /// Sets parameter `param` of `joint`; the caller has checked [`ParamSpec::allows`].
     fn set_param(&mut self, joint: usize, param: usize, value: f64);
+    /// What the law estimated and set for `joint` in its latest step. Reads fields: no
+    /// allocation, no computation.
+    fn report(&self, joint: usize) -> JointReport {
+        let _ = joint;
+        JointReport::default()
+    }
 }
 
 /// The tunable parameters of law `kind` (the same list for every joint).

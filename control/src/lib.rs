@@ -20,7 +20,7 @@ pub mod zero_force;
 
 pub use ann_ukf::{AnnUkfAxis, AnnUkfConfig, AnnUkfLaw};
 pub use law::{
-    ControlLaw, JointReference, JointState, LawInput, LawOutput, ParamSpec, build_law,
+    ControlLaw, JointReference, JointReport, JointState, LawInput, LawOutput, ParamSpec, build_law,
     law_available, law_params,
 };
 pub use metrics::TrackingMetrics;

@@ -402,6 +402,8 @@ impl Cycle {
                 torque_nm: m.torque_nm,
                 pressure_pa: m.pressure_pa,
                 interaction_nm: self.devices.interaction_nm(j, &m),
+                // TODO(load cells): from the measurement once the bus carries them.
+                muscle_force_n: [0.0; 2],
             };
         }
     }
