@@ -22,8 +22,10 @@ pub mod hysteresis;
 pub mod integrate;
 pub mod kinematics;
 pub mod link;
+pub mod lm;
 pub mod mdh;
 pub mod pam;
+pub mod pam_pair;
 pub mod rigs;
 
 pub use link::RigidLink;

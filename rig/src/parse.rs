@@ -5,6 +5,7 @@
 //! a [`reader::Table`], which converts units and records every problem it meets. Nothing
 //! stops at the first problem: the caller gets all of them, sorted in file order.
 
+mod impedance;
 mod model;
 mod overrides;
 mod reader;
@@ -20,10 +21,10 @@ use tree::Node;
 use crate::errors::{ConfigIssue, Origin, RigErrors};
 use crate::types::{
     Actuator, AnnUkfSettings, BusConfig, ControlConfig, CuffSensor, Encoder, FuzzySettings,
-    HiddenInit, InteractionEstimatorSettings, Joint, JointLimits, LawKind, MAX_JOINTS,
-    OverrunPolicy, PamPairProfile, PdAdaptiveSettings, PdConfig, PdGains, PdRobustSettings,
-    PidGains, Rig, RtSettings, StopBehaviour, TorqueDriveProfile, TorqueSensor, ValveProfile,
-    WeightSupport, ZeroForceConfig, ZeroForceGains,
+    HiddenInit, Impedance, InteractionEstimatorSettings, Joint, JointLimits, LawKind, MAX_JOINTS,
+    OverrunPolicy, PairGeometry, PamPairProfile, PdAdaptiveSettings, PdConfig, PdGains,
+    PdRobustSettings, PidGains, Rig, RtSettings, StopBehaviour, TorqueDriveProfile, TorqueSensor,
+    ValveProfile, WeightSupport, ZeroForceConfig, ZeroForceGains,
 };
 
 impl Rig {
@@ -515,6 +516,10 @@ struct JointParts {
     zero_force: Option<Option<ZeroForceGains>>,
     /// `[joints.weight_support]`: `Some(None)` when absent.
     weight_support: Option<Option<WeightSupport>>,
+    /// `[joints.pair_geometry]`: `Some(None)` when absent.
+    pair_geometry: Option<Option<PairGeometry>>,
+    /// `[joints.impedance]`: `Some(None)` when absent.
+    impedance: Option<Option<Impedance>>,
 }
 
 impl JointParts {
@@ -528,6 +533,8 @@ impl JointParts {
             cuff_sensor: self.cuff_sensor?,
             pid: self.pid?,
             weight_support: self.weight_support.clone()?,
+            pair_geometry: self.pair_geometry?,
+            impedance: self.impedance.clone()?,
         })
     }
 }
@@ -589,6 +596,17 @@ fn read_joint(issues: &mut Issues, mut t: Table, earlier: &[JointParts]) -> Join
     } else {
         Some(None)
     };
+    let pair_geometry =
+        read_pair_section(issues, &mut t, actuator_kind, "pair_geometry", |i, t| {
+            impedance::read_pair_geometry_table(i, t)
+        });
+    let nominal_pa = match &actuator {
+        Some(Actuator::PamPair(pair)) => Some(pair.nominal_pressure_pa),
+        _ => None,
+    };
+    let impedance = read_pair_section(issues, &mut t, actuator_kind, "impedance", |i, t| {
+        impedance::read_impedance(i, t, nominal_pa)
+    });
     t.finish(issues);
     JointParts {
         name,
@@ -603,7 +621,35 @@ fn read_joint(issues: &mut Issues, mut t: Table, earlier: &[JointParts]) -> Join
         pd,
         zero_force,
         weight_support,
+        pair_geometry,
+        impedance,
     }
+}
+
+/// A section only an antagonistic pair can have: read when present (`Some(None)` when
+/// absent), refused on a joint whose actuator is another kind.
+fn read_pair_section<T>(
+    issues: &mut Issues,
+    t: &mut Table,
+    actuator: Option<ActuatorKind>,
+    key: &'static str,
+    read: impl FnOnce(&mut Issues, Table) -> Option<T>,
+) -> Option<Option<T>> {
+    if !t.has(key) {
+        return Some(None);
+    }
+    if let Some(kind) = actuator
+        && kind != ActuatorKind::PamPair
+    {
+        let reason = format!(
+            "is for an antagonistic pair (actuator kind \"pam_pair\"); this joint's actuator is \"{}\"",
+            kind.name()
+        );
+        t.report(issues, key, reason);
+        t.maybe_table(issues, key);
+        return None;
+    }
+    t.maybe_read(issues, key, read)
 }
 
 fn read_joint_name(issues: &mut Issues, t: &mut Table, earlier: &[JointParts]) -> Option<String> {
@@ -682,6 +728,11 @@ impl ActuatorKind {
     fn from_name(name: &str) -> Option<ActuatorKind> {
         let at = ActuatorKind::NAMES.iter().position(|n| *n == name)?;
         Some(ActuatorKind::ALL[at])
+    }
+
+    fn name(self) -> &'static str {
+        let at = ActuatorKind::ALL.iter().position(|k| *k == self);
+        at.map_or("", |at| ActuatorKind::NAMES[at])
     }
 
     /// Whether the kind is driven by muscles, which need `[sim.pam]`.

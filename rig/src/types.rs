@@ -419,6 +419,12 @@ pub struct Joint {
     /// The person's weight model and the weight-support gains (`[joints.weight_support]`,
     /// optional).
     pub weight_support: Option<WeightSupport>,
+    /// Where an antagonistic pair's muscles run, as measured on the rig
+    /// (`[joints.pair_geometry]`, optional; `pam_pair` joints only).
+    pub pair_geometry: Option<PairGeometry>,
+    /// The joint-torque estimator and impedance rule of 002_c170167d71e28068.txt
+    /// (`[joints.impedance]`, optional; `pam_pair` joints only).
+    pub impedance: Option<Impedance>,
 }
 
 /// Joint limits, checked by the in-loop interlock.
@@ -835,9 +841,11 @@ pub struct SimMuscle {
 /// Geometry of an antagonistic pair, 002_c170167d71e28068.txt Fig. 2 and eq. (5)-(9): each
 /// muscle runs from an anchor at distance `r` from the joint centre to a point on the disk of
 /// radius `R`; `phi = pi - alpha - gamma -/+ theta` for the flexor/extensor, with
-/// `theta = q - neutral`.
+/// `theta = q - neutral`. The simulated pair's (`[sim.joints.pair]`) and the one the rig
+/// declares for its laws (`[joints.pair_geometry]`) have the same keys; `exo_model::pam_pair`
+/// holds the lengths and levers.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SimPamPair {
+pub struct PairGeometry {
     /// Disk (rotation) radius `R_i` (`disk_radius_mm`, (0, 500]), m.
     pub disk_radius_m: f64,
     /// Distance `r_i` of the muscle anchors from the joint centre (`anchor_distance_mm`,
@@ -847,13 +855,20 @@ pub struct SimPamPair {
     pub alpha_rad: f64,
     /// See `alpha_rad`.
     pub gamma_rad: f64,
-    /// Length of each muscle unpressurised and unstretched (`rest_length_mm`), m: contraction
-    /// is `1 - L / rest_length` with `L` from eq. (6).
-    pub rest_length_m: f64,
     /// Joint angle at which the two sides mirror each other, `theta = q - neutral` in
     /// eq. (5) (`neutral_deg`, [-180, 180], default 0), rad: puts the pair's symmetric pose
     /// where the joint's range needs it (mid-range of a knee that bends 0-90 deg).
     pub neutral_rad: f64,
+}
+
+/// The simulated antagonistic pair: its geometry and the muscles' rest length.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimPamPair {
+    /// Where the muscles run (the keys of [`PairGeometry`]).
+    pub geometry: PairGeometry,
+    /// Length of each muscle unpressurised and unstretched (`rest_length_mm`), m: contraction
+    /// is `1 - L / rest_length` with `L` from eq. (6).
+    pub rest_length_m: f64,
 }
 
 /// Servo drive and gear imperfections of a torque-mode joint (001_39357a64c1087311.txt).
@@ -1265,4 +1280,83 @@ impl WeightSupport {
         lever_m * self.m_eq_kg * gravity_m_s2 * (q_rad + self.angle_offset_rad + phi).sin()
             / phi.cos()
     }
+}
+
+/// Weights of a 3-4-1 network that estimates a joint's torque from its motion,
+/// 002_c170167d71e28068.txt sec. 3.2: `M = w2 . logsig(W1 x + b1) + b2` with
+/// `x = (q, dq, ddq)` in deg, deg/s, deg/s^2 and `M` in N m. The units are those the
+/// published weights imply: the input weights fall by orders of magnitude from `q` to `ddq`
+/// (0.25, 0.016, 0.0001 for the hip's first unit), as they must for raw inputs of about
+/// 20 deg, 100 deg/s and 1000 deg/s^2; in rad the same weights would leave every unit at
+/// its bias.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TorqueNetWeights {
+    /// Hidden-layer weights, one row per unit, columns `q`, `dq`, `ddq`.
+    pub w1: [[f64; 3]; 4],
+    /// Hidden-layer biases.
+    pub b1: [f64; 4],
+    /// Output weights.
+    pub w2: [f64; 4],
+    /// Output bias, N m.
+    pub b2: f64,
+}
+
+impl TorqueNetWeights {
+    /// The hip network of 002 sec. 3.2, `w_h1`, `b_h1`, `w_h2`, `b_h2`.
+    pub const PUBLISHED_HIP: TorqueNetWeights = TorqueNetWeights {
+        w1: [
+            [0.2501, -0.0160, 0.0001],
+            [0.2824, 0.0654, -0.0004],
+            [0.7430, -0.0194, 0.0002],
+            [0.0337, 0.0039, 0.0000],
+        ],
+        b1: [0.7303, 3.1417, 8.0478, -0.9932],
+        w2: [3.4649, 0.4422, 2.7205, 13.3358],
+        b2: -6.5336,
+    };
+
+    /// The knee network of 002 sec. 3.2, `w_k1`, `b_k1`, `w_k2`, `b_k2`.
+    pub const PUBLISHED_KNEE: TorqueNetWeights = TorqueNetWeights {
+        w1: [
+            [-0.0814, -0.0026, -0.0000],
+            [-0.0463, -0.0455, -0.0003],
+            [-0.0786, -0.0027, -0.0000],
+            [-0.0540, 0.0419, 0.0000],
+        ],
+        b1: [-1.3038, -0.1466, -1.2532, -0.1153],
+        w2: [-1.3840, -1.1626, -1.3612, -1.0918],
+        b2: 2.1821,
+    };
+}
+
+/// The impedance control of an antagonistic pair, 002_c170167d71e28068.txt sec. 3.3-3.4
+/// (`[joints.impedance]`): the torque estimator, the rule of eq. (11) that lowers the
+/// nominal pressure when the person helps, and the muscles' spring constants of eq. (10).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Impedance {
+    /// The joint-torque network (`estimator = "published-hip"`, `"published-knee"`, or
+    /// `"trained"` with `w1` (12 numbers, row by row), `b1`, `w2`, `b2`).
+    pub estimator: TorqueNetWeights,
+    /// Where the weights came from (`trained_from`, required with `"trained"`; the paper for
+    /// the published ones).
+    pub estimator_source: String,
+    /// Cut-off of the critically damped filter on the angle (which gives the estimator's
+    /// velocity and acceleration) and on the PAM torque (`filter_hz`, [0.5, 50],
+    /// default 5), Hz.
+    pub filter_hz: f64,
+    /// `K_u` of eq. (11): nominal-pressure reduction per N m of assisting torque
+    /// (`ku_kpa_per_nm`, [0, 1000], default 20 kPa/(N m)), Pa/(N m).
+    pub ku_pa_per_nm: f64,
+    /// Lowest nominal pressure the rule may set (`min_nominal_mpa`, (0, nominal)), Pa; the
+    /// rig's `nominal_pressure_mpa` (the initial pressure) is the highest.
+    pub min_nominal_pa: f64,
+    /// Time constant of the nominal pressure's approach to what eq. (11) asks
+    /// (`smoothing_s`, [0, 10], default 0.2), s.
+    pub smoothing_s: f64,
+    /// Muscle stiffness at zero pressure, `K_0` of 002 Table 2 (`k0_n_per_mm`, [0, 1000],
+    /// default 0.691, the hip's), N/m.
+    pub k0_n_per_m: f64,
+    /// Stiffness per unit of pressure, `K_1` of 002 Table 2 (`k1_n_per_mm_per_100kpa`,
+    /// [0, 1000], default 1.096, the hip's), N/m per Pa.
+    pub k1_n_per_m_per_pa: f64,
 }

@@ -5,8 +5,8 @@ mod common;
 
 use common::{THREE_DOF, edit, elbow_with, issues, line_of, parse_ok, text_of};
 use exo_rig::{
-    Actuator, SimActuator, SimBand, SimChain, SimDisturbance, SimDrive, SimEndStops, SimHuman,
-    SimIntentProfile, SimLink, SimMdhLink, SimPamPair, SimPayload, SimSensors,
+    Actuator, PairGeometry, SimActuator, SimBand, SimChain, SimDisturbance, SimDrive, SimEndStops,
+    SimHuman, SimIntentProfile, SimLink, SimMdhLink, SimPamPair, SimPayload, SimSensors,
 };
 
 /// `path:line: rest`, with the line of `needle` in `text`.
@@ -245,12 +245,14 @@ fn pam_pair_joint_loads_with_its_pair_geometry() {
     assert_eq!(
         rig.sim.expect("sim").joints[0].actuator,
         SimActuator::Pair(SimPamPair {
-            disk_radius_m: 0.020,
-            anchor_distance_m: 0.150,
-            alpha_rad: 10f64.to_radians(),
-            gamma_rad: 70f64.to_radians(),
+            geometry: PairGeometry {
+                disk_radius_m: 0.020,
+                anchor_distance_m: 0.150,
+                alpha_rad: 10f64.to_radians(),
+                gamma_rad: 70f64.to_radians(),
+                neutral_rad: 0.0,
+            },
             rest_length_m: 0.200,
-            neutral_rad: 0.0,
         })
     );
 }

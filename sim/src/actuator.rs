@@ -3,6 +3,7 @@
 
 use exo_model::TonduLopezMuscle;
 use exo_model::hysteresis::{BraidFriction, MuscleMotion};
+use exo_model::pam_pair::{self, Side};
 use exo_rig::{SimDrive, SimMuscle, SimPamPair};
 
 /// A fixed transport delay of whole substeps: a ring of the last setpoints, allocated once.
@@ -70,19 +71,8 @@ impl MuscleGeometry {
                 m.pulley_radius_m,
             ),
             MuscleGeometry::PairSide { pair, flexor } => {
-                let (big_r, r) = (pair.disk_radius_m, pair.anchor_distance_m);
-                let sign = if flexor { 1.0 } else { -1.0 };
-                // eq. (5): phi = pi - alpha - gamma - theta (mirrored for the extensor), with
-                // theta measured from the pair's neutral angle.
-                let theta = q_rad - pair.neutral_rad;
-                let phi = core::f64::consts::PI - pair.alpha_rad - pair.gamma_rad - sign * theta;
-                // eq. (6): the muscle spans the anchor and the point on the disk.
-                let length = (big_r * big_r + r * r - 2.0 * big_r * r * phi.cos()).sqrt();
-                // eq. (8) gives beta by the law of cosines; R sin(beta) is the perpendicular
-                // distance of the line of pull from the centre, r R sin(phi) / L (the
-                // triangle's area twice), which keeps the sign when phi passes through 0.
-                let lever = r * big_r * phi.sin() / length.max(1e-9);
-                (length, sign * lever)
+                let side = if flexor { Side::Flexor } else { Side::Extensor };
+                pam_pair::length_and_lever(&pair.geometry, side, q_rad)
             }
         }
     }

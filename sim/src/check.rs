@@ -381,15 +381,15 @@ pub(crate) fn joint(i: usize, joint: &Joint, sj: &SimJoint, chain: bool) -> Resu
             check_all(
                 || format!("sim.joints[{i}].pair"),
                 &[
-                    ("disk_radius_m", g.disk_radius_m, "m", POSITIVE),
+                    ("disk_radius_m", g.geometry.disk_radius_m, "m", POSITIVE),
                     (
                         "anchor_distance_m",
-                        g.anchor_distance_m - g.disk_radius_m,
+                        g.geometry.anchor_distance_m - g.geometry.disk_radius_m,
                         "m",
                         (|v| v.is_finite() && v > 0.0, "must exceed disk_radius_m"),
                     ),
-                    ("alpha_rad", g.alpha_rad, "rad", FINITE),
-                    ("gamma_rad", g.gamma_rad, "rad", FINITE),
+                    ("alpha_rad", g.geometry.alpha_rad, "rad", FINITE),
+                    ("gamma_rad", g.geometry.gamma_rad, "rad", FINITE),
                     ("rest_length_m", g.rest_length_m, "m", POSITIVE),
                 ],
             )?;

@@ -8,8 +8,8 @@ mod common;
 use common::{bisect, sim_mut, virtual_elbow};
 use exo_model::TonduLopezMuscle;
 use exo_rig::{
-    Actuator, PamPairProfile, Rig, SimActuator, SimBand, SimDisturbance, SimDrive, SimHuman,
-    SimIntentProfile, SimLink, SimPamPair, TorqueDriveProfile,
+    Actuator, PairGeometry, PamPairProfile, Rig, SimActuator, SimBand, SimDisturbance, SimDrive,
+    SimHuman, SimIntentProfile, SimLink, SimPamPair, TorqueDriveProfile,
 };
 use exo_sim::{JointReading, Plant};
 
@@ -56,12 +56,14 @@ fn link_moment(rig: &Rig) -> f64 {
 
 /// Geometry of the test pair: 40 mm disk, anchors 300 mm out, `alpha + gamma = 90 deg`.
 const PAIR: SimPamPair = SimPamPair {
-    disk_radius_m: 0.040,
-    anchor_distance_m: 0.300,
-    alpha_rad: 0.5,
-    gamma_rad: core::f64::consts::FRAC_PI_2 - 0.5,
+    geometry: PairGeometry {
+        disk_radius_m: 0.040,
+        anchor_distance_m: 0.300,
+        alpha_rad: 0.5,
+        gamma_rad: core::f64::consts::FRAC_PI_2 - 0.5,
+        neutral_rad: 0.0,
+    },
     rest_length_m: 0.336,
-    neutral_rad: 0.0,
 };
 const NOMINAL_PA: f64 = 0.25e6;
 
@@ -86,9 +88,10 @@ fn pair_elbow(start_rad: f64) -> Rig {
 /// 002_c170167d71e28068.txt eq. (5)-(9) written out: muscle forces and joint torque at `q`
 /// with flexor and extensor pressures `p1`, `p2`.
 fn pair_by_hand(muscle: &TonduLopezMuscle, q: f64, p1: f64, p2: f64) -> ([f64; 2], f64) {
-    let (big_r, r) = (PAIR.disk_radius_m, PAIR.anchor_distance_m);
+    let g = PAIR.geometry;
+    let (big_r, r) = (g.disk_radius_m, g.anchor_distance_m);
     let side = |theta: f64, p: f64| {
-        let phi = core::f64::consts::PI - PAIR.alpha_rad - PAIR.gamma_rad - theta; // (5)
+        let phi = core::f64::consts::PI - g.alpha_rad - g.gamma_rad - theta; // (5)
         let l = (big_r * big_r + r * r - 2.0 * big_r * r * phi.cos()).sqrt(); // (6)
         let beta = ((l * l + big_r * big_r - r * r) / (2.0 * l * big_r)).acos(); // (8)
         let force = muscle.force_n(p, 1.0 - l / PAIR.rest_length_m);
@@ -579,7 +582,7 @@ fn a_pairs_neutral_angle_moves_its_symmetric_pose() {
     // With neutral 0.4 rad the pair at equal pressures balances at 0.4 rad, not at 0.
     let mut rig = pair_elbow(0.4);
     if let SimActuator::Pair(pair) = &mut sim_mut(&mut rig).joints[0].actuator {
-        pair.neutral_rad = 0.4;
+        pair.geometry.neutral_rad = 0.4;
     }
     let plant = Plant::new(&rig).unwrap();
     let r = reading(&plant);

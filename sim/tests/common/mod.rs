@@ -73,6 +73,8 @@ pub fn virtual_elbow() -> Rig {
             }),
             cuff_sensor: None,
             weight_support: None,
+            pair_geometry: None,
+            impedance: None,
             pid: PidGains {
                 kp: 34377.5,
                 ki: 687549.4,

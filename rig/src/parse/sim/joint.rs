@@ -7,6 +7,7 @@
 //! unknown keys, so that a pendulum key left in a chain rig, or a muscle key on a drive
 //! joint, is reported rather than silently ignored.
 
+use super::super::impedance::read_pair_geometry;
 use super::super::reader::{Issues, Range, Table, TableArray};
 use super::super::{ActuatorKind, JointParts};
 use crate::errors::ConfigIssue;
@@ -322,44 +323,12 @@ fn read_muscle(issues: &mut Issues, t: &mut Table) -> Option<SimMuscle> {
 /// `[sim.joints.pair]`. The anchors must lie outside the disk, or the muscles would have to
 /// pass through it.
 fn read_pair(issues: &mut Issues, mut t: Table) -> Option<SimPamPair> {
-    let disk = t.req_f64(
-        issues,
-        "disk_radius_mm",
-        Range::open_closed(0.0, 500.0),
-        "mm",
-    );
-    let anchor = t.req_f64(
-        issues,
-        "anchor_distance_mm",
-        Range::open_closed(0.0, 5000.0),
-        "mm",
-    );
-    let anchor = match (disk, anchor) {
-        (Some(disk), Some(anchor)) if anchor <= disk => {
-            let reason = format!("must be greater than disk_radius_mm (got {anchor} <= {disk})");
-            t.report(issues, "anchor_distance_mm", reason);
-            None
-        }
-        (_, anchor) => anchor,
-    };
-    let alpha = t.req_f64(issues, "alpha_deg", Range::FINITE, "deg");
-    let gamma = t.req_f64(issues, "gamma_deg", Range::FINITE, "deg");
+    let geometry = read_pair_geometry(issues, &mut t);
     let rest = t.req_f64(issues, "rest_length_mm", Range::above(0.0), "mm");
-    let neutral = t.opt_f64(
-        issues,
-        "neutral_deg",
-        Range::closed(-180.0, 180.0),
-        "deg",
-        0.0,
-    );
     t.finish(issues);
     Some(SimPamPair {
-        disk_radius_m: disk? / 1000.0,
-        anchor_distance_m: anchor? / 1000.0,
-        alpha_rad: alpha?.to_radians(),
-        gamma_rad: gamma?.to_radians(),
+        geometry: geometry?,
         rest_length_m: rest? / 1000.0,
-        neutral_rad: neutral?.to_radians(),
     })
 }
 
