@@ -217,6 +217,7 @@ pub fn law_params(kind: LawKind) -> &'static [ParamSpec] {
         | LawKind::WeightSupportBc
         | LawKind::WeightSupportFftf
         | LawKind::WeightSupportFfcm => &crate::weight_support::WEIGHT_SUPPORT_PARAMS,
+        LawKind::ImpedanceAan => &crate::impedance::IMPEDANCE_PARAMS,
     }
 }
 
@@ -247,5 +248,6 @@ pub fn build_law(kind: LawKind, rig: &Rig) -> Option<Box<dyn ControlLaw>> {
         | LawKind::WeightSupportFfcm => {
             Box::new(crate::weight_support::WeightSupportLaw::new(kind, rig)?)
         }
+        LawKind::ImpedanceAan => Box::new(crate::impedance::ImpedanceLaw::new(rig)?),
     })
 }

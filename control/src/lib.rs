@@ -6,7 +6,9 @@
 
 pub mod ann_ukf;
 mod declared;
+pub mod filter;
 pub mod fuzzy;
+pub mod impedance;
 pub mod law;
 pub mod metrics;
 pub mod pd;
@@ -19,6 +21,7 @@ pub mod weight_support;
 pub mod zero_force;
 
 pub use ann_ukf::{AnnUkfAxis, AnnUkfConfig, AnnUkfLaw};
+pub use impedance::{EstimatorFilter, ImpedanceLaw, RecordedCycle, TrainingSet, training_examples};
 pub use law::{
     ControlLaw, JointReference, JointReport, JointState, LawInput, LawOutput, ParamSpec, build_law,
     law_available, law_params,

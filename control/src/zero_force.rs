@@ -59,6 +59,8 @@
 
 use exo_rig::{FuzzySettings, LawKind, MAX_JOINTS, Rig, ZeroForceGains};
 
+use crate::filter::SecondOrderFilter;
+
 use crate::declared::{DeclaredDynamics, Vector, positions_and_velocities};
 
 use crate::fuzzy::FuzzyGainSchedule;
@@ -86,34 +88,6 @@ pub(crate) const ZERO_FORCE_PARAMS: [ParamSpec; 3] = [
         max: 10.0,
     },
 ];
-
-/// A critically damped second-order low-pass `G = w^2 / (s + w)^2`, stepped by
-/// semi-implicit Euler: `a = w^2 (x - p) - 2 w v`, `v += a dt`, `p += v dt`. Over a step,
-/// `a` is the filtered second difference of the input: `(p' - 2 p + p'') / dt^2` of the
-/// output is exactly `G` applied to the input's backward second difference, which is what
-/// makes `M a` of the angle's filter and `p` of the torques' filters consistent.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-struct SecondOrderFilter {
-    /// Output `G x`.
-    p: f64,
-    /// Its rate.
-    v: f64,
-}
-
-impl SecondOrderFilter {
-    /// At rest at `x`, moving at `rate`.
-    fn at(x: f64, rate: f64) -> SecondOrderFilter {
-        SecondOrderFilter { p: x, v: rate }
-    }
-
-    /// One step of `dt_s` with input `x`; returns the acceleration `a` of the step.
-    fn step(&mut self, x: f64, w: f64, dt_s: f64) -> f64 {
-        let a = w * w * (x - self.p) - 2.0 * w * self.v;
-        self.v += a * dt_s;
-        self.p += self.v * dt_s;
-        a
-    }
-}
 
 /// The interaction-torque estimate of the module doc, per joint.
 #[derive(Debug, Clone)]

@@ -93,7 +93,7 @@ fn check_fault(rig: &Rig, kind: LawKind, good: &LawInput, bad: &LawInput, joint:
 /// laws' results go non-finite on every joint, the fault names the input's); the flag stays
 /// up with good inputs again and goes with `reset`. Each law on the first shipped rig that
 /// runs it: the lift rig (with `[model]`), the 5-DOF torque arm (the zero-force laws), the
-/// ABLE elbow (the weight-support laws).
+/// ABLE elbow (the weight-support laws), the gait orthosis (impedance-aan).
 #[test]
 fn every_law_faults_on_a_non_finite_angle_until_reset() {
     assert!(counter_works(), "the counting allocator is installed");
@@ -101,6 +101,7 @@ fn every_law_faults_on_a_non_finite_angle_until_reset() {
         shipped("lift-3dof-pam.toml", &[]),
         shipped("upper-limb-5dof-torque.toml", &[]),
         shipped("able-elbow.toml", &[]),
+        shipped("gait-2dof-pam.toml", &[]),
     ];
     let mut tested = 0;
     for kind in LawKind::ALL {

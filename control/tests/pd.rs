@@ -269,19 +269,18 @@ fn the_pd_family_needs_a_model() {
     let path =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/rigs/upper-limb-pam-3dof.toml");
     let rig = Rig::load(&path, &[]).expect("upper-limb-pam-3dof.toml");
+    // impedance-aan needs antagonistic pairs with load cells, which this rig lacks too.
     for kind in LawKind::ALL {
-        assert_eq!(law_available(kind, &rig), !kind.needs_model(), "{kind:?}");
-        assert_eq!(
-            build_law(kind, &rig).is_some(),
-            !kind.needs_model(),
-            "{kind:?}"
-        );
+        let runs = !kind.needs_model() && kind != LawKind::ImpedanceAan;
+        assert_eq!(law_available(kind, &rig), runs, "{kind:?}");
+        assert_eq!(build_law(kind, &rig).is_some(), runs, "{kind:?}");
     }
     // The rod has a model and a torque drive but no torque or cuff sensor: every law but the
     // zero-force and weight-support ones, which need them, runs on it.
     let rig = rod(&[]);
     for kind in LawKind::ALL {
-        let needs_sensor = kind.is_zero_force() || kind.is_weight_support();
+        let needs_sensor =
+            kind.is_zero_force() || kind.is_weight_support() || kind == LawKind::ImpedanceAan;
         assert_eq!(build_law(kind, &rig).is_some(), !needs_sensor, "{kind:?}");
     }
 }

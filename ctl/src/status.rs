@@ -497,6 +497,7 @@ mod tests {
     fn unknown_mode_index_is_shown_not_hidden() {
         assert_eq!(mode_name(0), "pid");
         assert_eq!(mode_name(12), "weight-support-ffcm");
-        assert_eq!(mode_name(13), "unknown(13)");
+        assert_eq!(mode_name(13), "impedance-aan");
+        assert_eq!(mode_name(14), "unknown(14)");
     }
 }

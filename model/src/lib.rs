@@ -27,6 +27,7 @@ pub mod mdh;
 pub mod pam;
 pub mod pam_pair;
 pub mod rigs;
+pub mod torque_net;
 
 pub use link::RigidLink;
 pub use pam::TonduLopezMuscle;

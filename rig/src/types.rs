@@ -233,11 +233,16 @@ pub enum LawKind {
     /// FFTF plus the feed-forward learnt on the angle (`"weight-support-ffcm"`),
     /// 003_52d394c4a6614df2.txt eq. (11)-(12).
     WeightSupportFfcm,
+    /// Trajectory tracking whose stiffness yields to the person (`"impedance-aan"`,
+    /// assist-as-needed): the person's torque from a network's joint-torque estimate less the
+    /// muscles' torque, and the nominal pressure lowered while they help,
+    /// 002_c170167d71e28068.txt eq. (4)-(11).
+    ImpedanceAan,
 }
 
 impl LawKind {
     /// Every law, in the order `list-modes` shows them.
-    pub const ALL: [LawKind; 13] = [
+    pub const ALL: [LawKind; 14] = [
         LawKind::Pid,
         LawKind::AnnUkf,
         LawKind::AnnUkfNoXi,
@@ -251,6 +256,7 @@ impl LawKind {
         LawKind::WeightSupportBc,
         LawKind::WeightSupportFftf,
         LawKind::WeightSupportFfcm,
+        LawKind::ImpedanceAan,
     ];
 
     /// The name used in rig files and on the command line.
@@ -269,6 +275,7 @@ impl LawKind {
             LawKind::WeightSupportBc => "weight-support-bc",
             LawKind::WeightSupportFftf => "weight-support-fftf",
             LawKind::WeightSupportFfcm => "weight-support-ffcm",
+            LawKind::ImpedanceAan => "impedance-aan",
         }
     }
 
@@ -347,6 +354,35 @@ impl LawKind {
                          and joint '{}' in {file} has none ([joints.weight_support])",
                         self.name(),
                         joint.name
+                    ));
+                }
+            }
+        }
+        if self == LawKind::ImpedanceAan {
+            for joint in &rig.joints {
+                let needs = |what: &str, section: &str| {
+                    format!(
+                        "law '{}' needs {what} on every joint, and joint '{}' in {file} has \
+                         none ({section})",
+                        self.name(),
+                        joint.name
+                    )
+                };
+                if !matches!(joint.actuator, Actuator::PamPair(_)) {
+                    return Some(needs(
+                        "an antagonistic muscle pair",
+                        "[joints.actuator] kind = \"pam_pair\"",
+                    ));
+                }
+                // TODO(load cells): `joint.load_cells.is_none()` -> "load cells on the
+                // muscles", "[joints.load_cells]".
+                if joint.pair_geometry.is_none() {
+                    return Some(needs("the muscles' geometry", "[joints.pair_geometry]"));
+                }
+                if joint.impedance.is_none() {
+                    return Some(needs(
+                        "a joint-torque estimator and impedance settings",
+                        "[joints.impedance]",
                     ));
                 }
             }
@@ -1284,7 +1320,7 @@ impl WeightSupport {
 
 /// Weights of a 3-4-1 network that estimates a joint's torque from its motion,
 /// 002_c170167d71e28068.txt sec. 3.2: `M = w2 . logsig(W1 x + b1) + b2` with
-/// `x = (q, dq, ddq)` in deg, deg/s, deg/s^2 and `M` in N m. The units are those the
+/// `x = (q, dq, ddq)` in deg, deg/s, deg/s^2 and `M` in N m (Pa for an effort network). The units are those the
 /// published weights imply: the input weights fall by orders of magnitude from `q` to `ddq`
 /// (0.25, 0.016, 0.0001 for the hip's first unit), as they must for raw inputs of about
 /// 20 deg, 100 deg/s and 1000 deg/s^2; in rad the same weights would leave every unit at
@@ -1329,17 +1365,28 @@ impl TorqueNetWeights {
     };
 }
 
+/// A network's weights and where they came from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainedWeights {
+    /// The weights.
+    pub weights: TorqueNetWeights,
+    /// The recording they were trained on (`trained_from`), or the paper for the published
+    /// ones: the provenance a reviewer of the rig file needs.
+    pub source: String,
+}
+
 /// The impedance control of an antagonistic pair, 002_c170167d71e28068.txt sec. 3.3-3.4
 /// (`[joints.impedance]`): the torque estimator, the rule of eq. (11) that lowers the
 /// nominal pressure when the person helps, and the muscles' spring constants of eq. (10).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Impedance {
-    /// The joint-torque network (`estimator = "published-hip"`, `"published-knee"`, or
-    /// `"trained"` with `w1` (12 numbers, row by row), `b1`, `w2`, `b2`).
-    pub estimator: TorqueNetWeights,
-    /// Where the weights came from (`trained_from`, required with `"trained"`; the paper for
-    /// the published ones).
-    pub estimator_source: String,
+    /// The joint-torque network, `M_NN` of eq. (4) (`[joints.impedance.torque_net]`:
+    /// `published = "hip"` or `"knee"`, or trained weights).
+    pub torque_net: TrainedWeights,
+    /// A network of the same shape whose output is the pressure difference (Pa) the motion
+    /// took in free motion (`[joints.impedance.effort_net]`, optional): evaluated on the
+    /// reference, the tracking's feed-forward.
+    pub effort_net: Option<TrainedWeights>,
     /// Cut-off of the critically damped filter on the angle (which gives the estimator's
     /// velocity and acceleration) and on the PAM torque (`filter_hz`, [0.5, 50],
     /// default 5), Hz.

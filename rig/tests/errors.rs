@@ -312,7 +312,7 @@ fn invalid_law_lists_the_valid_names() {
             "law",
             "control.law: unknown control law \"lqr\" (valid: pid, ann-ukf, ann-ukf-noxi, pd, \
              pd-gravity, pd-robust, pd-adaptive-gravity, zero-force-pid, fuzzy-zero-force, transparent, \
-             weight-support-bc, weight-support-fftf, weight-support-ffcm)"
+             weight-support-bc, weight-support-fftf, weight-support-ffcm, impedance-aan)"
         )]
     );
 }

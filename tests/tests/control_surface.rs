@@ -181,7 +181,7 @@ fn exoctl_drives_the_rig_and_every_refusal_says_why() {
         &["mode", "nonsense"],
         "unknown mode 'nonsense' (valid: pid, ann-ukf, ann-ukf-noxi, pd, pd-gravity, pd-robust, \
          pd-adaptive-gravity, zero-force-pid, fuzzy-zero-force, transparent, weight-support-bc, \
-         weight-support-fftf, weight-support-ffcm)",
+         weight-support-fftf, weight-support-ffcm, impedance-aan)",
     );
     assert_eq!(
         rig.ok(&["list-modes"])
@@ -201,7 +201,8 @@ fn exoctl_drives_the_rig_and_every_refusal_says_why() {
             "transparent",
             "weight-support-bc",
             "weight-support-fftf",
-            "weight-support-ffcm"
+            "weight-support-ffcm",
+            "impedance-aan"
         ]
     );
     rig.ok(&["mode", "ann-ukf"]);

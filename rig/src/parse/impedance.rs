@@ -3,7 +3,7 @@
 //! 002_c170167d71e28068.txt sec. 3.
 
 use super::reader::{Issues, Range, Table};
-use crate::types::{Impedance, PairGeometry, TorqueNetWeights};
+use crate::types::{Impedance, PairGeometry, TorqueNetWeights, TrainedWeights};
 
 /// The keys of [`PairGeometry`], read from `t` (which the caller finishes).
 pub(crate) fn read_pair_geometry(issues: &mut Issues, t: &mut Table) -> Option<PairGeometry> {
@@ -52,10 +52,46 @@ pub(crate) fn read_pair_geometry_table(issues: &mut Issues, mut t: Table) -> Opt
     geometry
 }
 
-const ESTIMATORS: [&str; 3] = ["trained", "published-hip", "published-knee"];
-
 /// Any weight of a network: finite, and below a size that could only be a typo.
-const WEIGHT: Range = Range::closed(-1e6, 1e6);
+const WEIGHT: Range = Range::closed(-1e7, 1e7);
+
+/// A network table: `published = "hip" | "knee"` (the weights of 002 sec. 3.2), or the
+/// weights `w1` (12 numbers, row by row), `b1`, `w2`, `b2` with `trained_from`.
+fn read_net(issues: &mut Issues, mut t: Table, may_publish: bool) -> Option<TrainedWeights> {
+    let net = if may_publish && t.has("published") {
+        match t.req_choice(issues, "published", &["hip", "knee"]) {
+            Some("hip") => Some(TrainedWeights {
+                weights: TorqueNetWeights::PUBLISHED_HIP,
+                source: "002_c170167d71e28068.txt sec. 3.2, hip".to_string(),
+            }),
+            Some(_) => Some(TrainedWeights {
+                weights: TorqueNetWeights::PUBLISHED_KNEE,
+                source: "002_c170167d71e28068.txt sec. 3.2, knee".to_string(),
+            }),
+            None => None,
+        }
+    } else {
+        let w1 = t.req_f64_array::<12>(issues, "w1", WEIGHT, "");
+        let b1 = t.req_f64_array::<4>(issues, "b1", WEIGHT, "");
+        let w2 = t.req_f64_array::<4>(issues, "w2", WEIGHT, "");
+        let b2 = t.req_f64(issues, "b2", WEIGHT, "");
+        let source = t.req_str(issues, "trained_from").map(str::to_string);
+        match (w1, b1, w2, b2, source) {
+            (Some(w1), Some(b1), Some(w2), Some(b2), Some(source)) => Some(TrainedWeights {
+                weights: TorqueNetWeights {
+                    w1: core::array::from_fn(|i| [w1[3 * i], w1[3 * i + 1], w1[3 * i + 2]]),
+                    b1,
+                    w2,
+                    b2,
+                },
+                source,
+            }),
+            _ => None,
+        }
+    };
+    t.finish(issues);
+    net
+}
 
 /// `[joints.impedance]`. `nominal_pa` is the pair's `nominal_pressure_mpa` in Pa when the
 /// actuator was read, which `min_nominal_mpa` must stay below.
@@ -64,35 +100,10 @@ pub(crate) fn read_impedance(
     mut t: Table,
     nominal_pa: Option<f64>,
 ) -> Option<Impedance> {
-    let kind = t.req_choice(issues, "estimator", &ESTIMATORS);
-    let (estimator, source) = match kind {
-        Some("published-hip") => (
-            Some(TorqueNetWeights::PUBLISHED_HIP),
-            Some("002_c170167d71e28068.txt sec. 3.2, hip".to_string()),
-        ),
-        Some("published-knee") => (
-            Some(TorqueNetWeights::PUBLISHED_KNEE),
-            Some("002_c170167d71e28068.txt sec. 3.2, knee".to_string()),
-        ),
-        Some(_) => {
-            let w1 = t.req_f64_array::<12>(issues, "w1", WEIGHT, "");
-            let b1 = t.req_f64_array::<4>(issues, "b1", WEIGHT, "");
-            let w2 = t.req_f64_array::<4>(issues, "w2", WEIGHT, "");
-            let b2 = t.req_f64(issues, "b2", WEIGHT, "N m");
-            let source = t.req_str(issues, "trained_from").map(str::to_string);
-            let weights = match (w1, b1, w2, b2) {
-                (Some(w1), Some(b1), Some(w2), Some(b2)) => Some(TorqueNetWeights {
-                    w1: core::array::from_fn(|i| [w1[3 * i], w1[3 * i + 1], w1[3 * i + 2]]),
-                    b1,
-                    w2,
-                    b2,
-                }),
-                _ => None,
-            };
-            (weights, source)
-        }
-        None => (None, None),
-    };
+    let torque_net = t
+        .req_table(issues, "torque_net")
+        .and_then(|n| read_net(issues, n, true));
+    let effort_net = t.maybe_read(issues, "effort_net", |i, n| read_net(i, n, false));
     let filter = t.opt_f64(issues, "filter_hz", Range::closed(0.5, 50.0), "Hz", 5.0);
     let ku = t.opt_f64(
         issues,
@@ -124,8 +135,8 @@ pub(crate) fn read_impedance(
     );
     t.finish(issues);
     Some(Impedance {
-        estimator: estimator?,
-        estimator_source: source?,
+        torque_net: torque_net?,
+        effort_net: effort_net?,
         filter_hz: filter?,
         ku_pa_per_nm: ku? * 1e3,
         min_nominal_pa: min_nominal? * 1e6,

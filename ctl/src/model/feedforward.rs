@@ -12,21 +12,14 @@
 
 use std::path::{Path, PathBuf};
 
-use clap::{Args, Subcommand, ValueEnum};
+use clap::{Args, ValueEnum};
 use exo_control::fit_line;
 use exo_rig::{LawKind, Rig};
 
+use super::recording::Recording;
+use super::{JointChoice, rejected};
 use crate::args::parse_duration_ns;
 use crate::error::CtlError;
-
-/// `exoctl model` subcommands.
-#[derive(Debug, Subcommand)]
-pub enum ModelAction {
-    /// Fit a weight-support feed-forward term on a recorded run (003 sec. 2.2): the error
-    /// of a BC run against the theoretical torque gives FFTF's, the error of an FFTF run
-    /// against the angle gives FFCM's. Prints the rig-file lines to add.
-    Feedforward(FeedforwardArgs),
-}
 
 /// Which feed-forward term to fit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -70,10 +63,6 @@ pub struct FeedforwardFit {
     pub mae_nm: f64,
 }
 
-fn rejected(message: String) -> CtlError {
-    CtlError::Rejected { message }
-}
-
 /// Fits `term` on `recording` for joint `joint` of `rig`, rows from `from_s` on.
 ///
 /// # Errors
@@ -99,49 +88,24 @@ pub fn fit_feedforward(
         .ok_or_else(|| rejected(format!("joint '{}' has no [joints.cuff_sensor]", j.name)))?
         .lever_m;
     let gravity = rig.model.as_ref().map_or(9.81, |m| m.gravity_m_s2);
-    let text = std::fs::read_to_string(recording)
-        .map_err(|e| rejected(format!("{file}: cannot read: {e}")))?;
-    let mut lines = text.lines().filter(|l| !l.trim().is_empty());
-    let header: Vec<&str> = lines
-        .next()
-        .ok_or_else(|| rejected(format!("{file}: empty")))?
-        .split(',')
-        .map(str::trim)
-        .collect();
-    let column = |name: String| {
-        header
-            .iter()
-            .position(|c| *c == name)
-            .ok_or_else(|| rejected(format!("{file}: no {name} column")))
-    };
+    let run = Recording::read(recording)?;
     let (t, mode, state) = (
-        column("t_s".into())?,
-        column("mode".into())?,
-        column("state".into())?,
+        run.column("t_s")?,
+        run.column("mode")?,
+        run.column("state")?,
     );
-    let q = column(format!("{}.q_deg", j.name))?;
-    let push = column(format!("{}.interaction_nm", j.name))?;
+    let q = run.column(&format!("{}.q_deg", j.name))?;
+    let push = run.column(&format!("{}.interaction_nm", j.name))?;
     let mut points = Vec::new();
-    for (row, line) in lines.enumerate() {
-        let cells: Vec<&str> = line.split(',').collect();
-        let cell = |i: usize| cells.get(i).copied().unwrap_or("");
-        let number = |i: usize| {
-            cell(i).trim().parse::<f64>().map_err(|_| {
-                rejected(format!(
-                    "{file}: row {}: {:?} is not a number",
-                    row + 2,
-                    cell(i)
-                ))
-            })
-        };
-        let supporting = LawKind::from_name(cell(mode).trim())
+    for row in run.rows() {
+        let supporting = LawKind::from_name(row.text(mode))
             .is_some_and(|law| law.is_weight_support() && law != LawKind::Transparent);
-        if !supporting || cell(state).trim() != "enabled" || number(t)? < from_s {
+        if !supporting || row.text(state) != "enabled" || row.number(t)? < from_s {
             continue;
         }
-        let q_rad = number(q)?.to_radians();
+        let q_rad = row.number(q)?.to_radians();
         let target = ws.alpha * ws.weight_torque_nm(q_rad, lever_m, gravity);
-        let error = target + number(push)?;
+        let error = target + row.number(push)?;
         let x = match term {
             Term::Theoretical => target,
             Term::Angle => q_rad,
@@ -168,30 +132,15 @@ pub fn fit_feedforward(
     })
 }
 
-/// Runs `exoctl model feedforward`: the lines to add to the joint's weight-support table.
+/// Runs `exoctl model feedforward` on `rig`: the lines to add to the joint's weight-support
+/// table.
 ///
 /// # Errors
-/// A missing or rejected rig file, an unknown joint, and what [`fit_feedforward`] refuses.
-pub fn run(rig_file: Option<String>, action: &ModelAction) -> Result<String, CtlError> {
-    let ModelAction::Feedforward(args) = action;
-    let rig_file = PathBuf::from(rig_file.ok_or_else(|| {
-        rejected("exoctl model feedforward needs --rig FILE (a rig file)".into())
-    })?);
-    let rig = Rig::load(&rig_file, &args.overrides)
-        .map_err(|errors| rejected(errors.report("exoctl model feedforward", &rig_file)))?;
-    let joint = match &args.joint {
-        Some(name) => rig
-            .joint_index(name)
-            .ok_or_else(|| rejected(format!("--joint {name}: no such joint in the rig file")))?,
-        None if rig.joints.len() == 1 => 0,
-        None => {
-            return Err(rejected(
-                "--joint: the rig has several joints; name one".into(),
-            ));
-        }
-    };
+/// An unknown joint, and what [`fit_feedforward`] refuses.
+pub fn run(rig: &Rig, args: &FeedforwardArgs) -> Result<String, CtlError> {
+    let joint = JointChoice(args.joint.as_deref()).index(rig)?;
     let from_s = args.from.unwrap_or(0) as f64 * 1e-9;
-    let fit = fit_feedforward(&rig, joint, &args.recording, args.term, from_s)?;
+    let fit = fit_feedforward(rig, joint, &args.recording, args.term, from_s)?;
     let source = format!(
         "{} ({} rows, MAE {:.4} N m)",
         args.recording.display(),

@@ -1,0 +1,88 @@
+//! `exoctl model ...`: models fitted on recorded runs, printed as the rig-file lines that
+//! use them. Here --rig names a rig FILE.
+
+mod feedforward;
+mod recording;
+mod torque_net;
+
+use std::path::PathBuf;
+
+use clap::Subcommand;
+use exo_rig::Rig;
+
+pub use feedforward::FeedforwardArgs;
+pub use torque_net::TorqueNetArgs;
+
+use crate::error::CtlError;
+
+/// `exoctl model` subcommands.
+#[derive(Debug, Subcommand)]
+pub enum ModelAction {
+    /// Fit a weight-support feed-forward term on a recorded run (003 sec. 2.2): the error
+    /// of a BC run against the theoretical torque gives FFTF's, the error of an FFTF run
+    /// against the angle gives FFCM's. Prints the rig-file lines to add.
+    Feedforward(FeedforwardArgs),
+    /// Train the joint-torque networks of impedance-aan (002 sec. 3.2) on a recorded run in
+    /// free motion (Levenberg-Marquardt), and the effort network its tracking feeds forward
+    /// with. Prints the [joints.impedance.torque_net] and [joints.impedance.effort_net]
+    /// tables with the fit on the run and on --validate.
+    TorqueNet(TorqueNetArgs),
+}
+
+impl ModelAction {
+    fn name(&self) -> &'static str {
+        match self {
+            ModelAction::Feedforward(_) => "exoctl model feedforward",
+            ModelAction::TorqueNet(_) => "exoctl model torque-net",
+        }
+    }
+
+    fn overrides(&self) -> &[String] {
+        match self {
+            ModelAction::Feedforward(args) => &args.overrides,
+            ModelAction::TorqueNet(args) => &args.overrides,
+        }
+    }
+}
+
+pub(crate) fn rejected(message: String) -> CtlError {
+    CtlError::Rejected { message }
+}
+
+/// `--joint NAME`, or none given.
+pub(crate) struct JointChoice<'a>(pub Option<&'a str>);
+
+impl JointChoice<'_> {
+    /// The joint's index; with no name, the rig's only joint.
+    ///
+    /// # Errors
+    /// [`CtlError::Rejected`] for an unknown name, or no name on a rig of several joints.
+    pub fn index(&self, rig: &Rig) -> Result<usize, CtlError> {
+        match self.0 {
+            Some(name) => rig
+                .joint_index(name)
+                .ok_or_else(|| rejected(format!("--joint {name}: no such joint in the rig file"))),
+            None if rig.joints.len() == 1 => Ok(0),
+            None => Err(rejected(
+                "--joint: the rig has several joints; name one".into(),
+            )),
+        }
+    }
+}
+
+/// Runs an `exoctl model` subcommand on the rig file `rig_file`.
+///
+/// # Errors
+/// A missing or rejected rig file, and what the subcommand refuses.
+pub fn run(rig_file: Option<String>, action: &ModelAction) -> Result<String, CtlError> {
+    let name = action.name();
+    let rig_file = PathBuf::from(
+        rig_file.ok_or_else(|| rejected(format!("{name} needs --rig FILE (a rig file)")))?,
+    );
+    let rig = Rig::load(&rig_file, action.overrides())
+        .map_err(|errors| rejected(errors.report(name, &rig_file)))?;
+    match action {
+        ModelAction::Feedforward(args) => feedforward::run(&rig, args),
+        ModelAction::TorqueNet(args) => torque_net::run(&rig, args),
+    }
+}
