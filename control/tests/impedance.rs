@@ -1,0 +1,163 @@
+//! `impedance-aan` (`exo_control::impedance`, 002_c170167d71e28068.txt eq. (4)-(11)) against
+//! numbers worked by hand on `gait-2dof-pam`, with the paper's published hip network.
+//!
+//! The hip at 10 deg, at rest: the published network asks
+//! `M_NN(10 deg, 0, 0) = 4.516611` N m. The pair's levers there (R 30 mm, r 350 mm,
+//! alpha + gamma = 90 deg) are `+0.0298811` m (flexor, phi = 80 deg) and `-0.0290108` m
+//! (extensor, phi = 100 deg), so load cells reading 500 N and 400 N give
+//! `M_PAM = 3.336252` N m, and the person's torque is `M_HM = 1.180359` N m (eq. 4).
+
+use std::path::Path;
+
+use exo_control::{ControlLaw, ImpedanceLaw, LawInput, LawOutput, build_law};
+use exo_rig::{LawKind, Rig, TorqueNetWeights};
+use exo_tests::alloc::{CountingAllocator, allocations_during, counter_works};
+
+#[global_allocator]
+static GLOBAL: CountingAllocator = CountingAllocator;
+
+const M_HM: f64 = 1.180_359;
+const LEVERS: [f64; 2] = [0.029_881_12, -0.029_010_77];
+const P0_PA: f64 = 250e3;
+const K1: f64 = 3.70e-2; // N/m per Pa: the rig file's 3.70 N/mm per 100 kPa
+
+/// The gait rig with the published hip and knee networks and no effort network.
+fn gait(sets: &[&str]) -> Rig {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/rigs/gait-2dof-pam.toml");
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let mut rig = Rig::load(&path, &sets).expect("gait-2dof-pam.toml");
+    for (joint, published) in rig.joints.iter_mut().zip([
+        TorqueNetWeights::PUBLISHED_HIP,
+        TorqueNetWeights::PUBLISHED_KNEE,
+    ]) {
+        let impedance = joint.impedance.as_mut().expect("[joints.impedance]");
+        impedance.torque_net.weights = published;
+        impedance.effort_net = None;
+    }
+    rig
+}
+
+/// The hip at 10 deg at rest with load cells at `forces`, its reference there moving at
+/// `dq_ref`; the knee at 45 deg, its muscles balanced.
+fn input(forces: [f64; 2], dq_ref: f64) -> LawInput {
+    let mut input = LawInput::new(2, 0.005);
+    input.state[0].q_rad = 10f64.to_radians();
+    input.state[0].muscle_force_n = forces;
+    input.reference[0].q_rad = 10f64.to_radians();
+    input.reference[0].dq_rad_s = dq_ref;
+    input.state[1].q_rad = 45f64.to_radians();
+    input.state[1].muscle_force_n = [300.0, 300.0];
+    input.reference[1].q_rad = 45f64.to_radians();
+    input
+}
+
+/// `seconds` of steps at `input` after a reset with no effort applied; the last output.
+fn settle(law: &mut ImpedanceLaw, input: &LawInput, seconds: f64) -> LawOutput {
+    let mut out = LawOutput::default();
+    law.reset(input, &out);
+    for _ in 0..(seconds / input.dt_s) as usize {
+        law.step(input, &mut out);
+    }
+    out
+}
+
+#[test]
+fn the_persons_torque_lowers_the_nominal_pressure_while_it_helps() {
+    let rig = gait(&[]);
+    let mut law = ImpedanceLaw::new(&rig).expect("runs on the gait rig");
+
+    // Moving towards +q, the person pushes that way: help of 1.180359 N m lowers P0 by
+    // K_u M = 20 kPa/(N m) * 1.180359 = 23.607 kPa, to 226.393 kPa.
+    let helping = input([500.0, 400.0], 0.5);
+    let out = settle(&mut law, &helping, 10.0);
+    let report = law.report(0);
+    assert!((report.human_torque_nm - M_HM).abs() < 1e-5, "{report:?}");
+    let p0 = out.nominal_pressure_pa[0].expect("the law sets P0");
+    assert!((p0 - (P0_PA - 20e3 * M_HM)).abs() < 0.5, "P0 {p0}");
+    assert!((law.nominal_pressure_pa(0) - p0).abs() < 1e-9);
+    // Compliance 1 / (K_1 P0 (l_f^2 + l_e^2)) at dP = 0: K_0 is 0 for the simulated muscle.
+    let lever_sq = LEVERS[0] * LEVERS[0] + LEVERS[1] * LEVERS[1];
+    let compliance = 1.0 / (K1 * p0 * lever_sq);
+    assert!(
+        (report.compliance_rad_per_nm - compliance).abs() < 1e-6 * compliance,
+        "{} vs {compliance}",
+        report.compliance_rad_per_nm
+    );
+    // The knee's balanced pair makes no torque at its neutral 45 deg: no help there, P0
+    // stays at the initial pressure.
+    assert_eq!(out.nominal_pressure_pa[1], Some(P0_PA));
+
+    // The same push against a motion towards -q hinders: P0 goes back to the initial,
+    // stiffest pressure, and the compliance falls with it.
+    let hindering = input([500.0, 400.0], -0.5);
+    let out = settle(&mut law, &hindering, 10.0);
+    assert_eq!(out.nominal_pressure_pa[0], Some(P0_PA));
+    assert!(law.report(0).compliance_rad_per_nm < compliance);
+}
+
+#[test]
+fn the_nominal_pressure_stays_between_its_bounds_and_so_does_the_difference() {
+    let rig = gait(&[]);
+    let mut law = ImpedanceLaw::new(&rig).expect("runs");
+    // The muscles pull hard towards -q while the reference moves towards +q: the person
+    // pushes with 4.5166 + 800 * 0.0290108 = 27.725 N m, asking P0 down by 554 kPa. The
+    // rule stops at min_nominal_mpa = 0.1 MPa.
+    let strong = input([0.0, 800.0], 0.5);
+    let out = settle(&mut law, &strong, 10.0);
+    assert!((out.nominal_pressure_pa[0].unwrap() - 100e3).abs() < 1e-6);
+    // A large tracking error asks more dP than P0 leaves the extensor: clamped to
+    // +/- P0 = 100 kPa, so that both muscles keep a pressure of 0 to 0.5 MPa.
+    let mut far = strong;
+    far.reference[0].q_rad = 40f64.to_radians();
+    let mut out = out;
+    law.step(&far, &mut out);
+    assert!((out.effort[0] - 100e3).abs() < 1e-6, "{}", out.effort[0]);
+}
+
+#[test]
+fn without_gain_it_is_the_pid_at_the_initial_stiffness() {
+    let rig = gait(&["joints[hip].impedance.ku_kpa_per_nm=0"]);
+    let mut law = ImpedanceLaw::new(&rig).expect("runs");
+    let mut pid = build_law(LawKind::Pid, &rig).expect("pid");
+    let mut x = input([500.0, 400.0], 0.5);
+    x.reference[0].q_rad = 12f64.to_radians();
+    let (mut a, mut b) = (LawOutput::default(), LawOutput::default());
+    law.reset(&x, &a);
+    pid.reset(&x, &b);
+    for _ in 0..400 {
+        law.step(&x, &mut a);
+        pid.step(&x, &mut b);
+        assert_eq!(a.effort[0], b.effort[0]);
+        assert_eq!(a.nominal_pressure_pa[0], Some(P0_PA));
+    }
+}
+
+#[test]
+fn reset_is_bumpless_and_steps_allocate_nothing() {
+    assert!(counter_works());
+    let rig = gait(&[]);
+    let mut law = build_law(LawKind::ImpedanceAan, &rig).expect("runs");
+    let x = input([500.0, 400.0], 0.5);
+    let mut out = LawOutput::default();
+    out.effort[0] = 12e3;
+    law.reset(&x, &out);
+    // Zero error: the first step gives the effort applied, P0 the initial pressure (the
+    // rule engages over 0.5 s).
+    law.step(&x, &mut out);
+    assert!((out.effort[0] - 12e3).abs() < 1e-6, "{}", out.effort[0]);
+    let p0 = out.nominal_pressure_pa[0].unwrap();
+    assert!(P0_PA - p0 < 500.0, "{p0}");
+    let allocations = allocations_during(|| {
+        for _ in 0..1000 {
+            law.step(&x, &mut out);
+        }
+    });
+    assert_eq!(allocations, 0);
+    assert_eq!(
+        exo_control::law_params(LawKind::ImpedanceAan)
+            .iter()
+            .map(|p| p.name)
+            .collect::<Vec<_>>(),
+        ["kp", "ki", "kd", "derivative_cutoff_hz", "bias", "ku", "min_nominal"]
+    );
+}
