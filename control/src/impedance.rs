@@ -17,10 +17,14 @@
 //!    `P0` of both muscles is lowered by `K_u M_assist`, bounded by the initial pressure (the
 //!    rig's `nominal_pressure_mpa`, the stiffest, "strictly guides") above and
 //!    `min_nominal_mpa` below, approached with the time constant `smoothing_s`.
-//! 5. **Tracking**: the rig's PID (`[joints.pid]`) on the reference, as `pid` runs it, its
-//!    pressure difference kept inside what `P0` leaves both muscles. 002 tracks with an
+//! 5. **Tracking**: the rig's PID (`[joints.pid]`) on the reference, as `pid` runs it, plus
+//!    the pressure difference the reference's motion took in free motion: a second network
+//!    of the same shape (`[joints.impedance.effort_net]`, optional) trained on the same run
+//!    as the torque network, evaluated on the reference's angle, velocity and acceleration.
+//!    The difference is kept inside what `P0` leaves both muscles. 002 tracks with an
 //!    adaptive sliding-mode controller of an earlier paper (its ref. [30]) that it does not
-//!    give.
+//!    give; on the simulated orthosis the PID alone lags the 0.5 Hz gait by several
+//!    degrees at the hip, which carries the whole leg.
 //!
 //! # Compliance
 //!
