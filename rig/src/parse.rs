@@ -20,7 +20,7 @@ use tree::Node;
 use crate::errors::{ConfigIssue, Origin, RigErrors};
 use crate::types::{
     Actuator, AnnUkfSettings, BusConfig, ControlConfig, CuffSensor, Encoder, FuzzySettings,
-    HiddenInit, InteractionEstimatorSettings, Joint, JointLimits, LawKind, MAX_JOINTS,
+    HiddenInit, InteractionEstimatorSettings, Joint, JointLimits, LawKind, LoadCells, MAX_JOINTS,
     OverrunPolicy, PamPairProfile, PdAdaptiveSettings, PdConfig, PdGains, PdRobustSettings,
     PidGains, Rig, RtSettings, StopBehaviour, TorqueDriveProfile, TorqueSensor, ValveProfile,
     WeightSupport, ZeroForceConfig, ZeroForceGains,
@@ -508,6 +508,7 @@ struct JointParts {
     actuator: Option<Actuator>,
     torque_sensor: Option<Option<TorqueSensor>>,
     cuff_sensor: Option<Option<CuffSensor>>,
+    load_cells: Option<Option<LoadCells>>,
     pid: Option<PidGains>,
     /// `[joints.pd]`: `Some(None)` when absent.
     pd: Option<Option<PdGains>>,
@@ -526,6 +527,7 @@ impl JointParts {
             actuator: self.actuator?,
             torque_sensor: self.torque_sensor?,
             cuff_sensor: self.cuff_sensor?,
+            load_cells: self.load_cells?,
             pid: self.pid?,
             weight_support: self.weight_support.clone()?,
         })
@@ -571,6 +573,7 @@ fn read_joint(issues: &mut Issues, mut t: Table, earlier: &[JointParts]) -> Join
         None => None,
     };
     let cuff_sensor = t.maybe_read(issues, "cuff_sensor", read_cuff_sensor);
+    let load_cells = read_load_cells_if_any(issues, &mut t, name.as_deref(), actuator_kind);
     let pid = t.req_table(issues, "pid").and_then(|p| read_pid(issues, p));
     // NOTE: `pd` is asked for only when present, so that the "unknown key (expected one of:
     // ...)" list of a joint without it stays as before (rig/tests/errors.rs pins it).
@@ -599,6 +602,7 @@ fn read_joint(issues: &mut Issues, mut t: Table, earlier: &[JointParts]) -> Join
         actuator,
         torque_sensor,
         cuff_sensor,
+        load_cells,
         pid,
         pd,
         zero_force,
@@ -682,6 +686,15 @@ impl ActuatorKind {
     fn from_name(name: &str) -> Option<ActuatorKind> {
         let at = ActuatorKind::NAMES.iter().position(|n| *n == name)?;
         Some(ActuatorKind::ALL[at])
+    }
+
+    /// The `kind` as written in rig files.
+    fn name(self) -> &'static str {
+        match self {
+            ActuatorKind::PamValve => "pam_valve",
+            ActuatorKind::TorqueDrive => "torque_drive",
+            ActuatorKind::PamPair => "pam_pair",
+        }
     }
 
     /// Whether the kind is driven by muscles, which need `[sim.pam]`.
@@ -811,6 +824,47 @@ fn read_cuff_sensor(issues: &mut Issues, mut t: Table) -> Option<CuffSensor> {
         n_per_count: scale?,
         offset_counts: offset?,
         lever_m: lever? / 1000.0,
+    })
+}
+
+/// `[joints.load_cells]`, which only a pair has (its two muscles); read even on another
+/// kind of joint, so that its own problems are reported with the misplacement.
+fn read_load_cells_if_any(
+    issues: &mut Issues,
+    t: &mut Table,
+    joint: Option<&str>,
+    kind: Option<ActuatorKind>,
+) -> Option<Option<LoadCells>> {
+    let cells = t.maybe_read(issues, "load_cells", read_load_cells);
+    match kind {
+        Some(kind) if kind != ActuatorKind::PamPair && t.has("load_cells") => {
+            let which = joint.map_or_else(|| "this joint".to_string(), |name| format!("{name:?}"));
+            let reason = format!(
+                "only allowed on a joint with actuator.kind = \"pam_pair\" (the load cells of \
+                 its two muscles), and joint {which} has kind {:?}",
+                kind.name()
+            );
+            t.report(issues, "load_cells", reason);
+            None
+        }
+        _ => cells,
+    }
+}
+
+/// `[joints.load_cells]`: one scale and offset for both muscles' cells.
+fn read_load_cells(issues: &mut Issues, mut t: Table) -> Option<LoadCells> {
+    let scale = t.req_f64(issues, "n_per_count", Range::above(0.0), "N");
+    let offset = t.opt_int(
+        issues,
+        "offset_counts",
+        IntRange::new(-32_768, 32_767),
+        "counts",
+        0,
+    );
+    t.finish(issues);
+    Some(LoadCells {
+        n_per_count: scale?,
+        offset_counts: offset?,
     })
 }
 

@@ -414,6 +414,9 @@ pub struct Joint {
     /// Force sensor at the cuff where the person is strapped to the link
     /// (`[joints.cuff_sensor]`, optional).
     pub cuff_sensor: Option<CuffSensor>,
+    /// Load cells in series with the two muscles of an antagonistic pair
+    /// (`[joints.load_cells]`, optional, `pam_pair` joints only).
+    pub load_cells: Option<LoadCells>,
     /// PID gains (`[joints.pid]`).
     pub pid: PidGains,
     /// The person's weight model and the weight-support gains (`[joints.weight_support]`,
@@ -563,6 +566,17 @@ pub struct CuffSensor {
     /// Distance from the robot joint's axis to the cuff, `l` of eq. (2)-(3) (`lever_mm`,
     /// > 0), m.
     pub lever_m: f64,
+}
+
+/// The load cells in series with the flexor and the extensor of an antagonistic pair, each
+/// read through an ADC with one calibration for both: the muscles' pulls, which
+/// 002_c170167d71e28068.txt eq. (9) turns into the actuator torque; positive in tension.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoadCells {
+    /// Force per ADC count (`n_per_count`, > 0), N.
+    pub n_per_count: f64,
+    /// ADC count at zero force (`offset_counts`, default 0).
+    pub offset_counts: i16,
 }
 
 /// PID gains of one joint, in effort units (Pa for a valve, N m for a torque drive).

@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{THREE_DOF, edit, elbow_with, issues, line_of, parse, text_of};
+use common::{PAIR, THREE_DOF, edit, elbow_with, issues, line_of, pair_elbow, parse, text_of};
 
 /// `path:line: rest`, with the line of `needle` in `text`.
 fn at(text: &str, needle: &str, rest: &str) -> String {
@@ -429,6 +429,135 @@ fn cuff_sensor_needs_a_scale_and_a_lever() {
     );
 }
 
+/// `text` with a `[joints.load_cells]` of `keys` after its (first) torque sensor.
+fn with_load_cells(text: &str, keys: &str) -> String {
+    edit(
+        text,
+        &[(
+            "offset_counts = 0\n",
+            &format!("offset_counts = 0\n\n[joints.load_cells]\n{keys}"),
+        )],
+    )
+}
+
+/// The virtual elbow driven by an antagonistic pair at 0.25 MPa.
+fn pair() -> String {
+    pair_elbow("nominal_pressure_mpa = 0.25", PAIR)
+}
+
+#[test]
+fn load_cells_load_on_a_pair() {
+    let text = with_load_cells(&pair(), "n_per_count = 0.73\noffset_counts = -3\n");
+    let rig = common::parse(&text, &[]).unwrap_or_else(|err| panic!("{err}"));
+    assert_eq!(
+        rig.joints[0].load_cells,
+        Some(exo_rig::LoadCells {
+            n_per_count: 0.73,
+            offset_counts: -3,
+        })
+    );
+    // The offset defaults to 0 counts; without the table there are no load cells.
+    let text = with_load_cells(&pair(), "n_per_count = 1.5\n");
+    let rig = common::parse(&text, &[]).unwrap_or_else(|err| panic!("{err}"));
+    assert_eq!(rig.joints[0].load_cells.map(|c| c.offset_counts), Some(0));
+    let rig = common::parse(&pair(), &[]).unwrap_or_else(|err| panic!("{err}"));
+    assert_eq!(rig.joints[0].load_cells, None);
+    // An override reaches the calibration as any other key.
+    let rig = common::parse(&text, &["joints[elbow].load_cells.n_per_count=0.5"])
+        .unwrap_or_else(|err| panic!("{err}"));
+    assert_eq!(rig.joints[0].load_cells.map(|c| c.n_per_count), Some(0.5));
+}
+
+#[test]
+fn load_cells_are_refused_on_a_joint_that_is_not_a_pair() {
+    // The single muscle of the virtual elbow: one message naming the file, the line, the
+    // joint and the key.
+    let text = with_load_cells(&text_of(common::ELBOW), "n_per_count = 0.73\n");
+    let err = common::parse(&text, &[]).expect_err("a pam_valve joint has no pair");
+    assert_eq!(
+        err.issues
+            .iter()
+            .map(ToString::to_string)
+            .collect::<Vec<_>>(),
+        [at(
+            &text,
+            "[joints.load_cells]",
+            "joints[0].load_cells: only allowed on a joint with actuator.kind = \"pam_pair\" \
+             (the load cells of its two muscles), and joint \"elbow\" has kind \"pam_valve\""
+        )]
+    );
+    assert_eq!(
+        err.report("exod", std::path::Path::new(common::SHOWN_PATH)),
+        format!(
+            "exod: config/rigs/virtual-elbow.toml rejected (1 problem):\n{}",
+            err.issues[0]
+        )
+    );
+    // The torque drive of the ABLE elbow: the misplacement and the table's own problem,
+    // both reported.
+    let able = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../config/rigs/able-elbow.toml"
+    );
+    let text = with_load_cells(&text_of(able), "n_per_count = -0.73\n");
+    assert_eq!(
+        issues(&text, &[]),
+        [
+            at(
+                &text,
+                "[joints.load_cells]",
+                "joints[0].load_cells: only allowed on a joint with actuator.kind = \
+                 \"pam_pair\" (the load cells of its two muscles), and joint \"elbow\" has \
+                 kind \"torque_drive\""
+            ),
+            at(
+                &text,
+                "n_per_count = -0.73",
+                "joints[0].load_cells.n_per_count: must be a finite number > 0 N (got -0.73)"
+            ),
+        ]
+    );
+}
+
+#[test]
+fn load_cells_need_a_positive_scale_and_a_16_bit_offset() {
+    let text = with_load_cells(
+        &pair(),
+        "n_per_count = 0\noffset_counts = 40000\nlever_mm = 30\n",
+    );
+    assert_eq!(
+        issues(&text, &[]),
+        [
+            at(
+                &text,
+                "n_per_count = 0",
+                "joints[0].load_cells.n_per_count: must be a finite number > 0 N (got 0)"
+            ),
+            at(
+                &text,
+                "offset_counts = 40000",
+                "joints[0].load_cells.offset_counts: must be in [-32768, 32767] counts \
+                 (got 40000)"
+            ),
+            at(
+                &text,
+                "lever_mm = 30",
+                "joints[0].load_cells.lever_mm: unknown key (expected one of: n_per_count, \
+                 offset_counts)"
+            ),
+        ]
+    );
+    let text = with_load_cells(&pair(), "offset_counts = 2\n");
+    assert_eq!(
+        issues(&text, &[]),
+        [at(
+            &text,
+            "[joints.load_cells]",
+            "joints[0].load_cells.n_per_count: missing required key"
+        )]
+    );
+}
+
 #[test]
 fn wrong_table_type_is_reported() {
     let text = elbow_with(&[
@@ -447,7 +576,7 @@ fn wrong_table_type_is_reported() {
                 &text,
                 "[joints.pid_gains]",
                 "joints[0].pid_gains: unknown key (expected one of: name, limits, encoder, \
-                 actuator, torque_sensor, cuff_sensor, pid)",
+                 actuator, torque_sensor, cuff_sensor, load_cells, pid)",
             ),
         ]
     );

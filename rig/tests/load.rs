@@ -140,6 +140,30 @@ fn able_elbow_reads_its_cuff_force_at_the_simulated_cuff() {
 }
 
 #[test]
+fn gait_rig_weighs_both_pairs_on_the_simulated_load_cells() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../config/rigs/gait-2dof-pam.toml"
+    );
+    let rig = Rig::load(Path::new(path), &[]).expect("gait-2dof-pam.toml is valid");
+    let sim = rig.sim.as_ref().expect("sim");
+    for (joint, plant) in rig.joints.iter().zip(&sim.joints) {
+        let cells = joint.load_cells.expect("load cells on both muscles");
+        assert!(
+            matches!(joint.actuator, Actuator::PamPair(_)),
+            "{}",
+            joint.name
+        );
+        // A 3 kN cell through a 12-bit ADC: 3000 N / 4096 counts = 0.73 N per count, the
+        // resolution the simulator's cells have.
+        assert_eq!(cells.n_per_count, 0.73);
+        assert_eq!(cells.offset_counts, 0);
+        assert_eq!(cells.n_per_count, plant.sensors.force_resolution_n);
+        assert!((cells.n_per_count * 4096.0 - 2990.1).abs() < 0.1);
+    }
+}
+
+#[test]
 fn unreadable_file_is_one_issue() {
     let err = Rig::load(Path::new("/nonexistent/rig.toml"), &[]).expect_err("no such file");
     assert_eq!(err.issues.len(), 1);

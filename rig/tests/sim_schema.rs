@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{THREE_DOF, edit, elbow_with, issues, line_of, parse_ok, text_of};
+use common::{PAIR, THREE_DOF, edit, elbow_with, issues, line_of, pair_elbow, parse_ok, text_of};
 use exo_rig::{
     Actuator, SimActuator, SimBand, SimChain, SimDisturbance, SimDrive, SimEndStops, SimHuman,
     SimIntentProfile, SimLink, SimMdhLink, SimPamPair, SimPayload, SimSensors,
@@ -207,28 +207,6 @@ fn unphysical_inertia_is_refused() {
         "{found:#?}"
     );
 }
-
-/// The virtual elbow driven by an antagonistic pair.
-fn pair_elbow(actuator: &str, pair: &str) -> String {
-    let text = elbow_with(&[
-        (
-            "kind = \"pam_valve\"",
-            &format!("kind = \"pam_pair\"\n{actuator}"),
-        ),
-        ("pulley_radius_mm = 20.0\n", ""),
-        ("pam_length_mm = 200.0\n", ""),
-        ("pam_precontraction = 0.02\n", ""),
-    ]);
-    format!("{text}\n{pair}")
-}
-
-const PAIR: &str = "[sim.joints.pair]
-disk_radius_mm = 20
-anchor_distance_mm = 150
-alpha_deg = 10
-gamma_deg = 70
-rest_length_mm = 200
-";
 
 #[test]
 fn pam_pair_joint_loads_with_its_pair_geometry() {

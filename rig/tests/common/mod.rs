@@ -43,6 +43,30 @@ pub fn elbow_with(edits: &[(&str, &str)]) -> String {
     edit(&text_of(ELBOW), edits)
 }
 
+/// The virtual elbow driven by an antagonistic pair: `actuator` holds the pair's own keys
+/// (`nominal_pressure_mpa`), `pair` its `[sim.joints.pair]`.
+pub fn pair_elbow(actuator: &str, pair: &str) -> String {
+    let text = elbow_with(&[
+        (
+            "kind = \"pam_valve\"",
+            &format!("kind = \"pam_pair\"\n{actuator}"),
+        ),
+        ("pulley_radius_mm = 20.0\n", ""),
+        ("pam_length_mm = 200.0\n", ""),
+        ("pam_precontraction = 0.02\n", ""),
+    ]);
+    format!("{text}\n{pair}")
+}
+
+/// A pair geometry that fits the virtual elbow, for [`pair_elbow`].
+pub const PAIR: &str = "[sim.joints.pair]
+disk_radius_mm = 20
+anchor_distance_mm = 150
+alpha_deg = 10
+gamma_deg = 70
+rest_length_mm = 200
+";
+
 /// Parses `text` as if it were [`SHOWN_PATH`].
 pub fn parse(text: &str, overrides: &[&str]) -> Result<Rig, RigErrors> {
     let overrides: Vec<String> = overrides.iter().map(|o| o.to_string()).collect();

@@ -72,6 +72,7 @@ pub fn virtual_elbow() -> Rig {
                 offset_counts: 0,
             }),
             cuff_sensor: None,
+            load_cells: None,
             weight_support: None,
             pid: PidGains {
                 kp: 34377.5,
