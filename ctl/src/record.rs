@@ -26,9 +26,21 @@ pub const POLL: Duration = Duration::from_millis(10);
 /// No sample for this long means exod is gone.
 pub const SILENCE_LIMIT: Duration = Duration::from_secs(1);
 
+/// The per-joint columns of layout v4, in the order they follow the interaction torques:
+/// the load cells' pulls, the pair's nominal pressure and the active law's report.
+const LAW_AND_LOAD_CELL_COLUMNS: [&str; 5] = [
+    "flexor_force_n",
+    "extensor_force_n",
+    "nominal_pressure_mpa",
+    "human_torque_nm",
+    "compliance_rad_per_nm",
+];
+
 /// The CSV header for `describe`'s joints, without the line end. The interaction torques
 /// (`<joint>.interaction_nm`, the person's torque through the cuff) come after every other
-/// column, so that the columns older readers index by position keep their place.
+/// column, so that the columns older readers index by position keep their place; after them,
+/// for the same reason, each joint's muscle pulls, nominal pressure and law report
+/// ([`LAW_AND_LOAD_CELL_COLUMNS`]).
 pub fn header(describe: &Describe) -> String {
     let mut columns: Vec<String> = ["sequence", "t_s", "mode", "state", "stop_cause"]
         .map(String::from)
@@ -63,6 +75,11 @@ pub fn header(describe: &Describe) -> String {
     );
     for joint in &describe.joints {
         columns.push(format!("{}.interaction_nm", joint.name));
+    }
+    for joint in &describe.joints {
+        for channel in LAW_AND_LOAD_CELL_COLUMNS {
+            columns.push(format!("{}.{channel}", joint.name));
+        }
     }
     columns.join(",")
 }
@@ -190,6 +207,17 @@ impl<W: Write> Recorder<W> {
         }
         for j in sample.joints().iter().take(self.actuators.len()) {
             let _ = write!(line, ",{}", j.interaction_nm);
+        }
+        for j in sample.joints().iter().take(self.actuators.len()) {
+            let _ = write!(
+                line,
+                ",{},{},{},{},{}",
+                j.muscle_force_n[0],
+                j.muscle_force_n[1],
+                j.nominal_pressure_pa / 1e6,
+                j.human_torque_nm,
+                j.compliance_rad_per_nm
+            );
         }
         line.push('\n');
         self.out.write_all(line.as_bytes())?;
@@ -392,7 +420,11 @@ mod tests {
              wrist.q_deg,wrist.dq_deg_s,wrist.ref_deg,wrist.err_deg,wrist.torque_nm,\
              wrist.torque_cmd_nm,\
              wake_latency_us,compute_us,overruns,sample_overflows,supervisor_heartbeat_age_ms,\
-             elbow.interaction_nm,wrist.interaction_nm"
+             elbow.interaction_nm,wrist.interaction_nm,\
+             elbow.flexor_force_n,elbow.extensor_force_n,elbow.nominal_pressure_mpa,\
+             elbow.human_torque_nm,elbow.compliance_rad_per_nm,\
+             wrist.flexor_force_n,wrist.extensor_force_n,wrist.nominal_pressure_mpa,\
+             wrist.human_torque_nm,wrist.compliance_rad_per_nm"
         );
     }
 
@@ -406,13 +438,62 @@ mod tests {
         assert_eq!(lines.len(), 3);
         assert_eq!(
             lines[1],
-            "7,0,pid,enabled,none,180,0,0,0,0,0.2,0.15,0,0,0,0,0,1.25,12.5,3,2,0,,0,-0.75"
+            "7,0,pid,enabled,none,180,0,0,0,0,0.2,0.15,0,0,0,0,0,1.25,12.5,3,2,0,,0,-0.75,\
+             0,0,0,0,0,0,0,0,0,0"
         );
         assert!(lines[2].starts_with("8,0.001,"), "{}", lines[2]);
         let columns = lines[0].split(',').count();
         assert!(lines[1..].iter().all(|l| l.split(',').count() == columns));
         assert_eq!(r.rows(), 2);
         assert_eq!(r.span(), Some((7, 8)));
+    }
+
+    #[test]
+    fn a_pairs_pulls_nominal_pressure_and_law_report_follow_the_interaction_torques() {
+        let describe = Describe::parse(
+            r#"{"rig":"gait","period_us":5000,"laws":["pid"],"supervisor_required":false,
+            "joints":[{"name":"hip","actuator":"pam_pair"},{"name":"knee","actuator":"pam_pair"}]}"#,
+        )
+        .unwrap();
+        let head = header(&describe);
+        assert!(
+            head.ends_with(
+                "supervisor_heartbeat_age_ms,hip.interaction_nm,knee.interaction_nm,\
+                 hip.flexor_force_n,hip.extensor_force_n,hip.nominal_pressure_mpa,\
+                 hip.human_torque_nm,hip.compliance_rad_per_nm,\
+                 knee.flexor_force_n,knee.extensor_force_n,knee.nominal_pressure_mpa,\
+                 knee.human_torque_nm,knee.compliance_rad_per_nm"
+            ),
+            "{head}"
+        );
+        let mut s = sample(3);
+        s.joints[0] = JointSample {
+            muscle_force_n: [412.45, 98.55],
+            nominal_pressure_pa: 300_000.0,
+            human_torque_nm: 1.5,
+            compliance_rad_per_nm: 0.05,
+            ..JointSample::default()
+        };
+        // The knee at the rig file's P0 under a law that reports nothing.
+        s.joints[1] = JointSample {
+            muscle_force_n: [120.45, 130.67],
+            nominal_pressure_pa: 250_000.0,
+            ..JointSample::default()
+        };
+        let mut r = Recorder::new(Vec::new(), &describe).unwrap();
+        r.push(&s).unwrap().unwrap();
+        let text = String::from_utf8(r.out.clone()).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        let row: Vec<&str> = lines[1].split(',').collect();
+        assert_eq!(row.len(), lines[0].split(',').count());
+        assert_eq!(
+            row[row.len() - 12..],
+            [
+                "0", "0", // interaction
+                "412.45", "98.55", "0.3", "1.5", "0.05", // hip
+                "120.45", "130.67", "0.25", "0", "0", // knee
+            ]
+        );
     }
 
     #[test]

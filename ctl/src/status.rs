@@ -101,6 +101,19 @@ pub struct JointReport {
     /// Torque the person puts on the joint through the cuff, force times lever (0 without a
     /// cuff sensor), N m in `+q`.
     pub interaction_nm: f64,
+    /// Pull of the flexor on its load cell (0 without load cells), N.
+    pub flexor_force_n: f64,
+    /// Pull of the extensor on its load cell (0 without load cells), N.
+    pub extensor_force_n: f64,
+    /// Nominal pressure `P0` of a pair in effect, the law's or the rig file's (0 for a joint
+    /// that is not a pair), MPa.
+    pub nominal_pressure_mpa: f64,
+    /// The active law's estimate of the person's torque on the joint (0 when it makes none
+    /// or is not driving), N m in `+q`.
+    pub human_torque_nm: f64,
+    /// The joint's compliance as the active law sets it (0 when it sets none or is not
+    /// driving), rad/(N m).
+    pub compliance_rad_per_nm: f64,
 }
 
 /// The law name of a sample's `mode` index (`LawKind::ALL` order).
@@ -150,6 +163,11 @@ impl StatusReport {
                 effort_unit: d.actuator.effort_unit(),
                 pressure_mpa: j.pressure_pa / 1e6,
                 interaction_nm: j.interaction_nm,
+                flexor_force_n: j.muscle_force_n[0],
+                extensor_force_n: j.muscle_force_n[1],
+                nominal_pressure_mpa: j.nominal_pressure_pa / 1e6,
+                human_torque_nm: j.human_torque_nm,
+                compliance_rad_per_nm: j.compliance_rad_per_nm,
             })
             .collect();
         let stats = &sample.stats;
@@ -233,8 +251,16 @@ impl StatusReport {
         let _ = writeln!(out, "supervisor  {required}, last heartbeat {heartbeat}");
         let _ = writeln!(
             out,
-            "{:<12} {:>9} {:>9} {:>8} {:>10}  {:<20} {:<16} interaction",
-            "joint", "q deg", "ref deg", "err deg", "dq deg/s", "measured", "effort cmd"
+            "{:<12} {:>9} {:>9} {:>8} {:>10}  {:<20} {:<16} {:<12} {:<18} law",
+            "joint",
+            "q deg",
+            "ref deg",
+            "err deg",
+            "dq deg/s",
+            "measured",
+            "effort cmd",
+            "interaction",
+            "muscles flex/ext"
         );
         for j in &self.joints {
             let measured = match j.actuator {
@@ -243,9 +269,21 @@ impl StatusReport {
                 ActuatorKind::TorqueDrive => format!("torque {:.2} N m", j.torque_nm),
             };
             let effort = format!("{:.3} {}", j.effort, j.effort_unit);
-            let _ = writeln!(
-                out,
-                "{:<12} {:>9.2} {:>9.2} {:>+8.2} {:>10.2}  {:<20} {:<16} {:+.2} N m",
+            let interaction = format!("{:+.2} N m", j.interaction_nm);
+            let muscles = format!("{:.1}/{:.1} N", j.flexor_force_n, j.extensor_force_n);
+            // What the law estimated and set, only where it says something.
+            let mut law = String::new();
+            if j.human_torque_nm != 0.0 {
+                let _ = write!(law, "human {:+.2} N m", j.human_torque_nm);
+            }
+            if j.compliance_rad_per_nm != 0.0 {
+                if !law.is_empty() {
+                    law.push_str("  ");
+                }
+                let _ = write!(law, "compliance {:.4} rad/N m", j.compliance_rad_per_nm);
+            }
+            let row = format!(
+                "{:<12} {:>9.2} {:>9.2} {:>+8.2} {:>10.2}  {:<20} {:<16} {:<12} {:<18} {law}",
                 j.name,
                 j.q_deg,
                 j.ref_deg,
@@ -253,8 +291,10 @@ impl StatusReport {
                 j.dq_deg_s,
                 measured,
                 effort,
-                j.interaction_nm
+                interaction,
+                muscles
             );
+            let _ = writeln!(out, "{}", row.trim_end());
         }
         out
     }
@@ -350,6 +390,77 @@ mod tests {
         s
     }
 
+    /// The hip of the gait rig: a pair with load cells, under a law that estimates the
+    /// person's torque and sets a compliance and a nominal pressure.
+    fn hip() -> (Describe, StateSample) {
+        let describe = Describe::parse(
+            r#"{"rig":"gait","period_us":5000,"laws":["pid"],"supervisor_required":false,
+            "joints":[{"name":"hip","actuator":"pam_pair"}]}"#,
+        )
+        .unwrap();
+        let mut s = StateSample {
+            joint_count: 1,
+            stop_state: StopState::Enabled,
+            ..StateSample::default()
+        };
+        s.joints[0] = JointSample {
+            pressure_pa: 20_000.0,
+            effort_command: 25_000.0,
+            muscle_force_n: [412.5, 98.6],
+            nominal_pressure_pa: 300_000.0,
+            human_torque_nm: 1.25,
+            compliance_rad_per_nm: 0.05,
+            ..JointSample::default()
+        };
+        (describe, s)
+    }
+
+    #[test]
+    fn muscle_forces_and_the_laws_report_end_the_row() {
+        let (describe, mut s) = hip();
+        let r = StatusReport::new("gait", &describe, &s, 0).unwrap();
+        let hip = &r.joints[0];
+        assert_eq!((hip.flexor_force_n, hip.extensor_force_n), (412.5, 98.6));
+        assert_eq!(hip.nominal_pressure_mpa, 0.3);
+        assert_eq!(hip.human_torque_nm, 1.25);
+        assert_eq!(hip.compliance_rad_per_nm, 0.05);
+        let text = r.render(None);
+        assert!(
+            text.contains("effort cmd       interaction  muscles flex/ext   law\n"),
+            "{text}"
+        );
+        let row = text
+            .lines()
+            .find(|l| l.starts_with("hip"))
+            .expect("hip row");
+        assert!(
+            row.ends_with(
+                "dp +0.020 MPa        0.025 MPa        +0.00 N m    412.5/98.6 N       \
+                 human +1.25 N m  compliance 0.0500 rad/N m"
+            ),
+            "{row:?}"
+        );
+        // A law that estimates nothing and sets nothing shows nothing of it.
+        s.joints[0].human_torque_nm = 0.0;
+        s.joints[0].compliance_rad_per_nm = 0.0;
+        let row = StatusReport::new("gait", &describe, &s, 0)
+            .unwrap()
+            .render(None)
+            .lines()
+            .find(|l| l.starts_with("hip"))
+            .expect("hip row")
+            .to_string();
+        assert!(row.ends_with("+0.00 N m    412.5/98.6 N"), "{row:?}");
+        s.joints[0].compliance_rad_per_nm = 0.125;
+        let text = StatusReport::new("gait", &describe, &s, 0)
+            .unwrap()
+            .render(None);
+        assert!(
+            text.contains("412.5/98.6 N       compliance 0.1250 rad/N m\n"),
+            "{text}"
+        );
+    }
+
     #[test]
     fn report_converts_units_and_names_the_stop() {
         let r = StatusReport::new("r", &elbow_and_wrist(), &sample(), 9_000_500_000).unwrap();
@@ -382,13 +493,22 @@ mod tests {
             .lines()
             .find(|l| l.starts_with("wrist"))
             .expect("wrist row");
-        assert!(wrist.ends_with("-1.500 N m       -3.25 N m"), "{wrist:?}");
+        assert!(
+            wrist.ends_with("-1.500 N m       -3.25 N m    0.0/0.0 N"),
+            "{wrist:?}"
+        );
         let elbow = text
             .lines()
             .find(|l| l.starts_with("elbow"))
             .expect("elbow row");
-        assert!(elbow.ends_with("0.150 MPa        +0.00 N m"), "{elbow:?}");
-        assert!(text.contains("effort cmd       interaction\n"), "{text}");
+        assert!(
+            elbow.ends_with("0.150 MPa        +0.00 N m    0.0/0.0 N"),
+            "{elbow:?}"
+        );
+        assert!(
+            text.contains("effort cmd       interaction  muscles flex/ext   law\n"),
+            "{text}"
+        );
     }
 
     #[test]

@@ -12,7 +12,11 @@ const HEADER: &str = "sequence,t_s,mode,state,stop_cause,\
     elbow.valve_setpoint_mpa,elbow.pressure_mpa,\
     wrist.q_deg,wrist.dq_deg_s,wrist.ref_deg,wrist.err_deg,wrist.torque_nm,wrist.torque_cmd_nm,\
     wake_latency_us,compute_us,overruns,sample_overflows,supervisor_heartbeat_age_ms,\
-    elbow.interaction_nm,wrist.interaction_nm";
+    elbow.interaction_nm,wrist.interaction_nm,\
+    elbow.flexor_force_n,elbow.extensor_force_n,elbow.nominal_pressure_mpa,\
+    elbow.human_torque_nm,elbow.compliance_rad_per_nm,\
+    wrist.flexor_force_n,wrist.extensor_force_n,wrist.nominal_pressure_mpa,\
+    wrist.human_torque_nm,wrist.compliance_rad_per_nm";
 
 fn sequences(csv: &str) -> Vec<u64> {
     csv.lines()
@@ -67,7 +71,10 @@ fn one_second_at_1khz_is_exactly_1000_contiguous_rows() {
     assert_eq!(first[11], "0.3");
     assert_eq!(first[17], "-1.5");
     assert_eq!(&first[18..23], ["41.5", "12", "3", "0", ""]); // no heartbeat yet
-    assert_eq!(&first[23..], ["0", "-0.75"]); // the person's torque through each cuff
+    assert_eq!(&first[23..25], ["0", "-0.75"]); // the person's torque through each cuff
+    // Muscle pulls, P0 (MPa) and the law's report: no pair, the wrist's law reports.
+    assert_eq!(&first[25..30], ["0", "0", "0", "0", "0"]);
+    assert_eq!(&first[30..], ["0", "0", "0", "0.5", "0.02"]);
 
     assert_eq!(
         stdout(&out),

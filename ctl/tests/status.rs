@@ -83,6 +83,14 @@ fn json_converts_units_and_names_an_exod_stop() {
     close(&wrist["pressure_mpa"], 0.0);
     close(&elbow["interaction_nm"], 0.0);
     close(&wrist["interaction_nm"], -0.75);
+    for key in ["flexor_force_n", "extensor_force_n", "nominal_pressure_mpa"] {
+        close(&elbow[key], 0.0);
+        close(&wrist[key], 0.0);
+    }
+    close(&elbow["human_torque_nm"], 0.0);
+    close(&elbow["compliance_rad_per_nm"], 0.0);
+    close(&wrist["human_torque_nm"], 0.5);
+    close(&wrist["compliance_rad_per_nm"], 0.02);
 
     // The joint names came from exod's Describe.
     assert!(
@@ -143,10 +151,21 @@ fn json_and_text_name_a_supervisor_stop_and_the_heartbeat_age() {
         elbow.contains(&format!("{:.2}", 0.5_f64.to_degrees())),
         "{elbow}"
     );
-    // The effort, then the person's torque through the cuff (none on the valve joint).
-    assert!(elbow.ends_with("0.250 MPa        +0.00 N m"), "{elbow}");
+    // The effort, the person's torque through the cuff (none on the valve joint), the
+    // muscles' pulls (no load cells) and, where the law reports them, its estimate of the
+    // person's torque and the compliance it sets.
+    assert!(
+        elbow.ends_with("0.250 MPa        +0.00 N m    0.0/0.0 N"),
+        "{elbow}"
+    );
     let wrist = text.lines().find(|l| l.starts_with("wrist")).unwrap();
-    assert!(wrist.ends_with("-1.500 N m       -0.75 N m"), "{wrist}");
+    assert!(
+        wrist.ends_with(
+            "-1.500 N m       -0.75 N m    0.0/0.0 N          human +0.50 N m  \
+             compliance 0.0200 rad/N m"
+        ),
+        "{wrist}"
+    );
 }
 
 #[test]

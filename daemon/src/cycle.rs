@@ -8,12 +8,12 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use exo_control::{
-    ControlLaw, JointState, LawInput, LawOutput, ReferenceTable, TrackingMetrics, Trajectory,
-    VelocityFilter, build_law,
+    ControlLaw, JointReport, JointState, LawInput, LawOutput, ReferenceTable, TrackingMetrics,
+    Trajectory, VelocityFilter, build_law,
 };
 use exo_drivers::{Bus, Devices, InputImage, JointMeasurement, OutputImage};
 use exo_ipc::{JointSample, LAYOUT_VERSION, LoopStats, StateSample, StopCause, StopState};
-use exo_rig::{LawKind, MAX_JOINTS, Rig};
+use exo_rig::{Actuator, LawKind, MAX_JOINTS, Rig};
 
 use crate::clock::Clock;
 use crate::histogram::Histogram;
@@ -114,6 +114,14 @@ pub struct Cycle {
     law_input: LawInput,
     law_output: LawOutput,
     effort: [f64; MAX_JOINTS],
+    /// The rig file's nominal pressure `P0` of each antagonistic pair, Pa (0 for a joint that
+    /// is not a pair): what a pair is set to whenever a law's own is not applied.
+    rig_nominal_pa: [f64; MAX_JOINTS],
+    /// The nominal pressure sent this cycle, Pa: the law's or the rig file's.
+    nominal_pa: [f64; MAX_JOINTS],
+    /// The law's output went to the actuators this cycle (enabled, and it did not fault):
+    /// its nominal pressures are the ones sent and its report is the one published.
+    law_applied: bool,
     sample: StateSample,
     tracking: [TrackingStats; MAX_JOINTS],
     accounting: LoopAccounting,
@@ -151,6 +159,12 @@ impl Cycle {
             .iter()
             .map(|&kind| build_law(kind, rig))
             .collect();
+        let mut rig_nominal_pa = [0.0; MAX_JOINTS];
+        for (nominal_pa, joint) in rig_nominal_pa.iter_mut().zip(&rig.joints) {
+            if let Actuator::PamPair(pair) = &joint.actuator {
+                *nominal_pa = pair.nominal_pressure_pa;
+            }
+        }
         let active_law = LawKind::ALL
             .iter()
             .position(|&k| k == law)
@@ -185,6 +199,9 @@ impl Cycle {
             law_input: LawInput::new(joint_count, period_s),
             law_output: LawOutput::default(),
             effort: [0.0; MAX_JOINTS],
+            rig_nominal_pa,
+            nominal_pa: rig_nominal_pa,
+            law_applied: false,
             sample: StateSample {
                 joint_count: joint_count as u32,
                 ..StateSample::default()
@@ -338,10 +355,15 @@ impl Cycle {
         // faulted in this step has its output dropped: `effort` keeps what the actuators have
         // now, the stop behaviour starts from it below, and the interlock's command is sent.
         let mut law_fault = None;
+        let mut law_stepped = false;
         if self.interlock.state() == StopState::Enabled
             && let Some(law) = &mut self.laws[self.active_law]
         {
+            // A law that sets no nominal pressure leaves the rig file's, never another
+            // law's or its own of an earlier step.
+            self.law_output.nominal_pressure_pa = [None; MAX_JOINTS];
             law.step(&self.law_input, &mut self.law_output);
+            law_stepped = true;
             if law.fault() {
                 law_fault = Some(StopCause::LawFault {
                     law: self.active_law as u8,
@@ -375,8 +397,20 @@ impl Cycle {
         }
         self.interlock.filter(&mut self.effort);
 
+        // A pair's nominal pressure is the law's only while the law's output is what goes
+        // out: a stop, or a law that faulted, returns the pair to the rig file's stiffness.
+        self.law_applied =
+            law_stepped && law_fault.is_none() && self.interlock.state() == StopState::Enabled;
+        for j in 0..n {
+            self.nominal_pa[j] = match self.law_output.nominal_pressure_pa[j] {
+                Some(pa) if self.law_applied => pa,
+                _ => self.rig_nominal_pa[j],
+            };
+        }
+
         // 8. devices -> raw outputs, bus send.
-        self.devices.encode(&self.effort[..n], &mut self.output);
+        self.devices
+            .encode(&self.effort[..n], &self.nominal_pa[..n], &mut self.output);
         if self.bus.send(&self.output).is_err() {
             self.bus_errors += 1;
             self.interlock.trip(StopCause::BusFault, &self.effort);
@@ -402,8 +436,7 @@ impl Cycle {
                 torque_nm: m.torque_nm,
                 pressure_pa: m.pressure_pa,
                 interaction_nm: self.devices.interaction_nm(j, &m),
-                // TODO(load cells): from the measurement once the bus carries them.
-                muscle_force_n: [0.0; 2],
+                muscle_force_n: m.muscle_force_n,
             };
         }
     }
@@ -573,6 +606,10 @@ impl Cycle {
             if enabled && driven {
                 self.tracking[j].add(self.sequence, self.period_s, reference, state.q_rad);
             }
+            let report = match &self.laws[self.active_law] {
+                Some(law) if self.law_applied => law.report(j),
+                _ => JointReport::default(),
+            };
             self.sample.joints[j] = JointSample {
                 q_rad: state.q_rad,
                 dq_rad_s: state.dq_rad_s,
@@ -582,6 +619,13 @@ impl Cycle {
                 effort_command: self.effort[j],
                 pressure_pa: state.pressure_pa,
                 interaction_nm: state.interaction_nm,
+                muscle_force_n: state.muscle_force_n,
+                nominal_pressure_pa: self
+                    .devices
+                    .nominal_pressure_of(j, self.output.nominal_counts[j])
+                    .unwrap_or(0.0),
+                human_torque_nm: report.human_torque_nm,
+                compliance_rad_per_nm: report.compliance_rad_per_nm,
             };
         }
         self.sample.layout_version = LAYOUT_VERSION;
@@ -846,6 +890,212 @@ mod tests {
             assert_eq!(cycle.interlock().state(), StopState::Enabled);
             assert_eq!(cycle.last_sample().joints[0].effort_command, GOOD_PA);
         }
+    }
+
+    /// What [`Stiffener`] is told from outside the cycle.
+    #[derive(Default)]
+    struct StiffenerControl {
+        /// Bits of the nominal pressure it sets on every pair, Pa; NaN sets none.
+        nominal_pa_bits: AtomicU64,
+        /// Fault in the next step.
+        fault: AtomicBool,
+    }
+
+    impl StiffenerControl {
+        fn set_nominal(&self, nominal_pa: Option<f64>) {
+            let bits = nominal_pa.unwrap_or(f64::NAN).to_bits();
+            self.nominal_pa_bits.store(bits, Ordering::Relaxed);
+        }
+    }
+
+    /// The lever of the gait rig's pair disks, m: what [`Stiffener`] multiplies the pulls'
+    /// difference by.
+    const DISK_M: f64 = 0.03;
+    /// The compliance [`Stiffener`] reports, rad/(N m).
+    const COMPLIANCE: f64 = 0.05;
+
+    /// A law for the gait rig's pairs: no pressure difference, a nominal pressure as told,
+    /// and a report made of the load cells it was given (`r (F_flexor - F_extensor)`, the
+    /// muscles' torque at `q = 0`) with a fixed compliance.
+    struct Stiffener {
+        control: Arc<StiffenerControl>,
+        faulted: bool,
+        report: [JointReport; MAX_JOINTS],
+    }
+
+    impl ControlLaw for Stiffener {
+        fn kind(&self) -> LawKind {
+            LawKind::Pid
+        }
+
+        fn reset(&mut self, _input: &LawInput, _effort_now: &LawOutput) {
+            self.faulted = false;
+        }
+
+        fn step(&mut self, input: &LawInput, output: &mut LawOutput) {
+            let n = input.joint_count;
+            self.faulted |= self.control.fault.swap(false, Ordering::Relaxed);
+            output.effort[..n].fill(0.0);
+            let nominal_pa = f64::from_bits(self.control.nominal_pa_bits.load(Ordering::Relaxed));
+            for j in 0..n {
+                if !nominal_pa.is_nan() {
+                    output.nominal_pressure_pa[j] = Some(nominal_pa);
+                }
+                let [flexor_n, extensor_n] = input.state[j].muscle_force_n;
+                self.report[j] = JointReport {
+                    human_torque_nm: DISK_M * (flexor_n - extensor_n),
+                    compliance_rad_per_nm: COMPLIANCE,
+                };
+            }
+        }
+
+        fn fault(&self) -> bool {
+            self.faulted
+        }
+
+        fn param(&self, _joint: usize, _param: usize) -> f64 {
+            0.0
+        }
+
+        fn set_param(&mut self, _joint: usize, _param: usize, _value: f64) {}
+
+        fn report(&self, joint: usize) -> JointReport {
+            self.report[joint]
+        }
+    }
+
+    /// The gait rig (hip and knee pairs at P0 = 0.25 MPa, load cells of 0.73 N per count)
+    /// with [`Stiffener`] as its `pid`.
+    fn gait() -> (Cycle, Arc<RtLink>, Arc<StiffenerControl>) {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/rigs/gait-2dof-pam.toml");
+        let rig = Rig::load(&path, &[]).expect("rig");
+        let link = Arc::new(RtLink::new());
+        let bus = Box::new(VirtualBus::new(&rig).expect("sim"));
+        let mut cycle = Cycle::new(
+            &rig,
+            bus,
+            LawKind::Pid,
+            Arc::clone(&link),
+            RunLength::UntilSignal,
+        );
+        let control = Arc::new(StiffenerControl::default());
+        control.set_nominal(None);
+        cycle.laws[cycle.active_law] = Some(Box::new(Stiffener {
+            control: Arc::clone(&control),
+            faulted: false,
+            report: [JointReport::default(); MAX_JOINTS],
+        }));
+        (cycle, link, control)
+    }
+
+    /// The pairs' 12-bit DACs: 4095 counts for 0.5 MPa, per Pa.
+    const DAC_COUNTS_PER_PA: f64 = 4095.0 / 500_000.0;
+    /// The rig file's 0.25 MPa as the DACs set it: 2047 counts, 0.249939 MPa.
+    const RIG_P0_PA: f64 = 2047.0 / DAC_COUNTS_PER_PA;
+    /// 0.4 MPa as the DACs set it: 3276 counts, Pa.
+    const LAW_P0_PA: f64 = 3276.0 / DAC_COUNTS_PER_PA;
+
+    /// The published nominal pressures and reports of the cycle's last sample.
+    fn published(cycle: &Cycle) -> [(f64, f64, f64); 2] {
+        let joints = cycle.last_sample().joints;
+        [0, 1].map(|j| {
+            let s = joints[j];
+            (
+                s.nominal_pressure_pa,
+                s.human_torque_nm,
+                s.compliance_rad_per_nm,
+            )
+        })
+    }
+
+    #[test]
+    fn a_laws_nominal_pressure_holds_only_while_its_output_is_applied() {
+        let (mut cycle, link, control) = gait();
+        let mut clock = ManualClock::new(0);
+        // Disabled: the rig file's P0, no report; the load cells show both muscles pulling.
+        for _ in 0..200 {
+            run(&mut cycle, &link, &mut clock, None);
+        }
+        assert_eq!(published(&cycle), [(RIG_P0_PA, 0.0, 0.0); 2]);
+        let hip = cycle.last_sample().joints[0];
+        println!(
+            "hip disabled at 0.2499 MPa: pulls {:?} N",
+            hip.muscle_force_n
+        );
+        assert!(
+            hip.muscle_force_n
+                .iter()
+                .all(|&f| (500.0..800.0).contains(&f)),
+            "{hip:?}"
+        );
+        let at_rig_p0 = hip.muscle_force_n;
+
+        // Enabled, the law's 0.4 MPa goes out from its first step, with its report made of
+        // the very pulls the sample publishes.
+        control.set_nominal(Some(400_000.0));
+        assert_eq!(
+            run(&mut cycle, &link, &mut clock, Some(Command::Enable)),
+            Some(Outcome::Done)
+        );
+        for _ in 0..400 {
+            let sample = cycle.last_sample().joints;
+            for (j, (p0, human_nm, compliance)) in published(&cycle).into_iter().enumerate() {
+                let [flexor_n, extensor_n] = sample[j].muscle_force_n;
+                assert!((p0 - LAW_P0_PA).abs() < 1e-9, "joint {j}: {p0} Pa");
+                assert_eq!(human_nm, DISK_M * (flexor_n - extensor_n));
+                assert_eq!(compliance, COMPLIANCE);
+            }
+            run(&mut cycle, &link, &mut clock, None);
+        }
+        // The plant got it: both hip muscles pull about 0.4 / 0.25 times as hard.
+        let stiff = cycle.last_sample().joints[0].muscle_force_n;
+        println!("hip enabled at 0.4 MPa: pulls {stiff:?} N");
+        for muscle in 0..2 {
+            let ratio = stiff[muscle] / at_rig_p0[muscle];
+            assert!((ratio - 1.6).abs() < 0.1, "muscle {muscle}: x{ratio}");
+        }
+
+        // A step that sets no P0 leaves the rig file's, not the law's of the step before.
+        control.set_nominal(None);
+        run(&mut cycle, &link, &mut clock, None);
+        assert_eq!(published(&cycle).map(|(p0, ..)| p0), [RIG_P0_PA; 2]);
+        control.set_nominal(Some(400_000.0));
+        run(&mut cycle, &link, &mut clock, None);
+        assert_eq!(published(&cycle).map(|(p0, ..)| p0), [LAW_P0_PA; 2]);
+
+        // Disabled: back to the rig file's stiffness, no report.
+        run(&mut cycle, &link, &mut clock, Some(Command::Disable));
+        assert_eq!(published(&cycle), [(RIG_P0_PA, 0.0, 0.0); 2]);
+
+        // A stop returns the pair to the rig file's P0 in the cycle it trips, while the ramp
+        // of dP runs.
+        run(&mut cycle, &link, &mut clock, Some(Command::Enable));
+        assert_eq!(published(&cycle).map(|(p0, ..)| p0), [LAW_P0_PA; 2]);
+        run(
+            &mut cycle,
+            &link,
+            &mut clock,
+            Some(Command::Stop(StopCause::Command)),
+        );
+        assert_eq!(cycle.interlock().state(), StopState::Stopping);
+        assert_eq!(published(&cycle), [(RIG_P0_PA, 0.0, 0.0); 2]);
+        for _ in 0..30 {
+            run(&mut cycle, &link, &mut clock, None);
+        }
+        assert_eq!(cycle.interlock().state(), StopState::Stopped);
+        assert_eq!(published(&cycle), [(RIG_P0_PA, 0.0, 0.0); 2]);
+
+        // A law that faults has its P0 dropped with its effort, in the faulting step.
+        run(&mut cycle, &link, &mut clock, Some(Command::Reset));
+        run(&mut cycle, &link, &mut clock, Some(Command::Enable));
+        assert_eq!(published(&cycle).map(|(p0, ..)| p0), [LAW_P0_PA; 2]);
+        control.fault.store(true, Ordering::Relaxed);
+        run(&mut cycle, &link, &mut clock, None);
+        assert!(matches!(
+            cycle.interlock().cause(),
+            StopCause::LawFault { .. }
+        ));
+        assert_eq!(published(&cycle), [(RIG_P0_PA, 0.0, 0.0); 2]);
     }
 
     #[test]

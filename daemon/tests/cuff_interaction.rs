@@ -63,7 +63,8 @@ fn the_published_interaction_is_the_plants_lever_times_cuff_force() {
             sample.sequence
         );
         let mut output = OutputImage::default();
-        devices.encode(&[sample.joints()[0].effort_command], &mut output);
+        // A torque drive: no nominal pressure to send.
+        devices.encode(&[sample.joints()[0].effort_command], &[0.0], &mut output);
         plant.step(period_s, &[devices.effort_of(0, output.command_counts[0])]);
     }
     let first = samples[0].joints()[0];

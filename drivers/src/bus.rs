@@ -15,6 +15,9 @@ pub struct InputImage {
     pub torque_counts: [i16; MAX_JOINTS],
     /// Cuff force-sensor ADC count (0 when the joint has no cuff sensor).
     pub cuff_counts: [i16; MAX_JOINTS],
+    /// Load-cell ADC counts of a pair's muscles, flexor then extensor (0 when the joint has
+    /// no load cells).
+    pub load_cell_counts: [[i16; 2]; MAX_JOINTS],
 }
 
 /// Raw outputs of one cycle, one slot per joint in rig order.
@@ -22,6 +25,10 @@ pub struct InputImage {
 pub struct OutputImage {
     /// Valve-setpoint DAC count, or drive torque count.
     pub command_counts: [i32; MAX_JOINTS],
+    /// DAC count of an antagonistic pair's nominal pressure `P0`, on the scale of the pair's
+    /// valves (0 for a joint that is not a pair). The bus sets the flexor to `P0 + dP` and the
+    /// extensor to `P0 - dP`, `dP` from `command_counts`.
+    pub nominal_counts: [i32; MAX_JOINTS],
 }
 
 /// What can go wrong on a bus. `Copy` and allocation-free: it is raised in the RT thread.

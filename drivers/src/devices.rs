@@ -5,7 +5,7 @@ use exo_rig::{Actuator, MAX_JOINTS, Rig};
 
 use crate::bus::{InputImage, OutputImage};
 use crate::profiles::{
-    CuffSensorProfile, EncoderProfile, PressureFeedbackProfile, SetpointProfile,
+    CuffSensorProfile, EncoderProfile, LoadCellProfile, PressureFeedbackProfile, SetpointProfile,
     TorqueSensorProfile,
 };
 
@@ -21,6 +21,18 @@ pub struct JointMeasurement {
     /// Force the person presses on the cuff, normal to the link, positive towards `+q`
     /// (0 without a cuff sensor), N.
     pub cuff_force_n: f64,
+    /// Pull of a pair's muscles on their load cells, flexor then extensor (0 without
+    /// `[joints.load_cells]`), N.
+    pub muscle_force_n: [f64; 2],
+}
+
+/// The name of muscle `muscle` of a pair in messages: 0 the flexor, 1 the extensor.
+fn muscle_name(muscle: usize) -> &'static str {
+    match muscle {
+        0 => "flexor",
+        1 => "extensor",
+        _ => "unknown muscle's",
+    }
 }
 
 /// What is wrong with a sensor reading.
@@ -52,6 +64,15 @@ pub enum DeviceFaultKind {
         /// The raw count.
         counts: i16,
     },
+    /// A muscle's load cell ADC is saturated: the muscle pulls harder than the cell can
+    /// tell, or the cell or its amplifier is broken.
+    #[error("{} load cell saturated at count {counts}", muscle_name(*muscle))]
+    LoadCellSaturated {
+        /// The raw count.
+        counts: i16,
+        /// Which muscle of the pair: 0 the flexor, 1 the extensor.
+        muscle: usize,
+    },
 }
 
 /// A sensor fault on a joint.
@@ -70,7 +91,10 @@ struct JointDevices {
     pressure: Option<PressureFeedbackProfile>,
     torque: Option<TorqueSensorProfile>,
     cuff: Option<CuffSensorProfile>,
+    load_cells: Option<LoadCellProfile>,
     setpoint: SetpointProfile,
+    /// A pair's nominal pressure: its DAC profile and the rig file's `P0`, Pa.
+    nominal: Option<(SetpointProfile, f64)>,
     max_counts_per_cycle: i64,
 }
 
@@ -104,7 +128,15 @@ impl Devices {
                     },
                     torque: joint.torque_sensor.as_ref().map(TorqueSensorProfile::new),
                     cuff: joint.cuff_sensor.as_ref().map(CuffSensorProfile::new),
+                    load_cells: joint.load_cells.as_ref().map(LoadCellProfile::new),
                     setpoint: SetpointProfile::new(&joint.actuator),
+                    nominal: match &joint.actuator {
+                        Actuator::PamPair(pair) => Some((
+                            SetpointProfile::nominal_pressure(pair),
+                            pair.nominal_pressure_pa,
+                        )),
+                        Actuator::PamValve(_) | Actuator::TorqueDrive(_) => None,
+                    },
                     max_counts_per_cycle: (max_step_rad / encoder.resolution_rad()).ceil() as i64
                         + 1,
                 }
@@ -182,6 +214,26 @@ impl Devices {
                 }
                 None => 0.0,
             };
+            out.muscle_force_n = match dev.load_cells {
+                Some(profile) => {
+                    let mut force_n = [0.0; 2];
+                    for (muscle, (&counts, force_n)) in input.load_cell_counts[j]
+                        .iter()
+                        .zip(force_n.iter_mut())
+                        .enumerate()
+                    {
+                        if !profile.plausible(counts) {
+                            return Err(DeviceFault {
+                                joint: j,
+                                kind: DeviceFaultKind::LoadCellSaturated { counts, muscle },
+                            });
+                        }
+                        *force_n = profile.to_n(counts);
+                    }
+                    force_n
+                }
+                None => [0.0; 2],
+            };
         }
         Ok(())
     }
@@ -195,16 +247,36 @@ impl Devices {
             .map_or(0.0, |profile| profile.torque_nm(measurement.cuff_force_n))
     }
 
-    /// Converts SI efforts (Pa or N m per joint) to raw outputs, clamped to each actuator's range.
-    pub fn encode(&self, effort: &[f64], output: &mut OutputImage) {
+    /// Converts SI efforts (Pa or N m per joint) to raw outputs, clamped to each actuator's
+    /// range, and the pairs' nominal pressures `nominal_pa` (Pa per joint, read for pairs
+    /// only) to theirs, clamped to `[0, pressure_max]`. A nominal pressure that is not a number
+    /// gives the rig file's `nominal_pressure_mpa`: the pair keeps its stiffness rather than
+    /// venting both muscles.
+    pub fn encode(&self, effort: &[f64], nominal_pa: &[f64], output: &mut OutputImage) {
         for (j, dev) in self.joints.iter().enumerate() {
             output.command_counts[j] = dev.setpoint.to_counts(effort[j]);
+            output.nominal_counts[j] = dev.nominal.map_or(0, |(profile, rig_pa)| {
+                let pa = if nominal_pa[j].is_nan() {
+                    rig_pa
+                } else {
+                    nominal_pa[j]
+                };
+                profile.to_counts(pa)
+            });
         }
     }
 
     /// The effort an output count applies on joint `joint` (Pa or N m).
     pub fn effort_of(&self, joint: usize, counts: i32) -> f64 {
         self.joints[joint].setpoint.to_effort(counts)
+    }
+
+    /// The nominal pressure `P0` an output count sets on joint `joint`, Pa; `None` for a
+    /// joint that is not an antagonistic pair.
+    pub fn nominal_pressure_of(&self, joint: usize, counts: i32) -> Option<f64> {
+        self.joints[joint]
+            .nominal
+            .map(|(profile, _)| profile.to_effort(counts))
     }
 
     /// The raw inputs a real bus would deliver for these physical values (the virtual bus's
@@ -221,6 +293,11 @@ impl Devices {
             input.cuff_counts[j] = dev
                 .cuff
                 .map_or(0, |profile| profile.to_counts(values[j].cuff_force_n));
+            input.load_cell_counts[j] = dev.load_cells.map_or([0; 2], |profile| {
+                values[j]
+                    .muscle_force_n
+                    .map(|force_n| profile.to_counts(force_n))
+            });
         }
     }
 }
@@ -271,6 +348,101 @@ mod tests {
             fault.to_string(),
             "joint 0: cuff force sensor saturated at count 32767"
         );
+    }
+
+    #[test]
+    fn the_load_cells_decode_to_each_muscles_pull() {
+        // gait-2dof-pam: 0.73 N per count on both muscles of hip and knee.
+        let mut devices = Devices::new(&rig("gait-2dof-pam.toml"));
+        let pulls = JointMeasurement {
+            muscle_force_n: [412.5, 98.2],
+            ..JointMeasurement::default()
+        };
+        let mut input = InputImage::default();
+        devices.encode_inputs(&[pulls, pulls], &mut input);
+        // 565.07 and 134.52 counts.
+        assert_eq!(input.load_cell_counts[0], [565, 135]);
+        assert_eq!(input.load_cell_counts[1], [565, 135]);
+        let mut out = [JointMeasurement::default(); 2];
+        devices.decode(&input, &mut out).unwrap();
+        for joint in out {
+            assert!((joint.muscle_force_n[0] - 412.45).abs() < 1e-9, "{joint:?}");
+            assert!((joint.muscle_force_n[1] - 98.55).abs() < 1e-9, "{joint:?}");
+        }
+
+        // A saturated cell is a fault of that joint and muscle, not a pull of 23.9 kN.
+        input.load_cell_counts[1][1] = i16::MAX;
+        let fault = devices.decode(&input, &mut out).unwrap_err();
+        assert_eq!(
+            fault,
+            DeviceFault {
+                joint: 1,
+                kind: DeviceFaultKind::LoadCellSaturated {
+                    counts: i16::MAX,
+                    muscle: 1,
+                },
+            }
+        );
+        assert_eq!(
+            fault.to_string(),
+            "joint 1: extensor load cell saturated at count 32767"
+        );
+        input.load_cell_counts[1] = [135, 135];
+        input.load_cell_counts[0][0] = i16::MIN;
+        assert_eq!(
+            devices.decode(&input, &mut out).unwrap_err().to_string(),
+            "joint 0: flexor load cell saturated at count -32768"
+        );
+    }
+
+    #[test]
+    fn without_load_cells_there_are_no_muscle_forces() {
+        // The virtual elbow's single muscle has no load cell.
+        let mut devices = Devices::new(&rig("virtual-elbow.toml"));
+        let mut input = InputImage::default();
+        let measured = JointMeasurement {
+            muscle_force_n: [800.0, 0.0],
+            ..JointMeasurement::default()
+        };
+        devices.encode_inputs(&[measured], &mut input);
+        assert_eq!(input.load_cell_counts[0], [0, 0]);
+        input.load_cell_counts[0] = [i16::MAX, i16::MIN]; // not read
+        let mut out = [JointMeasurement::default()];
+        devices.decode(&input, &mut out).unwrap();
+        assert_eq!(out[0].muscle_force_n, [0.0, 0.0]);
+    }
+
+    #[test]
+    fn a_pairs_nominal_pressure_goes_out_on_its_valves_dac_scale() {
+        // gait-2dof-pam: 0-0.5 MPa over 4095 DAC counts, P0 = 0.25 MPa in the file.
+        let devices = Devices::new(&rig("gait-2dof-pam.toml"));
+        let mut output = OutputImage::default();
+        devices.encode(&[50_000.0, -50_000.0], &[300_000.0, 250_000.0], &mut output);
+        // 0.05 MPa of dP is 409.5 counts and 0.25 MPa 2047.5, both rounded down from a
+        // hair below; 0.3 MPa of P0 is 2457 counts.
+        assert_eq!(output.command_counts[..2], [409, -409]);
+        assert_eq!(output.nominal_counts[..2], [2457, 2047]);
+        let p0 = devices.nominal_pressure_of(0, 2457).unwrap();
+        assert!((p0 - 300_000.0).abs() < 1e-6, "{p0}");
+        let p0 = devices.nominal_pressure_of(1, 2047).unwrap();
+        assert!((p0 - 249_938.95).abs() < 0.01, "{p0}");
+        // P0 is one valve's pressure, clamped to [0, 0.5 MPa]; a NaN keeps the file's P0.
+        devices.encode(&[0.0, 0.0], &[700_000.0, -20_000.0], &mut output);
+        assert_eq!(output.nominal_counts[..2], [4095, 0]);
+        devices.encode(&[0.0, 0.0], &[f64::NAN, 100_000.0], &mut output);
+        assert_eq!(output.nominal_counts[..2], [2047, 819]);
+        let p0 = devices.nominal_pressure_of(1, 819).unwrap();
+        assert!((p0 - 100_000.0).abs() < 1e-6, "{p0}");
+    }
+
+    #[test]
+    fn a_joint_that_is_not_a_pair_has_no_nominal_pressure() {
+        let devices = Devices::new(&rig("virtual-elbow.toml"));
+        let mut output = OutputImage::default();
+        devices.encode(&[300_000.0], &[250_000.0], &mut output);
+        assert_eq!(output.command_counts[0], 16384);
+        assert_eq!(output.nominal_counts[0], 0);
+        assert_eq!(devices.nominal_pressure_of(0, 16384), None);
     }
 
     #[test]

@@ -13,7 +13,7 @@ mod virtual_bus;
 pub use bus::{Bus, BusError, Injection, InputImage, NotSimulated, OutputImage};
 pub use devices::{DeviceFault, DeviceFaultKind, Devices, JointMeasurement};
 pub use profiles::{
-    CuffSensorProfile, EncoderProfile, PressureFeedbackProfile, SetpointProfile,
+    CuffSensorProfile, EncoderProfile, LoadCellProfile, PressureFeedbackProfile, SetpointProfile,
     TorqueSensorProfile,
 };
 pub use virtual_bus::VirtualBus;

@@ -5,7 +5,9 @@
 
 use std::f64::consts::TAU;
 
-use exo_rig::{Actuator, CuffSensor, Encoder, TorqueSensor, ValveProfile};
+use exo_rig::{
+    Actuator, CuffSensor, Encoder, LoadCells, PamPairProfile, TorqueSensor, ValveProfile,
+};
 
 /// Incremental encoder: signed multi-turn count to joint angle.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -119,6 +121,12 @@ impl SetpointProfile {
         }
     }
 
+    /// Profile of an antagonistic pair's nominal pressure `P0`: a pressure on the DAC scale
+    /// of the pair's valves, in `[0, pressure_max]`.
+    pub fn nominal_pressure(pair: &PamPairProfile) -> SetpointProfile {
+        SetpointProfile::new(&Actuator::PamValve(pair.valve))
+    }
+
     /// Output count for `effort` (Pa or N m), clamped to the actuator's range; NaN gives the
     /// count of zero effort, never motion.
     pub fn to_counts(&self, effort: f64) -> i32 {
@@ -208,6 +216,39 @@ impl CuffSensorProfile {
     }
 }
 
+/// The load cells of an antagonistic pair's muscles: ADC count to the muscle's pull, one
+/// calibration for both cells.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoadCellProfile {
+    n_per_count: f64,
+    offset_counts: i16,
+}
+
+impl LoadCellProfile {
+    /// Profile of a rig file's load cells.
+    pub fn new(cells: &LoadCells) -> LoadCellProfile {
+        LoadCellProfile {
+            n_per_count: cells.n_per_count,
+            offset_counts: cells.offset_counts,
+        }
+    }
+
+    /// Pull of a count, N (positive in tension).
+    pub fn to_n(&self, counts: i16) -> f64 {
+        (f64::from(counts) - f64::from(self.offset_counts)) * self.n_per_count
+    }
+
+    /// The count the ADC shows at `force_n`.
+    pub fn to_counts(&self, force_n: f64) -> i16 {
+        saturate_i16((force_n / self.n_per_count + f64::from(self.offset_counts)).round())
+    }
+
+    /// A saturated ADC means the pull is unknown, not that it equals full scale.
+    pub fn plausible(&self, counts: i16) -> bool {
+        counts != i16::MAX && counts != i16::MIN
+    }
+}
+
 fn saturate_i32(value: f64) -> i32 {
     // `as` saturates and maps NaN to 0, which is what a raw channel should carry.
     value as i32
@@ -283,6 +324,55 @@ mod tests {
         assert!(p.plausible(32766) && p.plausible(-32767) && p.plausible(0));
     }
 
+    #[test]
+    fn load_cell_golden_values_and_saturation() {
+        // gait-2dof-pam: a 3 kN cell through a 12-bit ADC, 0.73 N per count; 5 counts of
+        // offset here.
+        let p = LoadCellProfile::new(&LoadCells {
+            n_per_count: 0.73,
+            offset_counts: 5,
+        });
+        // 412.5 N is 565.07 counts from the offset.
+        assert_eq!(p.to_counts(412.5), 570);
+        assert!((p.to_n(570) - 412.45).abs() < 1e-9);
+        assert!(p.to_n(5).abs() < 1e-12, "the offset count reads 0 N");
+        // A slack muscle under the cell's noise reads a little below zero: still a pull.
+        assert_eq!(p.to_counts(-1.0), 4);
+        assert!((p.to_n(4) - -0.73).abs() < 1e-12);
+        // Beyond +/-23.9 kN the 16-bit channel saturates, and a saturated count is no force.
+        assert_eq!(p.to_counts(30_000.0), i16::MAX);
+        assert_eq!(p.to_counts(-30_000.0), i16::MIN);
+        assert_eq!(p.to_counts(f64::NAN), 0);
+        assert!(!p.plausible(i16::MAX) && !p.plausible(i16::MIN));
+        assert!(p.plausible(32766) && p.plausible(-32767) && p.plausible(0));
+    }
+
+    #[test]
+    fn nominal_pressure_is_on_the_pair_valves_dac_scale() {
+        // gait-2dof-pam: ITV2030 0-0.5 MPa on the myRIO's 12-bit 0-5 V output.
+        let pair = PamPairProfile {
+            valve: ValveProfile {
+                pressure_max_pa: 500_000.0,
+                command_max_v: 5.0,
+                dac_full_scale_counts: 4095,
+                feedback_max_v: 5.0,
+                adc_full_scale_counts: 4095,
+            },
+            nominal_pressure_pa: 250_000.0,
+        };
+        let p = SetpointProfile::nominal_pressure(&pair);
+        // 0.25 MPa is 2047.5 counts, less a rounding error of the scale: 2047, which sets
+        // 0.249939 MPa.
+        assert_eq!(p.to_counts(250_000.0), 2047);
+        assert!((p.to_effort(2047) - 249_938.95).abs() < 0.01);
+        // A P0 is a pressure of one valve: [0, 0.5 MPa], not the pair's +/-0.25 MPa of dP.
+        assert_eq!(p.to_counts(400_000.0), 3276);
+        assert_eq!(p.to_counts(-1.0), 0);
+        assert_eq!(p.to_counts(1e9), 4095);
+        let dp = SetpointProfile::new(&Actuator::PamPair(pair));
+        assert_eq!(dp.to_counts(400_000.0), 2047, "dP stops at P0");
+    }
+
     proptest! {
         #[test]
         fn encoder_round_trip_is_within_half_a_count(
@@ -320,6 +410,17 @@ mod tests {
             // Within half a count of any force inside the range.
             let force = p.to_n(counts) + 0.3 * n_per_count;
             prop_assert!((p.to_n(p.to_counts(force)) - force).abs() <= 0.5 * 0.0061 + 1e-12);
+        }
+
+        #[test]
+        fn load_cell_round_trip(
+            counts in -32767i16..32767, offset in -100i16..100, n_per_count in 0.01f64..5.0,
+        ) {
+            let p = LoadCellProfile::new(&LoadCells { n_per_count, offset_counts: offset });
+            prop_assert_eq!(p.to_counts(p.to_n(counts)), counts);
+            // Within half a count of any force inside the range.
+            let force = p.to_n(counts) + 0.3 * n_per_count;
+            prop_assert!((p.to_n(p.to_counts(force)) - force).abs() <= 0.5 * n_per_count + 1e-9);
         }
     }
 }

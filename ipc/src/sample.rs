@@ -26,6 +26,18 @@ pub struct JointSample {
     /// Torque the person puts on the joint through the cuff, cuff force times lever
     /// (0 without a cuff sensor), N m in `+q`.
     pub interaction_nm: f64,
+    /// Pull of a pair's muscles on their load cells, flexor then extensor (0 without
+    /// load cells), N.
+    pub muscle_force_n: [f64; 2],
+    /// Nominal pressure `P0` of an antagonistic pair sent this cycle, the law's or the rig
+    /// file's, as its valves' DAC sets it (0 for a joint that is not a pair), Pa.
+    pub nominal_pressure_pa: f64,
+    /// The active law's estimate of the torque the person puts on the joint (0 while the
+    /// law's output is not applied, or for a law that makes none), N m in `+q`.
+    pub human_torque_nm: f64,
+    /// The joint's compliance as the active law sets it (0 while the law's output is not
+    /// applied, or for a law that sets none), rad/(N m).
+    pub compliance_rad_per_nm: f64,
 }
 
 /// Loop timing of the cycle that produced a sample.
@@ -47,7 +59,7 @@ pub struct LoopStats {
 /// Everything one cycle saw and did. Published on `exo/<rig>/state` every cycle.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("exo.StateSample.v3")]
+#[type_name("exo.StateSample.v4")]
 pub struct StateSample {
     /// [`LAYOUT_VERSION`] of the writer.
     pub layout_version: u32,
@@ -102,11 +114,22 @@ mod tests {
 
     #[test]
     fn layout_is_the_one_of_this_version() {
-        // v3: eight f64 per joint, no padding; a change here is a change of LAYOUT_VERSION.
-        assert_eq!(LAYOUT_VERSION, 3);
-        assert_eq!(size_of::<JointSample>(), 8 * 8);
+        // v4: thirteen f64 per joint, no padding; a change here is a change of
+        // LAYOUT_VERSION.
+        assert_eq!(LAYOUT_VERSION, 4);
+        assert_eq!(size_of::<JointSample>(), 13 * 8);
         assert_eq!(align_of::<JointSample>(), 8);
         assert_eq!(core::mem::offset_of!(JointSample, interaction_nm), 7 * 8);
+        assert_eq!(core::mem::offset_of!(JointSample, muscle_force_n), 8 * 8);
+        assert_eq!(
+            core::mem::offset_of!(JointSample, nominal_pressure_pa),
+            10 * 8
+        );
+        assert_eq!(core::mem::offset_of!(JointSample, human_torque_nm), 11 * 8);
+        assert_eq!(
+            core::mem::offset_of!(JointSample, compliance_rad_per_nm),
+            12 * 8
+        );
         assert_eq!(
             core::mem::offset_of!(StateSample, joints) + MAX_JOINTS * size_of::<JointSample>(),
             size_of::<StateSample>()

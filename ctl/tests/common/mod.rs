@@ -61,6 +61,10 @@ pub fn template() -> StateSample {
         effort_command: 250_000.0,
         pressure_pa: 300_000.0,
         interaction_nm: 0.0,
+        muscle_force_n: [0.0; 2],
+        nominal_pressure_pa: 0.0,
+        human_torque_nm: 0.0,
+        compliance_rad_per_nm: 0.0,
     };
     s.joints[1] = JointSample {
         q_rad: -0.25,
@@ -71,6 +75,11 @@ pub fn template() -> StateSample {
         effort_command: -1.5,
         pressure_pa: 0.0,
         interaction_nm: -0.75,
+        // No pair on the fake rig: no load cells, no nominal pressure; its law reports.
+        muscle_force_n: [0.0; 2],
+        nominal_pressure_pa: 0.0,
+        human_torque_nm: 0.5,
+        compliance_rad_per_nm: 0.02,
     };
     s
 }
