@@ -158,6 +158,14 @@ fn reset_is_bumpless_and_steps_allocate_nothing() {
             .iter()
             .map(|p| p.name)
             .collect::<Vec<_>>(),
-        ["kp", "ki", "kd", "derivative_cutoff_hz", "bias", "ku", "min_nominal"]
+        [
+            "kp",
+            "ki",
+            "kd",
+            "derivative_cutoff_hz",
+            "bias",
+            "ku",
+            "min_nominal"
+        ]
     );
 }

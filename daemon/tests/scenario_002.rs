@@ -64,7 +64,11 @@ fn run(rig: &Rig, law: LawKind, hz: f64, seconds: f64) -> Vec<StateSample> {
 fn examples(rig: &Rig, j: usize, samples: &[StateSample]) -> TrainingSet {
     let joint = &rig.joints[j];
     let geometry = joint.pair_geometry.expect("[joints.pair_geometry]");
-    let cutoff = joint.impedance.as_ref().expect("[joints.impedance]").filter_hz;
+    let cutoff = joint
+        .impedance
+        .as_ref()
+        .expect("[joints.impedance]")
+        .filter_hz;
     let cycles = samples.iter().map(|s| {
         let js = &s.joints()[j];
         RecordedCycle {
@@ -91,7 +95,10 @@ fn trained(rig: &Rig, samples: &[StateSample], what: &str) -> Rig {
             effort.rmse * 1e-3,
             set.torque.len()
         );
-        let impedance = out.joints[j].impedance.as_mut().expect("[joints.impedance]");
+        let impedance = out.joints[j]
+            .impedance
+            .as_mut()
+            .expect("[joints.impedance]");
         impedance.torque_net = TrainedWeights {
             weights: torque.weights,
             source: what.to_string(),
@@ -145,7 +152,12 @@ fn the_torque_networks_predict_unseen_free_motion_within_0_2_nm() {
     let unseen = run(&tracking, LawKind::ImpedanceAan, 0.3, 30.0);
     for (j, joint) in rig.joints.iter().enumerate() {
         let set = examples(&rig, j, &unseen);
-        let weights = &joint.impedance.as_ref().expect("impedance").torque_net.weights;
+        let weights = &joint
+            .impedance
+            .as_ref()
+            .expect("impedance")
+            .torque_net
+            .weights;
         let rmse = torque_net::rmse(weights, &set.torque);
         let span = set
             .torque

@@ -21,8 +21,8 @@ use tree::Node;
 use crate::errors::{ConfigIssue, Origin, RigErrors};
 use crate::types::{
     Actuator, AnnUkfSettings, BusConfig, ControlConfig, CuffSensor, Encoder, FuzzySettings,
-    HiddenInit, Impedance, InteractionEstimatorSettings, Joint, JointLimits, LawKind, MAX_JOINTS,
-    OverrunPolicy, PairGeometry, PamPairProfile, PdAdaptiveSettings, PdConfig, PdGains,
+    HiddenInit, Impedance, InteractionEstimatorSettings, Joint, JointLimits, LawKind, LoadCells,
+    MAX_JOINTS, OverrunPolicy, PairGeometry, PamPairProfile, PdAdaptiveSettings, PdConfig, PdGains,
     PdRobustSettings, PidGains, Rig, RtSettings, StopBehaviour, TorqueDriveProfile, TorqueSensor,
     ValveProfile, WeightSupport, ZeroForceConfig, ZeroForceGains,
 };
@@ -509,6 +509,7 @@ struct JointParts {
     actuator: Option<Actuator>,
     torque_sensor: Option<Option<TorqueSensor>>,
     cuff_sensor: Option<Option<CuffSensor>>,
+    load_cells: Option<Option<LoadCells>>,
     pid: Option<PidGains>,
     /// `[joints.pd]`: `Some(None)` when absent.
     pd: Option<Option<PdGains>>,
@@ -531,6 +532,7 @@ impl JointParts {
             actuator: self.actuator?,
             torque_sensor: self.torque_sensor?,
             cuff_sensor: self.cuff_sensor?,
+            load_cells: self.load_cells?,
             pid: self.pid?,
             weight_support: self.weight_support.clone()?,
             pair_geometry: self.pair_geometry?,
@@ -578,6 +580,14 @@ fn read_joint(issues: &mut Issues, mut t: Table, earlier: &[JointParts]) -> Join
         None => None,
     };
     let cuff_sensor = t.maybe_read(issues, "cuff_sensor", read_cuff_sensor);
+    let load_cells = read_pair_section(
+        issues,
+        &mut t,
+        name.as_deref(),
+        actuator_kind,
+        "load_cells",
+        read_load_cells,
+    );
     let pid = t.req_table(issues, "pid").and_then(|p| read_pid(issues, p));
     // NOTE: `pd` is asked for only when present, so that the "unknown key (expected one of:
     // ...)" list of a joint without it stays as before (rig/tests/errors.rs pins it).
@@ -596,17 +606,26 @@ fn read_joint(issues: &mut Issues, mut t: Table, earlier: &[JointParts]) -> Join
     } else {
         Some(None)
     };
-    let pair_geometry =
-        read_pair_section(issues, &mut t, actuator_kind, "pair_geometry", |i, t| {
-            impedance::read_pair_geometry_table(i, t)
-        });
+    let pair_geometry = read_pair_section(
+        issues,
+        &mut t,
+        name.as_deref(),
+        actuator_kind,
+        "pair_geometry",
+        |i, t| impedance::read_pair_geometry_table(i, t),
+    );
     let nominal_pa = match &actuator {
         Some(Actuator::PamPair(pair)) => Some(pair.nominal_pressure_pa),
         _ => None,
     };
-    let impedance = read_pair_section(issues, &mut t, actuator_kind, "impedance", |i, t| {
-        impedance::read_impedance(i, t, nominal_pa)
-    });
+    let impedance = read_pair_section(
+        issues,
+        &mut t,
+        name.as_deref(),
+        actuator_kind,
+        "impedance",
+        |i, t| impedance::read_impedance(i, t, nominal_pa),
+    );
     t.finish(issues);
     JointParts {
         name,
@@ -617,6 +636,7 @@ fn read_joint(issues: &mut Issues, mut t: Table, earlier: &[JointParts]) -> Join
         actuator,
         torque_sensor,
         cuff_sensor,
+        load_cells,
         pid,
         pd,
         zero_force,
@@ -626,30 +646,36 @@ fn read_joint(issues: &mut Issues, mut t: Table, earlier: &[JointParts]) -> Join
     }
 }
 
-/// A section only an antagonistic pair can have: read when present (`Some(None)` when
-/// absent), refused on a joint whose actuator is another kind.
+/// A section only an antagonistic pair can have (its two muscles' load cells, geometry,
+/// impedance): `Some(None)` when absent. Read even on another kind of joint, so that its
+/// own problems are reported with the misplacement.
 fn read_pair_section<T>(
     issues: &mut Issues,
     t: &mut Table,
-    actuator: Option<ActuatorKind>,
+    joint: Option<&str>,
+    kind: Option<ActuatorKind>,
     key: &'static str,
     read: impl FnOnce(&mut Issues, Table) -> Option<T>,
 ) -> Option<Option<T>> {
+    // NOTE: asked for only when present, as `pd`, so that the "unknown key (expected one
+    // of: ...)" list of a joint without them stays short (rig/tests/errors.rs pins it).
     if !t.has(key) {
         return Some(None);
     }
-    if let Some(kind) = actuator
-        && kind != ActuatorKind::PamPair
-    {
-        let reason = format!(
-            "is for an antagonistic pair (actuator kind \"pam_pair\"); this joint's actuator is \"{}\"",
-            kind.name()
-        );
-        t.report(issues, key, reason);
-        t.maybe_table(issues, key);
-        return None;
+    let section = t.maybe_read(issues, key, read);
+    match kind {
+        Some(kind) if kind != ActuatorKind::PamPair => {
+            let which = joint.map_or_else(|| "this joint".to_string(), |name| format!("{name:?}"));
+            let reason = format!(
+                "only allowed on a joint with actuator.kind = \"pam_pair\" (an antagonistic \
+                 pair of muscles), and joint {which} has kind {:?}",
+                kind.name()
+            );
+            t.report(issues, key, reason);
+            None
+        }
+        _ => section,
     }
-    t.maybe_read(issues, key, read)
 }
 
 fn read_joint_name(issues: &mut Issues, t: &mut Table, earlier: &[JointParts]) -> Option<String> {
@@ -730,9 +756,13 @@ impl ActuatorKind {
         Some(ActuatorKind::ALL[at])
     }
 
+    /// The `kind` as written in rig files.
     fn name(self) -> &'static str {
-        let at = ActuatorKind::ALL.iter().position(|k| *k == self);
-        at.map_or("", |at| ActuatorKind::NAMES[at])
+        match self {
+            ActuatorKind::PamValve => "pam_valve",
+            ActuatorKind::TorqueDrive => "torque_drive",
+            ActuatorKind::PamPair => "pam_pair",
+        }
     }
 
     /// Whether the kind is driven by muscles, which need `[sim.pam]`.
@@ -862,6 +892,23 @@ fn read_cuff_sensor(issues: &mut Issues, mut t: Table) -> Option<CuffSensor> {
         n_per_count: scale?,
         offset_counts: offset?,
         lever_m: lever? / 1000.0,
+    })
+}
+
+/// `[joints.load_cells]`: one scale and offset for both muscles' cells.
+fn read_load_cells(issues: &mut Issues, mut t: Table) -> Option<LoadCells> {
+    let scale = t.req_f64(issues, "n_per_count", Range::above(0.0), "N");
+    let offset = t.opt_int(
+        issues,
+        "offset_counts",
+        IntRange::new(-32_768, 32_767),
+        "counts",
+        0,
+    );
+    t.finish(issues);
+    Some(LoadCells {
+        n_per_count: scale?,
+        offset_counts: offset?,
     })
 }
 
