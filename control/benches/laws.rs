@@ -182,5 +182,41 @@ fn weight_support(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, ann_ukf, pd_family, zero_force, weight_support);
+/// One step of impedance-aan on both joints of the gait orthosis, moving, muscles loaded.
+fn impedance(c: &mut Criterion) {
+    let rig = exo_rig::Rig::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/rigs/gait-2dof-pam.toml"),
+        &[],
+    )
+    .expect("rig file");
+    let mut law = build_law(LawKind::ImpedanceAan, &rig).expect("the rig has load cells");
+    let mut input = LawInput::new(2, 5e-3);
+    let mut output = LawOutput::default();
+    law.reset(&input, &output);
+    let mut k = 0u64;
+    c.bench_function("impedance/impedance-aan_step_2_joints", |b| {
+        b.iter(|| {
+            k += 1;
+            let phase = 2.0 * std::f64::consts::PI * (k % 400) as f64 / 400.0;
+            for j in 0..2 {
+                input.state[j].q_rad = 0.25 * (phase + j as f64).sin();
+                input.reference[j].q_rad = 0.25 * (phase + 0.1 + j as f64).sin();
+                input.reference[j].dq_rad_s = 0.8 * (phase + 0.1 + j as f64).cos();
+                input.state[j].muscle_force_n = [600.0 + 50.0 * phase.sin(), 550.0];
+            }
+            law.step(black_box(&input), &mut output);
+        })
+    });
+    assert!(!law.fault());
+    black_box(output);
+}
+
+criterion_group!(
+    benches,
+    ann_ukf,
+    pd_family,
+    zero_force,
+    weight_support,
+    impedance
+);
 criterion_main!(benches);

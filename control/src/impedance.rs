@@ -17,14 +17,10 @@
 //!    `P0` of both muscles is lowered by `K_u M_assist`, bounded by the initial pressure (the
 //!    rig's `nominal_pressure_mpa`, the stiffest, "strictly guides") above and
 //!    `min_nominal_mpa` below, approached with the time constant `smoothing_s`.
-//! 5. **Tracking**: the rig's PID (`[joints.pid]`) on the reference, as `pid` runs it, plus
-//!    the pressure difference the reference's motion took in free motion: a second network
-//!    of the same shape (`[joints.impedance.effort_net]`, optional) trained on the same run
-//!    as the torque network, evaluated on the reference's angle, velocity and acceleration.
-//!    The difference is kept inside what `P0` leaves both muscles. 002 tracks with an
+//! 5. **Tracking**: the rig's PID (`[joints.pid]`) on the reference, as `pid` runs it, its
+//!    pressure difference kept inside what `P0` leaves both muscles. 002 tracks with an
 //!    adaptive sliding-mode controller of an earlier paper (its ref. [30]) that it does not
-//!    give; on the simulated orthosis the PID alone lags the 0.5 Hz gait by several
-//!    degrees at the hip, which carries the whole leg.
+//!    give.
 //!
 //! # Compliance
 //!
@@ -151,66 +147,48 @@ pub struct RecordedCycle {
     pub q_rad: f64,
     /// The load cells' pulls (flexor, extensor), N.
     pub muscle_force_n: [f64; 2],
-    /// The pressure difference commanded, Pa.
-    pub effort_pa: f64,
     /// Whether the cycle is free motion to learn from (enabled, past the settling); the
     /// filter runs through every cycle and restarts where a usable stretch begins.
     pub usable: bool,
 }
 
-/// What a recorded run teaches a joint's networks, one example per usable cycle.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct TrainingSet {
-    /// The motion and the muscles' torque: the torque network's examples.
-    pub torque: Vec<torque_net::TorqueExample>,
-    /// The motion and the pressure difference commanded: the effort network's.
-    pub effort: Vec<torque_net::TorqueExample>,
-}
-
 /// The training examples of a recorded run of one joint: per usable cycle, the network's
-/// inputs, the muscles' torque (eq. 9 on `geometry`) and the pressure difference, all
-/// through the filter the law uses (cut-off `cutoff_hz`, cycles `dt_s` apart). In free
-/// motion the muscles' torque is all the torque the motion took, which is what the torque
-/// network learns (002 sec. 3.2). Offline: allocates.
+/// inputs and the muscles' torque (eq. 9 on `geometry`), both through the filter the law
+/// uses (cut-off `cutoff_hz`, cycles `dt_s` apart). In free motion the muscles' torque is
+/// all the torque the motion took, which is what the network learns (002 sec. 3.2).
+/// Offline: allocates.
 pub fn training_examples(
     geometry: &PairGeometry,
     cutoff_hz: f64,
     dt_s: f64,
     cycles: impl IntoIterator<Item = RecordedCycle>,
-) -> TrainingSet {
+) -> Vec<torque_net::TorqueExample> {
     let mut filter = EstimatorFilter::new(cutoff_hz, dt_s, 0.0, 0.0);
-    let mut effort = SecondOrderFilter::default();
     // After a restart the filter settles for a few time constants (1 / w each): those
     // cycles show the filter, not the motion.
     let settle = (SETTLE_TIME_CONSTANTS / (filter.w_rad_s * dt_s)).ceil() as usize;
     let mut since_restart = None;
-    let mut set = TrainingSet::default();
+    let mut examples = Vec::new();
     for cycle in cycles {
         let torque = pam_pair::torque_nm(geometry, cycle.muscle_force_n, cycle.q_rad);
         if !cycle.usable {
             since_restart = None;
         } else if since_restart.is_none() {
             filter.restart(cycle.q_rad, torque);
-            effort = SecondOrderFilter::at(cycle.effort_pa, 0.0);
             since_restart = Some(0);
         }
         let f = filter.step(cycle.q_rad, torque, dt_s);
-        effort.step(cycle.effort_pa, filter.w_rad_s, dt_s);
         if let Some(n) = &mut since_restart {
             *n += 1;
             if *n > settle {
-                set.torque.push(torque_net::TorqueExample {
+                examples.push(torque_net::TorqueExample {
                     x: f.x,
                     target: f.muscle_torque_nm,
-                });
-                set.effort.push(torque_net::TorqueExample {
-                    x: f.x,
-                    target: effort.p,
                 });
             }
         }
     }
-    set
+    examples
 }
 
 /// One joint's estimator and impedance state.
@@ -224,21 +202,10 @@ struct Channel {
     filter: EstimatorFilter,
     /// Nominal pressure now, Pa.
     nominal_pa: f64,
-    /// The reference's velocity in the previous step (its change is the acceleration the
-    /// feed-forward is evaluated at), rad/s.
-    previous_dq_ref: f64,
     report: JointReport,
 }
 
 impl Channel {
-    /// The effort network's pressure difference for the reference's motion (0 without
-    /// one), Pa.
-    fn feed_forward_pa(&self, q_ref: f64, dq_ref: f64, ddq_ref: f64) -> f64 {
-        self.settings.effort_net.as_ref().map_or(0.0, |net| {
-            torque_net::evaluate(&net.weights, torque_net::inputs(q_ref, dq_ref, ddq_ref))
-        })
-    }
-
     fn muscle_torque_nm(&self, input: &LawInput, j: usize) -> f64 {
         let s = &input.state[j];
         pam_pair::torque_nm(&self.geometry, s.muscle_force_n, s.q_rad)
@@ -294,7 +261,6 @@ impl ImpedanceLaw {
                     initial_pa: pair.nominal_pressure_pa,
                     pressure_max_pa: pair.valve.pressure_max_pa,
                     nominal_pa: pair.nominal_pressure_pa,
-                    previous_dq_ref: 0.0,
                     report: JointReport::default(),
                 })
             })
@@ -319,19 +285,14 @@ impl ControlLaw for ImpedanceLaw {
     }
 
     fn reset(&mut self, input: &LawInput, effort_now: &LawOutput) {
-        // The PID starts from the effort applied less the feed-forward it is added to.
-        let mut pid_now = *effort_now;
+        self.tracking.reset(input, effort_now);
         for j in 0..self.channels.len().min(input.joint_count) {
             let torque = self.channels[j].muscle_torque_nm(input, j);
             let c = &mut self.channels[j];
-            let r = input.reference[j];
             c.filter.restart(input.state[j].q_rad, torque);
             c.nominal_pa = c.initial_pa;
-            c.previous_dq_ref = r.dq_rad_s;
             c.report = JointReport::default();
-            pid_now.effort[j] -= c.feed_forward_pa(r.q_rad, r.dq_rad_s, 0.0);
         }
-        self.tracking.reset(input, &pid_now);
         self.since_reset_s = 0.0;
         self.fault.clear();
     }
@@ -363,13 +324,9 @@ impl ControlLaw for ImpedanceLaw {
                 1.0
             };
             let nominal = c.nominal_pa + approach * (target - c.nominal_pa);
-            let reference = input.reference[j];
-            let ddq_ref = (reference.dq_rad_s - c.previous_dq_ref) / input.dt_s;
-            c.previous_dq_ref = reference.dq_rad_s;
-            let dp = output.effort[j] + c.feed_forward_pa(reference.q_rad, dq_ref, ddq_ref);
             // Both muscles keep a pressure in [0, max]: |dP| <= min(P0, max - P0).
             let room = nominal.min(c.pressure_max_pa - nominal).max(0.0);
-            let dp = dp.clamp(-room, room);
+            let dp = output.effort[j].clamp(-room, room);
             if !(nominal.is_finite() && human.is_finite()) {
                 self.fault.latch(j);
                 continue;

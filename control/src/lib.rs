@@ -21,7 +21,7 @@ pub mod weight_support;
 pub mod zero_force;
 
 pub use ann_ukf::{AnnUkfAxis, AnnUkfConfig, AnnUkfLaw};
-pub use impedance::{EstimatorFilter, ImpedanceLaw, RecordedCycle, TrainingSet, training_examples};
+pub use impedance::{EstimatorFilter, ImpedanceLaw, RecordedCycle, training_examples};
 pub use law::{
     ControlLaw, JointReference, JointReport, JointState, LawInput, LawOutput, ParamSpec, build_law,
     law_available, law_params,

@@ -21,7 +21,7 @@ const LEVERS: [f64; 2] = [0.029_881_12, -0.029_010_77];
 const P0_PA: f64 = 250e3;
 const K1: f64 = 3.70e-2; // N/m per Pa: the rig file's 3.70 N/mm per 100 kPa
 
-/// The gait rig with the published hip and knee networks and no effort network.
+/// The gait rig with the published hip and knee networks.
 fn gait(sets: &[&str]) -> Rig {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/rigs/gait-2dof-pam.toml");
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
@@ -32,7 +32,6 @@ fn gait(sets: &[&str]) -> Rig {
     ]) {
         let impedance = joint.impedance.as_mut().expect("[joints.impedance]");
         impedance.torque_net.weights = published;
-        impedance.effort_net = None;
     }
     rig
 }

@@ -988,12 +988,10 @@ mod tests {
         (cycle, link, control)
     }
 
-    /// The pairs' 12-bit DACs: 4095 counts for 0.5 MPa, per Pa.
-    const DAC_COUNTS_PER_PA: f64 = 4095.0 / 500_000.0;
-    /// The rig file's 0.25 MPa as the DACs set it: 2047 counts, 0.249939 MPa.
-    const RIG_P0_PA: f64 = 2047.0 / DAC_COUNTS_PER_PA;
-    /// 0.4 MPa as the DACs set it: 3276 counts, Pa.
-    const LAW_P0_PA: f64 = 3276.0 / DAC_COUNTS_PER_PA;
+    /// The rig file's 0.25 MPa (the process image carries P0 in pascal).
+    const RIG_P0_PA: f64 = 250_000.0;
+    /// The law's 0.4 MPa.
+    const LAW_P0_PA: f64 = 400_000.0;
 
     /// The published nominal pressures and reports of the cycle's last sample.
     fn published(cycle: &Cycle) -> [(f64, f64, f64); 2] {
@@ -1019,7 +1017,7 @@ mod tests {
         assert_eq!(published(&cycle), [(RIG_P0_PA, 0.0, 0.0); 2]);
         let hip = cycle.last_sample().joints[0];
         println!(
-            "hip disabled at 0.2499 MPa: pulls {:?} N",
+            "hip disabled at 0.25 MPa: pulls {:?} N",
             hip.muscle_force_n
         );
         assert!(

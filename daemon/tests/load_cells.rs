@@ -1,10 +1,9 @@
 //! The load cells of a pair end to end: the simulated muscles' pulls go through the virtual
 //! bus as ADC counts, are decoded by the devices and published as
-//! `JointSample::muscle_force_n`; the pair's nominal pressure goes out on its valves' DAC
-//! and is published as `JointSample::nominal_pressure_pa`.
+//! `JointSample::muscle_force_n`; the pair's nominal pressure goes out in the process image
+//! (in pascal) and is published as `JointSample::nominal_pressure_pa`.
 //!
-//! The rig is `gait-2dof-pam` (hip and knee pairs at P0 = 0.25 MPa on 12-bit DACs over
-//! 0.5 MPa, load cells of 0.73 N per count, the simulated cells' resolution), under `pid`,
+//! The rig is `gait-2dof-pam` (hip and knee pairs at P0 = 0.25 MPa, load cells of 0.73 N per count, the simulated cells' resolution), under `pid`,
 //! which sets no nominal pressure and reports nothing.
 
 use std::path::Path;
@@ -15,8 +14,8 @@ use exo_ipc::StateSample;
 use exo_rig::{LawKind, Rig};
 use exo_sim::{JointReading, Plant};
 
-/// The rig file's 0.25 MPa as the 12-bit DACs set it: 2047 of 4095 counts over 0.5 MPa, Pa.
-const RIG_P0_PA: f64 = 2047.0 / (4095.0 / 500_000.0);
+/// The rig file's 0.25 MPa, Pa.
+const RIG_P0_PA: f64 = 250_000.0;
 
 fn gait() -> Rig {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/rigs/gait-2dof-pam.toml");
@@ -70,7 +69,7 @@ fn the_published_pulls_are_the_plants_and_the_nominal_pressure_the_rig_files() {
                         sample.sequence
                     );
                 }
-                // pid sets no P0: the rig file's, as the DAC sets it, enabled or not.
+                // pid sets no P0: the rig file's, enabled or not.
                 assert_eq!(joint.nominal_pressure_pa, RIG_P0_PA);
                 assert_eq!(
                     (joint.human_torque_nm, joint.compliance_rad_per_nm),

@@ -221,3 +221,34 @@ fn the_laws_that_follow_the_person_allocate_nothing_in_the_cycle() {
         );
     }
 }
+
+/// `impedance-aan` on the gait orthosis following its gait: the estimator, the impedance
+/// rule and the nominal pressure going out through the bus allocate nothing in 10,000
+/// cycles, and the rig stays enabled.
+#[test]
+fn impedance_aan_allocates_nothing_in_the_cycle() {
+    assert!(counter_works(), "the counting allocator is installed");
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/rigs/gait-2dof-pam.toml");
+    let rig = Rig::load(&path, &[]).expect("shipped rig file loads");
+    let gait = [
+        "sine:joint=hip,amp_deg=14.5,offset_deg=2.5,freq_hz=0.5",
+        "sine:joint=knee,amp_deg=12,offset_deg=18,freq_hz=0.5,phase_deg=-90",
+    ];
+    let law = LawKind::ImpedanceAan;
+    let mut offline = Offline::new(&rig, law, RunLength::UntilSignal, &gait).unwrap();
+    let mut clock = ManualClock::new(1_000_000_000);
+    let shutdown = AtomicBool::new(false);
+    offline.cycle.run(&mut clock, &shutdown, 1_000); // warm-up
+    let allocations = allocations_during(|| {
+        for _ in 0..10 {
+            offline.cycle.run(&mut clock, &shutdown, 1_000);
+            while offline.link.samples.pop().is_some() {}
+        }
+    });
+    assert_eq!(allocations, 0, "impedance-aan: the RT cycle allocated");
+    let sample = offline.cycle.last_sample();
+    assert_eq!(sample.stop_state, exo_ipc::StopState::Enabled);
+    // The law is running: it publishes a compliance and sets P0.
+    let hip = sample.joints()[0];
+    assert!(hip.compliance_rad_per_nm > 0.0 && hip.nominal_pressure_pa > 0.0);
+}

@@ -612,7 +612,7 @@ fn read_joint(issues: &mut Issues, mut t: Table, earlier: &[JointParts]) -> Join
         name.as_deref(),
         actuator_kind,
         "pair_geometry",
-        |i, t| impedance::read_pair_geometry_table(i, t),
+        impedance::read_pair_geometry_table,
     );
     let nominal_pa = match &actuator {
         Some(Actuator::PamPair(pair)) => Some(pair.nominal_pressure_pa),

@@ -1398,10 +1398,6 @@ pub struct Impedance {
     /// The joint-torque network, `M_NN` of eq. (4) (`[joints.impedance.torque_net]`:
     /// `published = "hip"` or `"knee"`, or trained weights).
     pub torque_net: TrainedWeights,
-    /// A network of the same shape whose output is the pressure difference (Pa) the motion
-    /// took in free motion (`[joints.impedance.effort_net]`, optional): evaluated on the
-    /// reference, the tracking's feed-forward.
-    pub effort_net: Option<TrainedWeights>,
     /// Cut-off of the critically damped filter on the angle (which gives the estimator's
     /// velocity and acceleration) and on the PAM torque (`filter_hz`, [0.5, 50],
     /// default 5), Hz.

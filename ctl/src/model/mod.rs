@@ -22,10 +22,9 @@ pub enum ModelAction {
     /// of a BC run against the theoretical torque gives FFTF's, the error of an FFTF run
     /// against the angle gives FFCM's. Prints the rig-file lines to add.
     Feedforward(FeedforwardArgs),
-    /// Train the joint-torque networks of impedance-aan (002 sec. 3.2) on a recorded run in
-    /// free motion (Levenberg-Marquardt), and the effort network its tracking feeds forward
-    /// with. Prints the [joints.impedance.torque_net] and [joints.impedance.effort_net]
-    /// tables with the fit on the run and on --validate.
+    /// Train the joint-torque networks of impedance-aan (002 sec. 3.2) on recorded runs in
+    /// free motion (Levenberg-Marquardt). Prints each joint's [joints.impedance.torque_net]
+    /// with the fit on the runs and on --validate.
     TorqueNet(TorqueNetArgs),
 }
 

@@ -1,20 +1,18 @@
-//! `exoctl model torque-net`: 002_c170167d71e28068.txt sec. 3.2 on a recording. The robot
-//! tracks a trajectory with nobody in it ("free motion"); each joint's network learns the
-//! torque its muscles made from the motion, and an effort network of the same shape learns
-//! the pressure difference that made it, which impedance-aan feeds forward on the reference.
+//! `exoctl model torque-net`: 002_c170167d71e28068.txt sec. 3.2 on recordings. The robot
+//! tracks trajectories with nobody in it ("free motion"); each joint's network learns the
+//! torque its muscles made from the motion, by Levenberg-Marquardt.
 //!
 //! The rows used are those enabled under a law that tracks the reference, from `--from` on.
-//! Each gives `<joint>.q_deg`, `<joint>.flexor_force_n`, `<joint>.extensor_force_n` (the
-//! load cells) and `<joint>.pressure_difference_cmd_mpa`; the muscles' torque is eq. (9) on
-//! `[joints.pair_geometry]`, and everything goes through the filter the law uses
-//! ([`exo_control::training_examples`]).
+//! Each gives `<joint>.q_deg`, `<joint>.flexor_force_n` and `<joint>.extensor_force_n` (the
+//! load cells); the muscles' torque is eq. (9) on `[joints.pair_geometry]`, and the
+//! examples go through the filter the law uses ([`exo_control::training_examples`]).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use exo_control::{RecordedCycle, TrainingSet, training_examples};
-use exo_model::torque_net::{self, TrainSettings, TrainedNet};
+use exo_control::{RecordedCycle, training_examples};
+use exo_model::torque_net::{self, TorqueExample, TrainSettings, TrainedNet};
 use exo_rig::{LawKind, Rig, TorqueNetWeights};
 
 use super::recording::Recording;
@@ -32,10 +30,10 @@ pub struct TorqueNetArgs {
     /// Override a rig-file value, validated like the file (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub overrides: Vec<String>,
-    /// The recorded free-motion run (CSV from `exoctl record` or `exoctl sim run`, every
-    /// cycle).
-    #[arg(long, value_name = "FILE.csv")]
-    pub recording: PathBuf,
+    /// A recorded free-motion run (CSV from `exoctl record` or `exoctl sim run`, every
+    /// cycle); repeat it to train on several (different speeds and ranges teach more).
+    #[arg(long, value_name = "FILE.csv", required = true)]
+    pub recording: Vec<PathBuf>,
     /// A second free-motion run to measure the networks on (default: none).
     #[arg(long, value_name = "FILE.csv")]
     pub validate: Option<PathBuf>,
@@ -57,7 +55,7 @@ pub fn examples(
     joint: usize,
     recording: &Path,
     from_s: f64,
-) -> Result<TrainingSet, CtlError> {
+) -> Result<Vec<TorqueExample>, CtlError> {
     let j = &rig.joints[joint];
     let geometry = j.pair_geometry.ok_or_else(|| {
         rejected(format!(
@@ -78,11 +76,10 @@ pub fn examples(
         run.column("state")?,
     );
     let column = |what: &str| run.column(&format!("{}.{what}", j.name));
-    let (q, flexor, extensor, effort) = (
+    let (q, flexor, extensor) = (
         column("q_deg")?,
         column("flexor_force_n")?,
         column("extensor_force_n")?,
-        column("pressure_difference_cmd_mpa")?,
     );
     let mut cycles = Vec::new();
     let mut previous_t: Option<f64> = None;
@@ -103,7 +100,6 @@ pub fn examples(
         cycles.push(RecordedCycle {
             q_rad: row.number(q)?.to_radians(),
             muscle_force_n: [row.number(flexor)?, row.number(extensor)?],
-            effort_pa: row.number(effort)? * 1e6,
             usable: tracking && row.text(state) == "enabled" && t_s >= from_s,
         });
     }
@@ -129,9 +125,18 @@ fn weights_lines(out: &mut String, weights: &TorqueNetWeights) {
     let _ = writeln!(out, "b2 = {:.6e}", weights.b2);
 }
 
-fn train(examples: &[torque_net::TorqueExample], what: &str) -> Result<TrainedNet, CtlError> {
-    torque_net::train(examples, TrainSettings::default())
-        .map_err(|e| rejected(format!("{what}: {e}")))
+/// The examples of joint `joint` in every file of `files`.
+fn all_examples(
+    rig: &Rig,
+    joint: usize,
+    files: &[PathBuf],
+    from_s: f64,
+) -> Result<Vec<TorqueExample>, CtlError> {
+    let mut all = Vec::new();
+    for file in files {
+        all.extend(examples(rig, joint, file, from_s)?);
+    }
+    Ok(all)
 }
 
 /// Runs `exoctl model torque-net` on `rig`.
@@ -151,47 +156,31 @@ pub fn run(rig: &Rig, args: &TorqueNetArgs) -> Result<String, CtlError> {
         ));
     }
     let from_s = args.from.unwrap_or(0) as f64 * 1e-9;
-    let source = args.recording.display().to_string();
+    let source = args
+        .recording
+        .iter()
+        .map(|f| f.display().to_string())
+        .collect::<Vec<_>>()
+        .join(" + ");
     let mut out = String::new();
     for j in joints {
         let name = &rig.joints[j].name;
-        let set = examples(rig, j, &args.recording, from_s)?;
-        let torque = train(&set.torque, &format!("joint '{name}', torque network"))?;
-        let effort = train(&set.effort, &format!("joint '{name}', effort network"))?;
-        let validation = match &args.validate {
-            Some(file) => {
-                let held = examples(rig, j, file, from_s)?;
-                Some((
-                    file.display().to_string(),
-                    torque_net::rmse(&torque.weights, &held.torque),
-                    torque_net::rmse(&effort.weights, &held.effort),
-                ))
-            }
-            None => None,
-        };
+        let set = all_examples(rig, j, &args.recording, from_s)?;
+        let net: TrainedNet = torque_net::train(&set, TrainSettings::default())
+            .map_err(|e| rejected(format!("joint '{name}': {e}")))?;
         let _ = writeln!(
             out,
             "# joint {name}: {} cycles of {source} from {from_s} s",
-            set.torque.len()
+            set.len()
         );
-        let _ = writeln!(
-            out,
-            "# torque RMSE {:.4} N m, effort RMSE {:.2} kPa on the run",
-            torque.rmse,
-            effort.rmse * 1e-3
-        );
-        if let Some((file, t, e)) = &validation {
-            let _ = writeln!(
-                out,
-                "# torque RMSE {t:.4} N m, effort RMSE {:.2} kPa on {file}",
-                e * 1e-3
-            );
+        let _ = writeln!(out, "# torque RMSE {:.4} N m on the runs", net.rmse);
+        if let Some(file) = &args.validate {
+            let held = examples(rig, j, file, from_s)?;
+            let rmse = torque_net::rmse(&net.weights, &held);
+            let _ = writeln!(out, "# torque RMSE {rmse:.4} N m on {}", file.display());
         }
         let _ = writeln!(out, "[joints.impedance.torque_net]");
-        weights_lines(&mut out, &torque.weights);
-        let _ = writeln!(out, "trained_from = {source:?}");
-        let _ = writeln!(out, "[joints.impedance.effort_net]");
-        weights_lines(&mut out, &effort.weights);
+        weights_lines(&mut out, &net.weights);
         let _ = writeln!(out, "trained_from = {source:?}\n");
     }
     Ok(out.trim_end().to_string())

@@ -57,8 +57,8 @@ const WEIGHT: Range = Range::closed(-1e7, 1e7);
 
 /// A network table: `published = "hip" | "knee"` (the weights of 002 sec. 3.2), or the
 /// weights `w1` (12 numbers, row by row), `b1`, `w2`, `b2` with `trained_from`.
-fn read_net(issues: &mut Issues, mut t: Table, may_publish: bool) -> Option<TrainedWeights> {
-    let net = if may_publish && t.has("published") {
+fn read_net(issues: &mut Issues, mut t: Table) -> Option<TrainedWeights> {
+    let net = if t.has("published") {
         match t.req_choice(issues, "published", &["hip", "knee"]) {
             Some("hip") => Some(TrainedWeights {
                 weights: TorqueNetWeights::PUBLISHED_HIP,
@@ -102,8 +102,7 @@ pub(crate) fn read_impedance(
 ) -> Option<Impedance> {
     let torque_net = t
         .req_table(issues, "torque_net")
-        .and_then(|n| read_net(issues, n, true));
-    let effort_net = t.maybe_read(issues, "effort_net", |i, n| read_net(i, n, false));
+        .and_then(|n| read_net(issues, n));
     let filter = t.opt_f64(issues, "filter_hz", Range::closed(0.5, 50.0), "Hz", 5.0);
     let ku = t.opt_f64(
         issues,
@@ -136,7 +135,6 @@ pub(crate) fn read_impedance(
     t.finish(issues);
     Some(Impedance {
         torque_net: torque_net?,
-        effort_net: effort_net?,
         filter_hz: filter?,
         ku_pa_per_nm: ku? * 1e3,
         min_nominal_pa: min_nominal? * 1e6,
