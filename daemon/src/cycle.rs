@@ -1016,10 +1016,7 @@ mod tests {
         }
         assert_eq!(published(&cycle), [(RIG_P0_PA, 0.0, 0.0); 2]);
         let hip = cycle.last_sample().joints[0];
-        println!(
-            "hip disabled at 0.25 MPa: pulls {:?} N",
-            hip.muscle_force_n
-        );
+        println!("hip disabled at 0.25 MPa: pulls {:?} N", hip.muscle_force_n);
         assert!(
             hip.muscle_force_n
                 .iter()
