@@ -17,10 +17,15 @@
 //!    `P0` of both muscles is lowered by `K_u M_assist`, bounded by the initial pressure (the
 //!    rig's `nominal_pressure_mpa`, the stiffest, "strictly guides") above and
 //!    `min_nominal_mpa` below, approached with the time constant `smoothing_s`.
-//! 5. **Tracking**: the rig's PID (`[joints.pid]`) on the reference, as `pid` runs it, its
-//!    pressure difference kept inside what `P0` leaves both muscles. 002 tracks with an
-//!    adaptive sliding-mode controller of an earlier paper (its ref. [30]) that it does not
-//!    give.
+//! 5. **Tracking**: the rig's PID (`[joints.pid]`) on the reference, as `pid` runs it, plus,
+//!    when the rig declares its model (`[model]`), the pressure difference that model asks
+//!    for the reference's motion: eq. (1)'s inverse dynamics `M_INV` (002 sec. 3.2 computes
+//!    it beside the network) at the reference's angle, velocity and acceleration, through
+//!    the model's actuator map, `dP = (M_INV - passive(q) P0 / P0_init) / k(q)` (the pair's
+//!    spring grows with `P0`, its torque per pressure difference does not: Tondu-Lopez is
+//!    linear in pressure). The difference is kept inside what `P0` leaves both muscles. 002
+//!    tracks with an adaptive sliding-mode controller of an earlier paper (its ref. [30])
+//!    that it does not give.
 //!
 //! # Compliance
 //!
@@ -46,10 +51,12 @@
 //! before the estimate is right.
 
 use exo_model::{pam_pair, torque_net};
-use exo_rig::{Actuator, Impedance, LawKind, PairGeometry, Rig};
+use exo_rig::{Actuator, Impedance, LawKind, MAX_JOINTS, PairGeometry, Rig};
 
+use crate::declared::{DeclaredDynamics, Vector};
 use crate::filter::SecondOrderFilter;
 use crate::law::{ControlLaw, FaultLatch, JointReport, LawInput, LawOutput, ParamSpec};
+use crate::pd::ActuatorModel;
 use crate::pid::{PID_PARAMS, PidLaw};
 
 /// The law's own parameters, after the PID's.
@@ -228,10 +235,52 @@ impl Channel {
     }
 }
 
+/// The declared model's feed-forward of the tracking (module doc, step 5).
+#[derive(Debug, Clone)]
+struct FeedForward {
+    dynamics: DeclaredDynamics,
+    actuators: Vec<ActuatorModel>,
+    /// The references' velocities in the previous step, rad/s: their change is the
+    /// acceleration the model is evaluated at.
+    previous_dq: Vector,
+}
+
+impl FeedForward {
+    /// The pressure differences for `input`'s references into `out`, Pa, with the present
+    /// nominal pressures of `channels`; `first`: no previous step (no acceleration).
+    fn pressures(&mut self, input: &LawInput, channels: &[Channel], first: bool, out: &mut Vector) {
+        let n = channels.len().min(input.joint_count);
+        let (mut q, mut dq, mut ddq) = ([0.0; MAX_JOINTS], [0.0; MAX_JOINTS], [0.0; MAX_JOINTS]);
+        for j in 0..n {
+            q[j] = input.reference[j].q_rad;
+            dq[j] = input.reference[j].dq_rad_s;
+            if !first {
+                ddq[j] = (dq[j] - self.previous_dq[j]) / input.dt_s;
+            }
+        }
+        self.previous_dq = dq;
+        // Where the reference will be when the pressure difference has arrived.
+        for j in 0..n {
+            let lead = channels[j].settings.feedforward_lead_s;
+            q[j] += lead * (dq[j] + 0.5 * lead * ddq[j]);
+            dq[j] += lead * ddq[j];
+        }
+        let (mut bias, mut inertial) = ([0.0; MAX_JOINTS], [0.0; MAX_JOINTS]);
+        self.dynamics.bias_into(&q, &dq, &mut bias);
+        self.dynamics.inertial_into(&q, &ddq, &mut inertial);
+        for j in 0..n {
+            let (passive, k) = self.actuators[j].at(q[j]);
+            let stiffening = channels[j].nominal_pa / channels[j].initial_pa;
+            out[j] = (bias[j] + inertial[j] - passive * stiffening) / k;
+        }
+    }
+}
+
 /// `impedance-aan` for every joint of a rig (module doc).
 #[derive(Debug, Clone)]
 pub struct ImpedanceLaw {
     tracking: PidLaw,
+    feed_forward: Option<FeedForward>,
     channels: Vec<Channel>,
     /// Time since the last reset, s (the rule's engagement).
     since_reset_s: f64,
@@ -265,8 +314,21 @@ impl ImpedanceLaw {
                 })
             })
             .collect::<Option<Vec<_>>>()?;
+        let feed_forward = rig.model.as_ref().and_then(|model| {
+            Some(FeedForward {
+                dynamics: DeclaredDynamics::of(model)?,
+                actuators: rig
+                    .joints
+                    .iter()
+                    .zip(&model.joints)
+                    .map(|(joint, declared)| ActuatorModel::of(joint, declared))
+                    .collect(),
+                previous_dq: [0.0; MAX_JOINTS],
+            })
+        });
         Some(ImpedanceLaw {
             tracking: PidLaw::new(rig),
+            feed_forward,
             channels,
             since_reset_s: 0.0,
             fault: FaultLatch::default(),
@@ -285,7 +347,6 @@ impl ControlLaw for ImpedanceLaw {
     }
 
     fn reset(&mut self, input: &LawInput, effort_now: &LawOutput) {
-        self.tracking.reset(input, effort_now);
         for j in 0..self.channels.len().min(input.joint_count) {
             let torque = self.channels[j].muscle_torque_nm(input, j);
             let c = &mut self.channels[j];
@@ -293,18 +354,33 @@ impl ControlLaw for ImpedanceLaw {
             c.nominal_pa = c.initial_pa;
             c.report = JointReport::default();
         }
+        // The PID starts from the effort applied less the feed-forward it is added to.
+        let mut pid_now = *effort_now;
+        if let Some(ff) = &mut self.feed_forward {
+            let mut dp = [0.0; MAX_JOINTS];
+            ff.pressures(input, &self.channels, true, &mut dp);
+            for (e, d) in pid_now.effort.iter_mut().zip(dp) {
+                *e -= d;
+            }
+        }
+        self.tracking.reset(input, &pid_now);
         self.since_reset_s = 0.0;
         self.fault.clear();
     }
 
     fn step(&mut self, input: &LawInput, output: &mut LawOutput) {
         self.tracking.step(input, output);
+        let mut feed_forward = [0.0; MAX_JOINTS];
+        if let Some(ff) = &mut self.feed_forward {
+            ff.pressures(input, &self.channels, false, &mut feed_forward);
+        }
         if let Some(j) = self.tracking.fault_joint() {
             self.fault.latch(j);
         }
         self.since_reset_s += input.dt_s;
         let engaged = 1.0 - (-self.since_reset_s / crate::pd::BUMPLESS_DECAY_S).exp();
-        for j in 0..self.channels.len().min(input.joint_count) {
+        let n = self.channels.len().min(input.joint_count);
+        for (j, feed_forward) in feed_forward.iter().enumerate().take(n) {
             let torque = self.channels[j].muscle_torque_nm(input, j);
             let c = &mut self.channels[j];
             let state = &input.state[j];
@@ -326,7 +402,7 @@ impl ControlLaw for ImpedanceLaw {
             let nominal = c.nominal_pa + approach * (target - c.nominal_pa);
             // Both muscles keep a pressure in [0, max]: |dP| <= min(P0, max - P0).
             let room = nominal.min(c.pressure_max_pa - nominal).max(0.0);
-            let dp = output.effort[j].clamp(-room, room);
+            let dp = (output.effort[j] + feed_forward).clamp(-room, room);
             if !(nominal.is_finite() && human.is_finite()) {
                 self.fault.latch(j);
                 continue;

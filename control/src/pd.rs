@@ -186,7 +186,7 @@ type Matrix = [[f64; MAX_JOINTS]; MAX_JOINTS];
 
 /// One joint's actuator as the model has it: `torque = passive(q) + k(q) effort`.
 #[derive(Debug, Clone, PartialEq)]
-struct ActuatorModel {
+pub(crate) struct ActuatorModel {
     /// The map, sorted by angle; empty: `passive = 0`, `k = torque_per_effort`.
     map: Vec<ActuatorMapPoint>,
     torque_per_effort: f64,
@@ -195,9 +195,20 @@ struct ActuatorModel {
 }
 
 impl ActuatorModel {
+    /// The actuator of `joint` as its `[[model.joints]]` entry `declared` has it.
+    pub(crate) fn of(joint: &exo_rig::Joint, declared: &exo_rig::ModelJoint) -> ActuatorModel {
+        let (effort_min, effort_max) = joint.actuator.effort_range();
+        ActuatorModel {
+            map: declared.actuator_map.clone(),
+            torque_per_effort: declared.torque_per_effort,
+            effort_min,
+            effort_max,
+        }
+    }
+
     /// `(passive torque N m, torque per effort)` at `q_rad`: linear between the points, the
     /// end values beyond them.
-    fn at(&self, q_rad: f64) -> (f64, f64) {
+    pub(crate) fn at(&self, q_rad: f64) -> (f64, f64) {
         let map = &self.map;
         let Some(first) = map.first() else {
             return (0.0, self.torque_per_effort);
@@ -329,15 +340,7 @@ impl PdLaw {
             .joints
             .iter()
             .zip(&model.joints)
-            .map(|(joint, m)| {
-                let (effort_min, effort_max) = joint.actuator.effort_range();
-                ActuatorModel {
-                    map: m.actuator_map.clone(),
-                    torque_per_effort: m.torque_per_effort,
-                    effort_min,
-                    effort_max,
-                }
-            })
+            .map(|(joint, m)| ActuatorModel::of(joint, m))
             .collect();
         let mut gains = [PdGains {
             kp_nm_per_rad: 0.0,

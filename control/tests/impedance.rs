@@ -21,8 +21,16 @@ const LEVERS: [f64; 2] = [0.029_881_12, -0.029_010_77];
 const P0_PA: f64 = 250e3;
 const K1: f64 = 3.70e-2; // N/m per Pa: the rig file's 3.70 N/mm per 100 kPa
 
-/// The gait rig with the published hip and knee networks.
+/// The gait rig with the published hip and knee networks, without its declared model (so
+/// without the tracking's feed-forward, tested on its own below).
 fn gait(sets: &[&str]) -> Rig {
+    let mut rig = gait_with_model(sets);
+    rig.model = None;
+    rig
+}
+
+/// The gait rig with the published networks and its declared model.
+fn gait_with_model(sets: &[&str]) -> Rig {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/rigs/gait-2dof-pam.toml");
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     let mut rig = Rig::load(&path, &sets).expect("gait-2dof-pam.toml");
@@ -167,4 +175,41 @@ fn reset_is_bumpless_and_steps_allocate_nothing() {
             "min_nominal"
         ]
     );
+}
+
+#[test]
+fn the_declared_model_feeds_the_reference_forward() {
+    // Hip reference at 10 deg, knee at 45 deg, both still: the model asks the gravity
+    // torque (1.48 kg m of thigh and knee, 0.418 kg m of shank, 002 Table 1),
+    // (3 * 0.2 + 2.2 * 0.4) * 9.81 * sin 10 deg + 2.2 * 0.19 * 9.81 * sin 55 deg
+    // = 2.52120 + 3.35891 = 5.88011 N m at the hip. Its pair's map at 10 deg: spring
+    // -2.28 N m, 1.4678e-4 N m/Pa, so dP = (5.88011 + 2.28) / 1.4678e-4 = 55.594 kPa.
+    let with = gait_with_model(&["joints[hip].impedance.ku_kpa_per_nm=0"]);
+    let without = gait(&["joints[hip].impedance.ku_kpa_per_nm=0"]);
+    let mut x = input([500.0, 400.0], 0.0);
+    x.reference[1].q_rad = 45f64.to_radians();
+    let (mut a, mut b) = (LawOutput::default(), LawOutput::default());
+    let mut law = ImpedanceLaw::new(&with).expect("runs");
+    let mut pid = ImpedanceLaw::new(&without).expect("runs");
+    law.reset(&x, &a);
+    pid.reset(&x, &b);
+    // Bumpless: the first step continues from the effort applied (0), the PID's integral
+    // taking the feed-forward's first value.
+    law.step(&x, &mut a);
+    pid.step(&x, &mut b);
+    assert!(
+        (a.effort[0] - b.effort[0]).abs() < 1e-6,
+        "{} vs {}",
+        a.effort[0],
+        b.effort[0]
+    );
+    // After a reset that starts the PID from the feed-forward, the difference is it.
+    let mut applied = LawOutput::default();
+    applied.effort[0] = 55_594.0;
+    law.reset(&x, &applied);
+    pid.reset(&x, &LawOutput::default());
+    law.step(&x, &mut a);
+    pid.step(&x, &mut b);
+    let ff = a.effort[0] - b.effort[0];
+    assert!((ff - 55_594.0).abs() < 60.0, "feed-forward {ff} Pa");
 }

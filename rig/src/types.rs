@@ -1398,6 +1398,10 @@ pub struct Impedance {
     /// The joint-torque network, `M_NN` of eq. (4) (`[joints.impedance.torque_net]`:
     /// `published = "hip"` or `"knee"`, or trained weights).
     pub torque_net: TrainedWeights,
+    /// How far ahead on the reference the declared model's feed-forward is evaluated
+    /// (`feedforward_lead_ms`, [0, 500], default 0), s: the regulators' delay and time
+    /// constant, which the pressure difference needs to arrive.
+    pub feedforward_lead_s: f64,
     /// Cut-off of the critically damped filter on the angle (which gives the estimator's
     /// velocity and acceleration) and on the PAM torque (`filter_hz`, [0.5, 50],
     /// default 5), Hz.

@@ -104,6 +104,13 @@ pub(crate) fn read_impedance(
         .req_table(issues, "torque_net")
         .and_then(|n| read_net(issues, n));
     let filter = t.opt_f64(issues, "filter_hz", Range::closed(0.5, 50.0), "Hz", 5.0);
+    let lead = t.opt_f64(
+        issues,
+        "feedforward_lead_ms",
+        Range::closed(0.0, 500.0),
+        "ms",
+        0.0,
+    );
     let ku = t.opt_f64(
         issues,
         "ku_kpa_per_nm",
@@ -136,6 +143,7 @@ pub(crate) fn read_impedance(
     Some(Impedance {
         torque_net: torque_net?,
         filter_hz: filter?,
+        feedforward_lead_s: lead? * 1e-3,
         ku_pa_per_nm: ku? * 1e3,
         min_nominal_pa: min_nominal? * 1e6,
         smoothing_s: smoothing?,
