@@ -243,6 +243,10 @@ struct FeedForward {
     /// The references' velocities in the previous step, rad/s: their change is the
     /// acceleration the model is evaluated at.
     previous_dq: Vector,
+    /// That acceleration through a first-order low-pass of the estimator's cut-off,
+    /// rad/s^2: a new trajectory starts with a step of velocity, whose difference in one
+    /// cycle would ask the inertia for a kick of the whole pressure range.
+    ddq: Vector,
 }
 
 impl FeedForward {
@@ -250,15 +254,20 @@ impl FeedForward {
     /// nominal pressures of `channels`; `first`: no previous step (no acceleration).
     fn pressures(&mut self, input: &LawInput, channels: &[Channel], first: bool, out: &mut Vector) {
         let n = channels.len().min(input.joint_count);
-        let (mut q, mut dq, mut ddq) = ([0.0; MAX_JOINTS], [0.0; MAX_JOINTS], [0.0; MAX_JOINTS]);
+        let (mut q, mut dq) = ([0.0; MAX_JOINTS], [0.0; MAX_JOINTS]);
         for j in 0..n {
             q[j] = input.reference[j].q_rad;
             dq[j] = input.reference[j].dq_rad_s;
-            if !first {
-                ddq[j] = (dq[j] - self.previous_dq[j]) / input.dt_s;
+            if first {
+                self.ddq[j] = 0.0;
+            } else {
+                let raw = (dq[j] - self.previous_dq[j]) / input.dt_s;
+                let w = core::f64::consts::TAU * channels[j].settings.filter_hz;
+                self.ddq[j] += -(-input.dt_s * w).exp_m1() * (raw - self.ddq[j]);
             }
         }
         self.previous_dq = dq;
+        let ddq = self.ddq;
         // Where the reference will be when the pressure difference has arrived.
         for j in 0..n {
             let lead = channels[j].settings.feedforward_lead_s;
@@ -324,6 +333,7 @@ impl ImpedanceLaw {
                     .map(|(joint, declared)| ActuatorModel::of(joint, declared))
                     .collect(),
                 previous_dq: [0.0; MAX_JOINTS],
+                ddq: [0.0; MAX_JOINTS],
             })
         });
         Some(ImpedanceLaw {

@@ -213,3 +213,30 @@ fn the_declared_model_feeds_the_reference_forward() {
     let ff = a.effort[0] - b.effort[0];
     assert!((ff - 55_594.0).abs() < 60.0, "feed-forward {ff} Pa");
 }
+
+#[test]
+fn it_refuses_a_rig_without_what_it_needs_and_names_it() {
+    let mut rig = gait(&[]);
+    rig.joints[1].load_cells = None;
+    assert!(ImpedanceLaw::new(&rig).is_none());
+    let why = LawKind::ImpedanceAan.unmet_need(&rig).expect("refused");
+    assert!(
+        why.contains("load cells on the muscles")
+            && why.contains("joint 'knee'")
+            && why.contains("[joints.load_cells]"),
+        "{why}"
+    );
+    let mut rig = gait(&[]);
+    rig.joints[0].pair_geometry = None;
+    let why = LawKind::ImpedanceAan.unmet_need(&rig).expect("refused");
+    assert!(
+        why.contains("joint 'hip'") && why.contains("[joints.pair_geometry]"),
+        "{why}"
+    );
+    // A rig of single muscles has no pair to make compliant.
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/rigs/upper-limb-pam-3dof.toml");
+    let single = Rig::load(&path, &[]).expect("rig");
+    let why = LawKind::ImpedanceAan.unmet_need(&single).expect("refused");
+    assert!(why.contains("an antagonistic muscle pair"), "{why}");
+}

@@ -11,16 +11,17 @@
 //! (`config/rigs/gait-2dof-pam.toml`, `[joints.impedance]`).
 //!
 //! Measured (the tests print them):
-//! - the networks predict an unseen free-motion run with RMSE 0.026 N m (hip) and
-//!   0.027 N m (knee);
-//! - the 5 kg dumbbell's moment (1.03 N m RMS) is estimated with RMSE 0.59 N m: 002's
+//! - the networks predict an unseen free-motion run with RMSE 0.022 N m (hip and knee);
+//! - the 5 kg dumbbell's moment (1.08 N m RMS) is estimated with RMSE 0.53 N m: 002's
 //!   0.26 is not met. The network is asked about the loaded gait, which the tracking
-//!   follows 3.5 deg RMS off at the hip (2.3 unloaded), and a joint's network sees only
-//!   its own joint's motion;
-//! - against the bands, impedance mode raises the largest compliance by 29 % (hip) and
-//!   14 % (knee) with the tracking error unchanged (hip 3.2, knee 1.7 deg RMS). Table 3's
-//!   impedance-mode errors (1.8 and 2.9 deg RMS) hold at the knee, not at the hip, where
-//!   the bands' torque is not in the model.
+//!   follows further off at the hip than the unloaded one it was trained on, and a joint's
+//!   network sees only its own joint's motion;
+//! - against the bands, impedance mode raises the largest compliance by 30 % (hip) and
+//!   14 % (knee) with the tracking error nearly unchanged (hip 2.9 -> 3.0, knee 1.7 -> 1.8
+//!   deg RMS). Table 3's impedance-mode errors (1.8 and 2.9 deg RMS) hold at the knee, not
+//!   at the hip, where the bands' torque is not in the model. Without the bands the
+//!   tracking mode follows the gait within Table 3's (hip 1.6 deg RMS, 3.3 max; knee 1.1,
+//!   2.6).
 
 mod common;
 
@@ -137,8 +138,8 @@ fn the_torque_networks_predict_unseen_free_motion_within_0_2_nm() {
 /// mode (`ku = 0`): its estimate of the external torque against the dumbbell's moment,
 /// `-m g l sin(q) - m l^2 ddq` (weight and inertia of a point mass) at the estimator's
 /// filtered motion, the motion the estimate is made at. 002 reaches 0.26 N m RMSE; this
-/// rig 0.59 (module doc), which the test holds it to (0.65), with the moment larger than
-/// the error.
+/// rig 0.53 (module doc), which the test holds it to (0.6), with the moment twice the
+/// error.
 #[test]
 fn a_dumbbells_moment_is_estimated() {
     let mut sets = TRACKING_MODE.to_vec();

@@ -43,7 +43,7 @@ pub fn evaluate(weights: &TorqueNetWeights, x: [f64; 3]) -> f64 {
 pub struct TorqueExample {
     /// Inputs, as [`inputs`] gives them.
     pub x: [f64; 3],
-    /// Target: the torque, N m (or the pressure difference, Pa, for an effort network).
+    /// Target: the torque, N m.
     pub target: f64,
 }
 

@@ -857,18 +857,23 @@ fn read_torque_sensor(issues: &mut Issues, mut t: Table) -> Option<TorqueSensor>
         t.report(issues, "nm_per_count", "must be non-zero (got 0)");
         scale = None;
     }
-    let offset = t.opt_int(
-        issues,
-        "offset_counts",
-        IntRange::new(-32_768, 32_767),
-        "counts",
-        0,
-    );
+    let offset = read_offset_counts(issues, &mut t);
     t.finish(issues);
     Some(TorqueSensor {
         nm_per_count: scale?,
         offset_counts: offset?,
     })
+}
+
+/// An ADC channel's `offset_counts` (16 bit, default 0).
+fn read_offset_counts(issues: &mut Issues, t: &mut Table) -> Option<i16> {
+    t.opt_int(
+        issues,
+        "offset_counts",
+        IntRange::new(-32_768, 32_767),
+        "counts",
+        0,
+    )
 }
 
 /// `[joints.cuff_sensor]`: the scale and offset as for a torque sensor, and the lever that
@@ -879,13 +884,7 @@ fn read_cuff_sensor(issues: &mut Issues, mut t: Table) -> Option<CuffSensor> {
         t.report(issues, "n_per_count", "must be non-zero (got 0)");
         scale = None;
     }
-    let offset = t.opt_int(
-        issues,
-        "offset_counts",
-        IntRange::new(-32_768, 32_767),
-        "counts",
-        0,
-    );
+    let offset = read_offset_counts(issues, &mut t);
     let lever = t.req_f64(issues, "lever_mm", Range::above(0.0), "mm");
     t.finish(issues);
     Some(CuffSensor {
@@ -898,13 +897,7 @@ fn read_cuff_sensor(issues: &mut Issues, mut t: Table) -> Option<CuffSensor> {
 /// `[joints.load_cells]`: one scale and offset for both muscles' cells.
 fn read_load_cells(issues: &mut Issues, mut t: Table) -> Option<LoadCells> {
     let scale = t.req_f64(issues, "n_per_count", Range::above(0.0), "N");
-    let offset = t.opt_int(
-        issues,
-        "offset_counts",
-        IntRange::new(-32_768, 32_767),
-        "counts",
-        0,
-    );
+    let offset = read_offset_counts(issues, &mut t);
     t.finish(issues);
     Some(LoadCells {
         n_per_count: scale?,

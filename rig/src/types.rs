@@ -1335,7 +1335,7 @@ impl WeightSupport {
 
 /// Weights of a 3-4-1 network that estimates a joint's torque from its motion,
 /// 002_c170167d71e28068.txt sec. 3.2: `M = w2 . logsig(W1 x + b1) + b2` with
-/// `x = (q, dq, ddq)` in deg, deg/s, deg/s^2 and `M` in N m (Pa for an effort network). The units are those the
+/// `x = (q, dq, ddq)` in deg, deg/s, deg/s^2 and `M` in N m. The units are those the
 /// published weights imply: the input weights fall by orders of magnitude from `q` to `ddq`
 /// (0.25, 0.016, 0.0001 for the hip's first unit), as they must for raw inputs of about
 /// 20 deg, 100 deg/s and 1000 deg/s^2; in rad the same weights would leave every unit at
