@@ -20,8 +20,10 @@
 //! 5. **Tracking**: the rig's PID (`[joints.pid]`) on the reference, as `pid` runs it, plus,
 //!    when the rig declares its model (`[model]`), the pressure difference that model asks
 //!    for the reference's motion: eq. (1)'s inverse dynamics `M_INV` (002 sec. 3.2 computes
-//!    it beside the network) at the reference's angle, velocity and acceleration, through
-//!    the model's actuator map, `dP = (M_INV - passive(q) P0 / P0_init) / k(q)` (the pair's
+//!    it beside the network) at the reference's angle, velocity and acceleration, taken
+//!    `feedforward_lead_ms` ahead (the regulators' delay and lag) with the acceleration
+//!    low-passed at `filter_hz`, through the model's actuator map,
+//!    `dP = (M_INV - passive(q) P0 / P0_init) / k(q)` (the pair's
 //!    spring grows with `P0`, its torque per pressure difference does not: Tondu-Lopez is
 //!    linear in pressure). The difference is kept inside what `P0` leaves both muscles. 002
 //!    tracks with an adaptive sliding-mode controller of an earlier paper (its ref. [30])
@@ -45,10 +47,10 @@
 //!
 //! # Bumpless transfer
 //!
-//! On reset the PID starts from the effort applied, the filters from the present angle at
-//! rest and the present muscle torque, `P0` from the rig's, and the impedance rule is
-//! engaged over [`crate::pd::BUMPLESS_DECAY_S`]: the filters need a few time constants
-//! before the estimate is right.
+//! On reset the PID starts from the effort applied less the feed-forward, the filters from
+//! the present angle at rest and the present muscle torque, `P0` from the rig's, and the
+//! impedance rule is engaged over [`crate::pd::BUMPLESS_DECAY_S`]: the filters need a few
+//! time constants before the estimate is right.
 
 use exo_model::{pam_pair, torque_net};
 use exo_rig::{Actuator, Impedance, LawKind, MAX_JOINTS, PairGeometry, Rig};
