@@ -7,12 +7,12 @@
 //! over 16 bits at 165 mm), disabled: the drive gives no torque and the forearm moves only
 //! by what the person and gravity do.
 
+mod common;
+
 use std::path::Path;
 
-use exo_daemon::{Offline, RunLength};
 use exo_drivers::{Devices, OutputImage};
-use exo_ipc::StateSample;
-use exo_rig::{LawKind, Rig};
+use exo_rig::Rig;
 use exo_sim::{JointReading, Plant};
 
 /// One count of the cuff sensor, N.
@@ -24,26 +24,11 @@ fn able_elbow(overrides: &[&str]) -> Rig {
     Rig::load(&path, &overrides).expect("able-elbow.toml is valid")
 }
 
-/// The samples of `cycles` cycles of `rig`, disabled.
-fn samples(rig: &Rig, cycles: usize) -> Vec<StateSample> {
-    let mut offline =
-        Offline::new(rig, LawKind::Pid, RunLength::UntilSignal, &[]).expect("offline");
-    let mut out = Vec::with_capacity(cycles);
-    for _ in 0..cycles {
-        offline.run(1);
-        while let Some(sample) = offline.link.samples.pop() {
-            out.push(sample);
-        }
-    }
-    assert_eq!(out.len(), cycles, "a sample per cycle");
-    out
-}
-
 #[test]
 fn the_published_interaction_is_the_plants_lever_times_cuff_force() {
     let rig = able_elbow(&[]);
     let lever_m = rig.joints[0].cuff_sensor.expect("a cuff sensor").lever_m;
-    let samples = samples(&rig, 2000);
+    let samples = common::pid_samples(&rig, 2000, false);
     // The same plant stepped beside the cycle with the efforts the bus applied: the plant is
     // deterministic, so it shows what the virtual bus read, noise included.
     let devices = Devices::new(&rig);
@@ -108,7 +93,7 @@ fn a_push_shows_with_its_sign_and_size() {
             "joints[elbow].cuff_sensor.lever_mm=250",
             &bias,
         ]);
-        samples(&rig, 500)
+        common::pid_samples(&rig, 500, false)
     };
     for (intent_nm, expected_nm) in [(3.0, 3.75), (-3.0, -3.75)] {
         let samples = push(intent_nm);

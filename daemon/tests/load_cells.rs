@@ -6,12 +6,12 @@
 //! The rig is `gait-2dof-pam` (hip and knee pairs at P0 = 0.25 MPa, load cells of 0.73 N per count, the simulated cells' resolution), under `pid`,
 //! which sets no nominal pressure and reports nothing.
 
+mod common;
+
 use std::path::Path;
 
-use exo_daemon::{Command, Offline, RunLength};
 use exo_drivers::{Devices, OutputImage};
-use exo_ipc::StateSample;
-use exo_rig::{LawKind, Rig};
+use exo_rig::Rig;
 use exo_sim::{JointReading, Plant};
 
 /// The rig file's 0.25 MPa, Pa.
@@ -22,29 +22,11 @@ fn gait() -> Rig {
     Rig::load(&path, &[]).expect("gait-2dof-pam.toml is valid")
 }
 
-/// The samples of `cycles` cycles of `rig` under `pid`, enabled from the first if `enable`.
-fn samples(rig: &Rig, cycles: usize, enable: bool) -> Vec<StateSample> {
-    let mut offline =
-        Offline::new(rig, LawKind::Pid, RunLength::UntilSignal, &[]).expect("offline");
-    if enable {
-        offline.command(Command::Enable).expect("enable");
-    }
-    let mut out = Vec::with_capacity(cycles);
-    for _ in 0..cycles {
-        offline.run(1);
-        while let Some(sample) = offline.link.samples.pop() {
-            out.push(sample);
-        }
-    }
-    assert_eq!(out.len(), cycles, "a sample per cycle");
-    out
-}
-
 #[test]
 fn the_published_pulls_are_the_plants_and_the_nominal_pressure_the_rig_files() {
     let rig = gait();
     for enable in [false, true] {
-        let samples = samples(&rig, 1000, enable);
+        let samples = common::pid_samples(&rig, 1000, enable);
         // The same plant stepped beside the cycle with what the bus applied.
         let devices = Devices::new(&rig);
         let mut plant = Plant::new(&rig).unwrap();

@@ -1,9 +1,27 @@
 //! What the scenario tests share. Each test binary uses part of it.
 #![allow(dead_code)]
 
-use exo_daemon::Offline;
+use exo_daemon::{Command, Offline, RunLength};
 use exo_ipc::{StateSample, StopState};
-use exo_rig::{Rig, SimLink};
+use exo_rig::{LawKind, Rig, SimLink};
+
+/// The samples of `cycles` cycles of `rig` under `pid`, enabled from the first if `enable`.
+pub fn pid_samples(rig: &Rig, cycles: usize, enable: bool) -> Vec<StateSample> {
+    let mut offline =
+        Offline::new(rig, LawKind::Pid, RunLength::UntilSignal, &[]).expect("offline");
+    if enable {
+        offline.command(Command::Enable).expect("enable");
+    }
+    let mut out = Vec::with_capacity(cycles);
+    for _ in 0..cycles {
+        offline.run(1);
+        while let Some(sample) = offline.link.samples.pop() {
+            out.push(sample);
+        }
+    }
+    assert_eq!(out.len(), cycles, "a sample per cycle");
+    out
+}
 
 /// Runs one cycle of `offline` and returns its sample (the command replies stay queued).
 pub fn newest_sample(offline: &mut Offline) -> StateSample {
