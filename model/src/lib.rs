@@ -9,6 +9,10 @@ identification.
   ([`TonduLopezMuscle`], Tondu & Lopez, IEEE Control Systems 2000).
 - [`link`]: one rigid link about a horizontal joint axis with gravity, a return spring and
   friction ([`RigidLink`]).
+- [`pam_pair`]: an antagonistic pair's lengths, levers and torque (002 eq. 5-9).
+- [`lm`]: Levenberg-Marquardt, the one nonlinear least-squares solver.
+- [`torque_net`]: 002's 3-4-1 joint-torque network and its training.
+- [`residual`]: whiteness tests of a residual (autocorrelation, Ljung-Box, Newey-West).
 
 Sign convention: joint angle `q` (rad) and velocity `dq` (rad/s) are positive in flexion, the
 direction a muscle pulls; every torque a function here returns is named for whether it drives
@@ -26,6 +30,7 @@ pub mod lm;
 pub mod mdh;
 pub mod pam;
 pub mod pam_pair;
+pub mod residual;
 pub mod rigs;
 pub mod torque_net;
 

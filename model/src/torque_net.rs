@@ -181,8 +181,8 @@ impl LeastSquares for Standardised {
     }
 }
 
-/// splitmix64: a small, good, seedable generator for the random starts.
-fn next_uniform(state: &mut u64) -> f64 {
+/// splitmix64: a small, good, seedable generator for the random starts, in [0, 1).
+pub(crate) fn next_uniform(state: &mut u64) -> f64 {
     *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
     let mut z = *state;
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
