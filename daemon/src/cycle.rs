@@ -792,6 +792,20 @@ mod tests {
         fn set_param(&mut self, _joint: usize, _param: usize, _value: f64) {}
     }
 
+    /// `rig` on its virtual bus under `pid`, until a signal.
+    fn pid_cycle(rig: &Rig) -> (Cycle, Arc<RtLink>) {
+        let link = Arc::new(RtLink::new());
+        let bus = Box::new(VirtualBus::new(rig).expect("sim"));
+        let cycle = Cycle::new(
+            rig,
+            bus,
+            LawKind::Pid,
+            Arc::clone(&link),
+            RunLength::UntilSignal,
+        );
+        (cycle, link)
+    }
+
     /// The virtual elbow (ramp of 100 ms) with `overrides`, and [`Flaky`] as its `pid`,
     /// faulting in its 50th step.
     fn elbow(overrides: &[&str]) -> (Cycle, Arc<RtLink>, Arc<AtomicU64>) {
@@ -803,15 +817,7 @@ mod tests {
             .map(|s| s.to_string())
             .collect();
         let rig = Rig::load(&path, &overrides).expect("rig");
-        let link = Arc::new(RtLink::new());
-        let bus = Box::new(VirtualBus::new(&rig).expect("sim"));
-        let mut cycle = Cycle::new(
-            &rig,
-            bus,
-            LawKind::Pid,
-            Arc::clone(&link),
-            RunLength::UntilSignal,
-        );
+        let (mut cycle, link) = pid_cycle(&rig);
         let resets = Arc::new(AtomicU64::new(0));
         cycle.laws[cycle.active_law] = Some(Box::new(Flaky::new(50, Arc::clone(&resets))));
         (cycle, link, resets)
@@ -969,15 +975,7 @@ mod tests {
     fn gait() -> (Cycle, Arc<RtLink>, Arc<StiffenerControl>) {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/rigs/gait-2dof-pam.toml");
         let rig = Rig::load(&path, &[]).expect("rig");
-        let link = Arc::new(RtLink::new());
-        let bus = Box::new(VirtualBus::new(&rig).expect("sim"));
-        let mut cycle = Cycle::new(
-            &rig,
-            bus,
-            LawKind::Pid,
-            Arc::clone(&link),
-            RunLength::UntilSignal,
-        );
+        let (mut cycle, link) = pid_cycle(&rig);
         let control = Arc::new(StiffenerControl::default());
         control.set_nominal(None);
         cycle.laws[cycle.active_law] = Some(Box::new(Stiffener {

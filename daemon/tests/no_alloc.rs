@@ -173,20 +173,30 @@ fn with_the_ipc_side_publishing_alongside_the_cycle_still_allocates_nothing() {
     assert_eq!(published, 2_200, "every sample was published");
 }
 
-/// The laws that follow the person (zero-force on the 5-DOF arm with its simulated wearer,
-/// weight support on the ABLE elbow with its relaxed forearm): 10,000 cycles of each,
-/// enabled from the start, allocate nothing and keep the rig enabled. The weight-support
-/// laws get a feed-forward of the whole modelled support (`ff_theoretical = 1`): with eq.
-/// (8)'s soft PI alone (BC) or no support (transparent) the relaxed forearm falls into the
-/// limits, as it should.
+/// The interaction laws: zero-force on the 5-DOF arm with its simulated wearer, weight
+/// support on the ABLE elbow with its relaxed forearm, and impedance-aan on the gait
+/// orthosis following its gait (the estimator, the impedance rule and the nominal pressure
+/// going out through the bus). 10,000 cycles of each, enabled from the start, allocate
+/// nothing and keep the rig enabled. The weight-support laws get a feed-forward of the
+/// whole modelled support (`ff_theoretical = 1`): with eq. (8)'s soft PI alone (BC) or no
+/// support (transparent) the relaxed forearm falls into the limits, as it should.
 #[test]
-fn the_laws_that_follow_the_person_allocate_nothing_in_the_cycle() {
+fn the_interaction_laws_allocate_nothing_in_the_cycle() {
     assert!(counter_works(), "the counting allocator is installed");
-    for (rig_file, law) in [
-        ("upper-limb-5dof-torque.toml", LawKind::ZeroForcePid),
-        ("upper-limb-5dof-torque.toml", LawKind::FuzzyZeroForce),
-        ("able-elbow.toml", LawKind::WeightSupportFftf),
-        ("able-elbow.toml", LawKind::WeightSupportFfcm),
+    let gait: &[&str] = &[
+        "sine:joint=hip,amp_deg=14.5,offset_deg=2.5,freq_hz=0.5",
+        "sine:joint=knee,amp_deg=12,offset_deg=18,freq_hz=0.5,phase_deg=-90",
+    ];
+    for (rig_file, law, trajectories) in [
+        (
+            "upper-limb-5dof-torque.toml",
+            LawKind::ZeroForcePid,
+            &[][..],
+        ),
+        ("upper-limb-5dof-torque.toml", LawKind::FuzzyZeroForce, &[]),
+        ("able-elbow.toml", LawKind::WeightSupportFftf, &[]),
+        ("able-elbow.toml", LawKind::WeightSupportFfcm, &[]),
+        ("gait-2dof-pam.toml", LawKind::ImpedanceAan, gait),
     ] {
         let path = Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../config/rigs")
@@ -197,7 +207,7 @@ fn the_laws_that_follow_the_person_allocate_nothing_in_the_cycle() {
             Vec::new()
         };
         let rig = Rig::load(&path, &overrides).expect("shipped rig file loads");
-        let mut offline = Offline::new(&rig, law, RunLength::UntilSignal, &[]).unwrap();
+        let mut offline = Offline::new(&rig, law, RunLength::UntilSignal, trajectories).unwrap();
         let mut clock = ManualClock::new(1_000_000_000);
         let shutdown = AtomicBool::new(false);
         offline.cycle.run(&mut clock, &shutdown, 1_000); // warm-up
@@ -219,36 +229,10 @@ fn the_laws_that_follow_the_person_allocate_nothing_in_the_cycle() {
             "{rig_file} under {name}: {:?}",
             sample.stop_cause
         );
-    }
-}
-
-/// `impedance-aan` on the gait orthosis following its gait: the estimator, the impedance
-/// rule and the nominal pressure going out through the bus allocate nothing in 10,000
-/// cycles, and the rig stays enabled.
-#[test]
-fn impedance_aan_allocates_nothing_in_the_cycle() {
-    assert!(counter_works(), "the counting allocator is installed");
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/rigs/gait-2dof-pam.toml");
-    let rig = Rig::load(&path, &[]).expect("shipped rig file loads");
-    let gait = [
-        "sine:joint=hip,amp_deg=14.5,offset_deg=2.5,freq_hz=0.5",
-        "sine:joint=knee,amp_deg=12,offset_deg=18,freq_hz=0.5,phase_deg=-90",
-    ];
-    let law = LawKind::ImpedanceAan;
-    let mut offline = Offline::new(&rig, law, RunLength::UntilSignal, &gait).unwrap();
-    let mut clock = ManualClock::new(1_000_000_000);
-    let shutdown = AtomicBool::new(false);
-    offline.cycle.run(&mut clock, &shutdown, 1_000); // warm-up
-    let allocations = allocations_during(|| {
-        for _ in 0..10 {
-            offline.cycle.run(&mut clock, &shutdown, 1_000);
-            while offline.link.samples.pop().is_some() {}
+        if law == LawKind::ImpedanceAan {
+            // The law is running: it publishes a compliance and sets P0.
+            let hip = sample.joints()[0];
+            assert!(hip.compliance_rad_per_nm > 0.0 && hip.nominal_pressure_pa > 0.0);
         }
-    });
-    assert_eq!(allocations, 0, "impedance-aan: the RT cycle allocated");
-    let sample = offline.cycle.last_sample();
-    assert_eq!(sample.stop_state, exo_ipc::StopState::Enabled);
-    // The law is running: it publishes a compliance and sets P0.
-    let hip = sample.joints()[0];
-    assert!(hip.compliance_rad_per_nm > 0.0 && hip.nominal_pressure_pa > 0.0);
+    }
 }
