@@ -1,5 +1,7 @@
 //! SIGTERM during motion: the configured stop behaviour is applied to the valve and exod
-//! exits 0 within 200 ms.
+//! exits 0 before systemd's SIGKILL (`TimeoutStopSec=5`). How fast it exits (about 20 ms, the
+//! ramp's 100 ms more) is measured by `scripts/stop-latency.sh` (BENCHMARKS.md), not here: on
+//! a loaded CI machine three daemons share two cores.
 
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
@@ -51,6 +53,11 @@ fn terminate_while_moving(overrides: &[&str]) -> (Duration, serde_json::Value) {
     (elapsed, read_json(&summary_path))
 }
 
+/// systemd's `TimeoutStopSec=5` (systemd/exod@.service): after that, SIGKILL.
+fn assert_exits_before_sigkill(elapsed: Duration) {
+    assert!(elapsed < Duration::from_secs(5), "exit took {elapsed:?}");
+}
+
 fn elbow(summary: &serde_json::Value) -> (f64, f64) {
     let joint = &summary["joints"][0];
     (
@@ -62,10 +69,7 @@ fn elbow(summary: &serde_json::Value) -> (f64, f64) {
 #[test]
 fn ramp_brings_the_pressure_to_zero_over_its_duration() {
     let (elapsed, summary) = terminate_while_moving(&[]);
-    assert!(
-        elapsed < Duration::from_millis(200),
-        "exit took {elapsed:?}"
-    );
+    assert_exits_before_sigkill(elapsed);
     assert_eq!(summary["stop"]["cause"], "signal");
     assert_eq!(summary["stop"]["behaviour"], "ramp");
     let (at_stop, last) = elbow(&summary);
@@ -78,10 +82,7 @@ fn ramp_brings_the_pressure_to_zero_over_its_duration() {
 #[test]
 fn vent_drops_the_pressure_at_once() {
     let (elapsed, summary) = terminate_while_moving(&["stop.behaviour=vent"]);
-    assert!(
-        elapsed < Duration::from_millis(200),
-        "exit took {elapsed:?}"
-    );
+    assert_exits_before_sigkill(elapsed);
     let (at_stop, last) = elbow(&summary);
     assert!(at_stop > 0.02, "the muscle was pressurised: {at_stop} MPa");
     assert_eq!(last, 0.0);
@@ -91,10 +92,7 @@ fn vent_drops_the_pressure_at_once() {
 #[test]
 fn hold_keeps_the_last_pressure() {
     let (elapsed, summary) = terminate_while_moving(&["stop.behaviour=hold"]);
-    assert!(
-        elapsed < Duration::from_millis(200),
-        "exit took {elapsed:?}"
-    );
+    assert_exits_before_sigkill(elapsed);
     let (at_stop, last) = elbow(&summary);
     assert!(at_stop > 0.02, "the muscle was pressurised: {at_stop} MPa");
     assert_eq!(last, at_stop);
