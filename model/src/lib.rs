@@ -21,6 +21,7 @@ direction a muscle pulls; every torque a function here returns is named for whet
 
 pub mod any_chain;
 pub mod chain;
+pub mod diagnosis;
 pub mod friction;
 pub mod hysteresis;
 pub mod integrate;
@@ -33,6 +34,7 @@ pub mod pam_pair;
 pub mod residual;
 pub mod rigs;
 pub mod torque_net;
+pub mod zero_phase;
 
 pub use link::RigidLink;
 pub use pam::TonduLopezMuscle;

@@ -1,0 +1,367 @@
+//! The columns of each candidate effect on the prepared signals, with the settings a
+//! nonlinear effect is tried at (a grid; the search keeps the one with the smallest fit
+//! error), and the physical meaning of the fitted coefficients.
+
+use crate::any_chain::AnyChain;
+use crate::zero_phase::low_pass;
+
+use super::effect::Effect;
+use super::fit::{Model, Term, rms};
+use super::signals::Signals;
+
+/// The rig's chain for `rigid_body` and `payload`: the declared chain, and the same chain
+/// carrying 1 kg at the payload's position.
+#[derive(Debug, Clone)]
+pub struct ChainModel {
+    /// The declared chain.
+    pub chain: AnyChain,
+    /// The chain with 1 kg added at `[model.payload]`, when the rig declares a payload
+    /// position.
+    pub unit_payload: Option<AnyChain>,
+}
+
+/// Column factory on one prepared data set.
+pub(crate) struct Library<'a> {
+    signals: &'a Signals,
+    joint: usize,
+    chain: Option<&'a ChainModel>,
+    /// A speed above which the joint counts as moving: 5 % of the fit part's range of
+    /// positions per second.
+    pub moving_speed: f64,
+    /// RMS of the fit part's velocity: the scale of the velocity settings' grids.
+    velocity_scale: f64,
+    rigid_body: Option<Vec<f64>>,
+    payload: Option<Vec<f64>>,
+}
+
+/// The setting a nonlinear effect's columns are built at, and the grid it is searched on
+/// before a local refinement (golden section on its logarithm).
+pub(crate) struct Setting {
+    pub name: &'static str,
+    pub grid: Vec<f64>,
+}
+
+impl<'a> Library<'a> {
+    pub fn new(signals: &'a Signals, joint: usize, chain: Option<&'a ChainModel>) -> Library<'a> {
+        let fit_rows = || (0..signals.holdout_from).filter(|&r| signals.is_kept(r));
+        let (lo, hi) = fit_rows()
+            .map(|r| signals.q[joint][r])
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(v), b.max(v))
+            });
+        let moving_speed = (0.05 * (hi - lo)).max(1e-12);
+        let speeds: Vec<f64> = fit_rows().map(|r| signals.dq[joint][r]).collect();
+        let velocity_scale = rms(&speeds).max(1e-12);
+        let rigid_body = chain.map(|c| chain_torque(signals, joint, &c.chain));
+        let payload = chain.and_then(|c| {
+            let loaded = chain_torque(signals, joint, c.unit_payload.as_ref()?);
+            let bare = rigid_body.as_ref()?;
+            Some(loaded.iter().zip(bare).map(|(l, b)| l - b).collect())
+        });
+        Library {
+            signals,
+            joint,
+            chain,
+            moving_speed,
+            velocity_scale,
+            rigid_body,
+            payload,
+        }
+    }
+
+    /// Fraction of the fit rows at which the joint moves faster than `moving_speed`.
+    pub fn moving_fraction(&self) -> f64 {
+        let s = self.signals;
+        let rows: Vec<usize> = (0..s.holdout_from).filter(|&r| s.is_kept(r)).collect();
+        let moving = rows
+            .iter()
+            .filter(|&&r| s.dq[self.joint][r].abs() > self.moving_speed)
+            .count();
+        moving as f64 / rows.len().max(1) as f64
+    }
+
+    /// The setting of `effect`'s columns, for the effects that have one.
+    pub fn setting(&self, effect: Effect) -> Option<Setting> {
+        let speeds = |from: i32, to: i32| -> Vec<f64> {
+            (from..=to)
+                .map(|k| self.velocity_scale * 2f64.powi(k))
+                .collect()
+        };
+        match effect {
+            Effect::CoulombFriction => Some(Setting {
+                name: "smoothing_velocity",
+                grid: speeds(-10, -1),
+            }),
+            Effect::Stribeck => Some(Setting {
+                name: "stribeck_velocity",
+                grid: speeds(-7, 1),
+            }),
+            Effect::Backlash => Some(Setting {
+                name: "switch_velocity",
+                grid: speeds(-8, -1),
+            }),
+            Effect::PositionRipple => Some(Setting {
+                name: "k",
+                grid: self.ripple_grid(),
+            }),
+            _ => None,
+        }
+    }
+
+    /// The term of `effect` at each point of its setting's grid (one term for an effect
+    /// without a setting), for adding to `model`; `Err` with the reason when the effect
+    /// cannot be built on these data or this model. [`Effect::TimeDelay`] has no columns:
+    /// the search moves the model instead.
+    pub fn variants(&self, effect: Effect, model: &Model) -> Result<Vec<Term>, String> {
+        match self.setting(effect) {
+            Some(setting) if setting.grid.is_empty() => {
+                Err("the positions span too little for two periods of any ripple".into())
+            }
+            Some(setting) => setting
+                .grid
+                .iter()
+                .map(|v| self.term_at(effect, model, *v))
+                .collect(),
+            None if effect == Effect::TimeDelay => Ok(Vec::new()),
+            None => Ok(vec![self.term_at(effect, model, f64::NAN)?]),
+        }
+    }
+
+    /// The term of `effect` with its setting at `value` (ignored without a setting).
+    ///
+    /// When the record was filtered, every column goes through the same zero-phase filter
+    /// as the target ("parallel filtering"): the filtered target is then exactly the model
+    /// of filtered columns, also for a nonlinear column like a Coulomb switch, whose filtered
+    /// target is a smoothed step and not a switch of the filtered velocity. A gain's column
+    /// is made of filtered columns already.
+    pub fn term_at(&self, effect: Effect, model: &Model, value: f64) -> Result<Term, String> {
+        let mut columns = self.columns(effect, model, value)?;
+        if let Some(fc) = self.signals.cutoff_hz
+            && effect != Effect::Gain
+        {
+            for c in &mut columns {
+                *c = self.filtered(c, fc);
+            }
+        }
+        let settings = match self.setting(effect) {
+            Some(s) => vec![(s.name, value)],
+            None => Vec::new(),
+        };
+        Ok(Term {
+            effect,
+            columns,
+            settings,
+            fixed: None,
+        })
+    }
+
+    /// `x` through the records' zero-phase filter, record by record.
+    fn filtered(&self, x: &[f64], cutoff_hz: f64) -> Vec<f64> {
+        let mut out = Vec::with_capacity(x.len());
+        for segment in &self.signals.segments {
+            out.extend(low_pass(
+                &x[segment.clone()],
+                cutoff_hz,
+                self.signals.rate_hz,
+            ));
+        }
+        out
+    }
+
+    fn columns(&self, effect: Effect, model: &Model, value: f64) -> Result<Vec<Vec<f64>>, String> {
+        let s = self.signals;
+        let q = &s.q[self.joint];
+        let dq = &s.dq[self.joint];
+        let ddq = &s.ddq[self.joint];
+        let map =
+            |x: &[f64], f: &dyn Fn(f64) -> f64| -> Vec<f64> { x.iter().map(|v| f(*v)).collect() };
+        Ok(match effect {
+            Effect::Inertia => vec![ddq.clone()],
+            Effect::Gravity => vec![map(q, &f64::cos)],
+            Effect::ViscousFriction => vec![dq.clone()],
+            Effect::Offset => vec![vec![1.0; s.len()]],
+            Effect::Spring => vec![q.clone()],
+            Effect::Backlash => vec![self.last_direction(value)],
+            Effect::CoulombFriction => vec![map(dq, &|v| (v / value).tanh())],
+            Effect::Stribeck => {
+                let eps = model
+                    .terms
+                    .iter()
+                    .find(|t| t.effect == Effect::CoulombFriction)
+                    .and_then(|t| t.settings.first().map(|s| s.1))
+                    .unwrap_or(self.velocity_scale / 64.0);
+                vec![map(dq, &|v| {
+                    (-(v / value).powi(2)).exp() * (v / eps).tanh()
+                })]
+            }
+            Effect::Misalignment => {
+                if !model.has(Effect::Gravity) {
+                    return Err("needs gravity in the model: it tilts the gravity term".into());
+                }
+                vec![map(q, &f64::sin)]
+            }
+            Effect::RigidBody => match &self.rigid_body {
+                Some(column) => vec![column.clone()],
+                None => return Err("needs the rig's chain (`rig` in the spec)".into()),
+            },
+            Effect::Payload => match (&self.payload, self.chain) {
+                (Some(column), _) => vec![column.clone()],
+                (None, Some(_)) => {
+                    return Err("needs a payload position in the rig's [model.payload]".into());
+                }
+                (None, None) => return Err("needs the rig's chain (`rig` in the spec)".into()),
+            },
+            Effect::Gain => {
+                let fixed = model.fixed_prediction(s.len());
+                if fixed.iter().all(|v| *v == 0.0) {
+                    return Err("the model has no part with known parameters to scale \
+                                (declare rigid_body, or give [fixed] values)"
+                        .into());
+                }
+                vec![fixed]
+            }
+            Effect::PositionRipple => vec![
+                map(q, &|v| (value * v).sin()),
+                map(q, &|v| (value * v).cos()),
+            ],
+            Effect::TimeDelay => Vec::new(),
+        })
+    }
+
+    /// Sign of the last motion faster than `switch_velocity`, record by record (0 before
+    /// the first).
+    fn last_direction(&self, switch_velocity: f64) -> Vec<f64> {
+        let dq = &self.signals.dq[self.joint];
+        let mut direction = vec![0.0; self.signals.len()];
+        for segment in &self.signals.segments {
+            let mut last = 0.0;
+            for r in segment.clone() {
+                if dq[r].abs() > switch_velocity {
+                    last = dq[r].signum();
+                }
+                direction[r] = last;
+            }
+        }
+        direction
+    }
+
+    /// Ripple wavenumbers `k` (per unit of position): from two periods over the fit part's
+    /// range of positions to a period of 20 typical steps between samples, at most 60
+    /// values spaced by 5 %.
+    fn ripple_grid(&self) -> Vec<f64> {
+        let s = self.signals;
+        let q = &s.q[self.joint][..s.holdout_from];
+        let range = self.moving_speed / 0.05;
+        let mut steps: Vec<f64> = q.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+        steps.sort_by(f64::total_cmp);
+        let typical = steps.get(steps.len() * 3 / 4).copied().unwrap_or(0.0);
+        let k_min = 2.0 * std::f64::consts::TAU / range;
+        let k_max = if typical > 0.0 {
+            std::f64::consts::TAU / (20.0 * typical)
+        } else {
+            k_min * 50.0
+        };
+        let mut grid = Vec::new();
+        let mut k = k_min;
+        while k <= k_max && grid.len() < 60 {
+            grid.push(k);
+            k *= 1.05;
+        }
+        grid
+    }
+}
+
+/// The chain's inverse dynamics at every row, joint `joint`'s torque.
+fn chain_torque(signals: &Signals, joint: usize, chain: &AnyChain) -> Vec<f64> {
+    let n = chain.len();
+    let mut q = vec![0.0; n];
+    let mut dq = vec![0.0; n];
+    let mut ddq = vec![0.0; n];
+    let mut bias = vec![0.0; n];
+    let mut inertial = vec![0.0; n];
+    (0..signals.len())
+        .map(|r| {
+            for j in 0..n.min(signals.q.len()) {
+                q[j] = signals.q[j][r];
+                dq[j] = signals.dq[j][r];
+                ddq[j] = signals.ddq[j][r];
+            }
+            chain.bias_into(&q, &dq, &mut bias);
+            chain.inertial_into(&q, &ddq, &mut inertial);
+            bias[joint] + inertial[joint]
+        })
+        .collect()
+}
+
+/// The named parameters of `effect` from its fitted coefficients `c` (held ones included)
+/// and its settings; `gravity` is the model's gravity coefficient, for misalignment.
+pub(crate) fn parameters(
+    effect: Effect,
+    c: &[f64],
+    settings: &[(&'static str, f64)],
+    gravity: Option<f64>,
+    rate_hz: f64,
+    delay: usize,
+) -> Vec<(String, f64)> {
+    let named = |name: &str, v: f64| (name.to_string(), v);
+    let mut out: Vec<(String, f64)> = match effect {
+        Effect::Inertia => vec![named("inertia", c[0])],
+        Effect::Gravity => vec![named("gravity_moment", c[0])],
+        Effect::RigidBody => vec![named("scale", c[0])],
+        Effect::ViscousFriction => vec![named("viscous", c[0])],
+        Effect::CoulombFriction => vec![named("coulomb", c[0])],
+        Effect::Stribeck => vec![named("stribeck", c[0])],
+        Effect::Offset => vec![named("offset", c[0])],
+        Effect::Misalignment => {
+            let phi = misalignment_angle(c[0], gravity.unwrap_or(0.0));
+            vec![named("phi_rad", phi), named("phi_deg", phi.to_degrees())]
+        }
+        Effect::Payload => vec![named("mass_kg", c[0])],
+        Effect::Spring => vec![named("stiffness", c[0])],
+        Effect::Gain => vec![named("gain", c[0])],
+        Effect::Backlash => vec![named("offset", c[0])],
+        Effect::PositionRipple => vec![
+            named("sin", c[0]),
+            named("cos", c[1]),
+            named("amplitude", c[0].hypot(c[1])),
+        ],
+        Effect::TimeDelay => vec![
+            named("delay_samples", delay as f64),
+            named("delay_s", delay as f64 / rate_hz),
+        ],
+    };
+    out.extend(settings.iter().map(|(k, v)| named(k, *v)));
+    out
+}
+
+/// `phi` of `G cos(q + phi) / cos(phi) = G cos(q) - G tan(phi) sin(q)` from the sine's
+/// coefficient and `G`.
+pub(crate) fn misalignment_angle(sine_coefficient: f64, gravity: f64) -> f64 {
+    if gravity == 0.0 {
+        return f64::NAN;
+    }
+    (-sine_coefficient / gravity).atan()
+}
+
+/// Why fitted coefficients are not physical, if they are not: inertia, friction and mass
+/// are positive, a misalignment stays within 60 degrees, a scaled prediction keeps its
+/// sign.
+pub(crate) fn unphysical(effect: Effect, c: &[f64], gravity: Option<f64>) -> Option<String> {
+    let positive =
+        |what: &str| (c[0] <= 0.0).then(|| format!("{what} {:.4} is not positive", c[0]));
+    match effect {
+        Effect::Inertia => positive("inertia"),
+        Effect::ViscousFriction => positive("viscous friction"),
+        Effect::CoulombFriction => positive("Coulomb friction"),
+        Effect::Stribeck => positive("the Stribeck excess"),
+        Effect::Payload => positive("the payload mass"),
+        Effect::RigidBody => positive("the chain's scale"),
+        Effect::Gain => (c[0] <= -1.0).then(|| format!("gain {:.4} flips the prediction", c[0])),
+        Effect::Misalignment => {
+            let phi = misalignment_angle(c[0], gravity.unwrap_or(0.0));
+            (phi.is_nan() || phi.abs() > 60f64.to_radians())
+                .then(|| format!("misalignment {:.1} deg is beyond 60 deg", phi.to_degrees()))
+        }
+        _ => None,
+    }
+}

@@ -1,0 +1,457 @@
+//! Forward selection of the effects a model lacks.
+//!
+//! Each round tries every effect not yet in the model: each of its settings is fitted on
+//! the fit part and the one with the smallest fit error kept (the held-out part is never
+//! used to choose), then its held-out gain is measured. An effect qualifies when
+//!
+//! 1. it is identifiable: its columns are not empty and not (nearly) a combination of the
+//!    model's (`1 - R^2 >= 1e-6`), and it has motion to show in when it needs motion;
+//! 2. its held-out RMSE falls by at least `min_holdout_gain` (default 2 %);
+//! 3. its coefficients are significant with autocorrelation-robust (Newey-West) standard
+//!    errors: the Wald statistic beats the chi-square quantile at `significance` divided by
+//!    the number of settings tried in the round (Bonferroni), so a grid of 60 ripple
+//!    wavenumbers pays for its 60 chances;
+//! 4. its coefficients are physical (positive friction, inertia and mass; a misalignment
+//!    under 60 degrees; a delay of the target behind the model).
+//!
+//! The qualifying effect with the largest gain is accepted, unless one earlier in
+//! [`Effect::ALL`] explains the held-out data as well (RMSE within 1 %): then the simpler
+//! is taken. This is orthogonal forward selection in the spirit of the error reduction
+//! ratio (Billings, Chen and Korenberg, Int. J. Control 49(6), 1989), with the held-out
+//! error as the criterion and a significance test that holds for autocorrelated residuals.
+//! Rounds go on until nothing qualifies.
+
+use std::collections::BTreeMap;
+
+use crate::residual::chi_square_survival;
+use crate::zero_phase::derivative;
+
+use super::effect::Effect;
+use super::fit::{Fitted, Model, Term, fit};
+use super::library::{Library, parameters, unphysical};
+use super::signals::Signals;
+use super::{Considered, Found, Outcome, SearchSettings};
+
+/// The smallest `1 - R^2` of a new column on the model's columns that is still
+/// identifiable.
+pub const MIN_TOLERANCE: f64 = 1e-6;
+/// A joint that moves in less than this share of the fit samples shows no motion effect.
+pub const MIN_MOVING_FRACTION: f64 = 0.05;
+/// Two candidates whose held-out RMSE differ by less than this fraction explain the data
+/// equally well.
+pub const EQUAL_RMSE: f64 = 0.01;
+
+/// One candidate's evaluation in a round.
+struct Evaluation {
+    effect: Effect,
+    model: Model,
+    fitted: Fitted,
+    gain: f64,
+    /// The coefficients the test is about.
+    tested: Vec<usize>,
+}
+
+pub(crate) struct SearchResult {
+    pub model: Model,
+    pub fitted: Fitted,
+    pub found: Vec<Found>,
+    pub considered: Vec<Considered>,
+}
+
+/// `model` with `effect` added at its best setting by fit error: the setting's grid, then a
+/// golden-section search on the setting's logarithm between the best point's neighbours.
+/// `held` holds the new term's coefficients instead of fitting them. `Err` when the effect
+/// cannot be built; `None` when no fit is possible.
+pub(crate) fn with_best_term(
+    signals: &Signals,
+    library: &Library,
+    effect: Effect,
+    model: &Model,
+    held: Option<&[f64]>,
+) -> Result<Option<(Model, Fitted)>, String> {
+    let try_term = |term: Term| -> Result<Option<(Model, Fitted)>, String> {
+        let mut term = term;
+        if let Some(c) = held {
+            if c.len() != term.columns.len() {
+                return Err(format!(
+                    "{} values given for its {} coefficients",
+                    c.len(),
+                    term.columns.len()
+                ));
+            }
+            term.fixed = Some(c.to_vec());
+        }
+        let mut m = model.clone();
+        m.terms.push(term);
+        Ok(fit(signals, &m).map(|f| (m, f)))
+    };
+    let sse = |c: &Option<(Model, Fitted)>| c.as_ref().map_or(f64::INFINITY, |c| c.1.fit_sse());
+    let Some(setting) = library.setting(effect) else {
+        return library
+            .variants(effect, model)?
+            .into_iter()
+            .map(try_term)
+            .try_fold(None, |best, c| {
+                let c = c?;
+                Ok(if sse(&c) < sse(&best) { c } else { best })
+            });
+    };
+    let mut evaluated = Vec::with_capacity(setting.grid.len());
+    for &v in &setting.grid {
+        evaluated.push(try_term(library.term_at(effect, model, v)?)?);
+    }
+    let Some(best) =
+        (0..evaluated.len()).min_by(|&a, &b| sse(&evaluated[a]).total_cmp(&sse(&evaluated[b])))
+    else {
+        return Err("its setting has no value to try".into());
+    };
+    let grid = &setting.grid;
+    let (mut lo, mut hi) = (
+        grid[best.saturating_sub(1)].ln(),
+        grid[(best + 1).min(grid.len() - 1)].ln(),
+    );
+    let mut winner = evaluated.swap_remove(best);
+    let golden = 0.5 * (5f64.sqrt() - 1.0);
+    for _ in 0..12 {
+        let a = hi - golden * (hi - lo);
+        let b = lo + golden * (hi - lo);
+        let ca = try_term(library.term_at(effect, model, a.exp())?)?;
+        let cb = try_term(library.term_at(effect, model, b.exp())?)?;
+        if sse(&ca) < sse(&cb) {
+            hi = b;
+            if sse(&ca) < sse(&winner) {
+                winner = ca;
+            }
+        } else {
+            lo = a;
+            if sse(&cb) < sse(&winner) {
+                winner = cb;
+            }
+        }
+    }
+    Ok(winner)
+}
+
+/// The free coefficients of the last term of `model`.
+fn last_term_coefficients(model: &Model) -> Vec<usize> {
+    let offsets = model.coefficient_offsets();
+    let last = model.terms.len() - 1;
+    offsets[last].map_or(Vec::new(), |o| {
+        (o..o + model.terms[last].columns.len()).collect()
+    })
+}
+
+/// The best delay of the target behind `model`, by fit error: a coarse geometric grid up
+/// to `max_delay`, then single steps from the best until neither neighbour is better.
+fn best_delay(signals: &Signals, model: &Model, max_delay: usize) -> Option<(Model, Fitted)> {
+    let at = |d: usize| {
+        let mut m = model.clone();
+        m.delay = d;
+        fit(signals, &m).map(|f| (m, f))
+    };
+    let mut grid = vec![1usize];
+    while let Some(&last) = grid.last() {
+        let next = ((last as f64) * 1.4).ceil() as usize;
+        if next > max_delay {
+            break;
+        }
+        grid.push(next.max(last + 1));
+    }
+    let mut best = grid
+        .into_iter()
+        .filter(|d| *d <= max_delay)
+        .filter_map(at)
+        .min_by(|a, b| a.1.fit_sse().total_cmp(&b.1.fit_sse()))?;
+    loop {
+        let d = best.0.delay;
+        let neighbours = [d.saturating_sub(1), d + 1];
+        let better = neighbours
+            .into_iter()
+            .filter(|n| *n >= 1 && *n <= max_delay && *n != d)
+            .filter_map(at)
+            .filter(|c| c.1.fit_sse() < best.1.fit_sse())
+            .min_by(|a, b| a.1.fit_sse().total_cmp(&b.1.fit_sse()));
+        match better {
+            Some(b) => best = b,
+            None => return Some(best),
+        }
+    }
+}
+
+/// The linearised test of a delay: `y(t - d) = y(t) - d y'(t)`, so the coefficient of the
+/// model's own rate `y'` in the undelayed model is `-d dt`. Returns its robust `t` and
+/// whether the sign says the target lags.
+fn delay_t(signals: &Signals, model: &Model, current: &Fitted) -> (f64, bool) {
+    let prediction: Vec<f64> = current
+        .prediction
+        .iter()
+        .map(|v| if v.is_finite() { *v } else { 0.0 })
+        .collect();
+    let rate = derivative(&prediction, &signals.t_s);
+    let mut m = model.clone();
+    m.delay = 0;
+    m.terms.push(Term {
+        effect: Effect::TimeDelay,
+        columns: vec![rate],
+        settings: Vec::new(),
+        fixed: None,
+    });
+    match fit(signals, &m) {
+        Some(f) => {
+            let k = f.coefficients.len() - 1;
+            (f.robust_t(&[k]), f.coefficients[k] < 0.0)
+        }
+        None => (0.0, false),
+    }
+}
+
+/// `x` with `P(chi2_k >= x) = p`, by bisection.
+pub(crate) fn chi_square_quantile(p: f64, k: usize) -> f64 {
+    let (mut lo, mut hi) = (0.0, 1.0);
+    while chi_square_survival(hi, k as f64) > p {
+        hi *= 2.0;
+    }
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if chi_square_survival(mid, k as f64) > p {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// The model's gravity coefficient (held or fitted), for the misalignment angle.
+pub(crate) fn gravity_coefficient(model: &Model, fitted: &Fitted) -> Option<f64> {
+    let offsets = model.coefficient_offsets();
+    model
+        .terms
+        .iter()
+        .zip(offsets)
+        .find(|(t, _)| t.effect == Effect::Gravity)
+        .map(|(t, o)| match (&t.fixed, o) {
+            (Some(c), _) => c[0],
+            (None, Some(o)) => fitted.coefficients[o],
+            (None, None) => 0.0,
+        })
+}
+
+/// The coefficients of term `index` of `model` (held or fitted).
+pub(crate) fn term_coefficients(model: &Model, fitted: &Fitted, index: usize) -> Vec<f64> {
+    let term = &model.terms[index];
+    match (&term.fixed, model.coefficient_offsets()[index]) {
+        (Some(c), _) => c.clone(),
+        (None, Some(o)) => fitted.coefficients[o..o + term.columns.len()].to_vec(),
+        (None, None) => Vec::new(),
+    }
+}
+
+/// The coefficients and settings of the term a candidate added (none for a delay).
+fn added_term(e: &Evaluation) -> (Vec<f64>, Vec<(&'static str, f64)>) {
+    if e.effect == Effect::TimeDelay {
+        return (Vec::new(), Vec::new());
+    }
+    let last = e.model.terms.len() - 1;
+    (
+        term_coefficients(&e.model, &e.fitted, last),
+        e.model.terms[last].settings.clone(),
+    )
+}
+
+/// The candidate's robust `t` and, when it does not qualify, why.
+fn judge(
+    signals: &Signals,
+    model: &Model,
+    fitted: &Fitted,
+    e: &Evaluation,
+    tried: usize,
+    settings: &SearchSettings,
+) -> (f64, Option<String>) {
+    let (t, lags) = if e.effect == Effect::TimeDelay {
+        delay_t(signals, model, fitted)
+    } else {
+        (e.fitted.robust_t(&e.tested), true)
+    };
+    let threshold = chi_square_quantile(
+        settings.significance / tried.max(1) as f64,
+        e.tested.len().max(1),
+    );
+    let reason = if e.gain < settings.min_holdout_gain {
+        Some(format!(
+            "held-out RMSE falls by {:.2} %, under the {:.1} % required",
+            100.0 * e.gain,
+            100.0 * settings.min_holdout_gain
+        ))
+    } else if t * t < threshold {
+        Some(format!(
+            "not significant: |t| = {:.2}, under {:.2}",
+            t.abs(),
+            threshold.sqrt()
+        ))
+    } else if !lags {
+        Some("the target would lead the model, not lag it".into())
+    } else if e.effect == Effect::TimeDelay {
+        None
+    } else {
+        let (coefficients, _) = added_term(e);
+        unphysical(
+            e.effect,
+            &coefficients,
+            gravity_coefficient(&e.model, &e.fitted),
+        )
+    };
+    (t, reason)
+}
+
+/// Runs the forward selection from the declared `model`, fitted as `fitted`.
+pub(crate) fn search(
+    signals: &Signals,
+    library: &Library,
+    declared: &[Effect],
+    mut model: Model,
+    mut fitted: Fitted,
+    settings: &SearchSettings,
+) -> SearchResult {
+    let mut found = Vec::new();
+    let mut considered: BTreeMap<Effect, Considered> = BTreeMap::new();
+    let moves = library.moving_fraction() >= MIN_MOVING_FRACTION;
+    let max_delay = (settings.max_delay_s * signals.rate_hz).round() as usize;
+    loop {
+        let current_rmse = fitted.holdout_rmse();
+        let mut evaluations = Vec::new();
+        let mut tried = 0usize;
+        for effect in Effect::ALL {
+            if declared.contains(&effect) || model.has(effect) {
+                continue;
+            }
+            if effect == Effect::TimeDelay && model.delay > 0 {
+                continue;
+            }
+            let not_identifiable = |why: String| Considered {
+                effect,
+                outcome: Outcome::NotIdentifiable(why),
+                holdout_gain: 0.0,
+                t_stat: 0.0,
+            };
+            if effect.needs_motion() && !moves {
+                considered.insert(
+                    effect,
+                    not_identifiable(format!(
+                        "the joint moves faster than {:.3e}/s in only {:.1} % of the fit samples",
+                        library.moving_speed,
+                        100.0 * library.moving_fraction()
+                    )),
+                );
+                continue;
+            }
+            let candidate = if effect == Effect::TimeDelay {
+                if max_delay == 0 {
+                    continue;
+                }
+                tried += max_delay.min(40);
+                best_delay(signals, &model, max_delay).map(|(m, f)| (m, f, Vec::new()))
+            } else {
+                tried += library.setting(effect).map_or(1, |s| s.grid.len());
+                match with_best_term(signals, library, effect, &model, None) {
+                    Ok(c) => c.map(|(m, f)| {
+                        let tested = last_term_coefficients(&m);
+                        (m, f, tested)
+                    }),
+                    Err(why) => {
+                        considered.insert(effect, not_identifiable(why));
+                        continue;
+                    }
+                }
+            };
+            let Some((m, f, tested)) = candidate else {
+                considered.insert(effect, not_identifiable("too few samples".into()));
+                continue;
+            };
+            let worst = tested
+                .iter()
+                .map(|&k| f.tolerance[k])
+                .fold(1.0_f64, f64::min);
+            if worst < MIN_TOLERANCE {
+                considered.insert(
+                    effect,
+                    not_identifiable(format!(
+                        "its column is empty or a combination of the model's in these data \
+                         (1 - R^2 = {worst:.1e})"
+                    )),
+                );
+                continue;
+            }
+            let gain = 1.0 - f.holdout_rmse() / current_rmse;
+            evaluations.push(Evaluation {
+                effect,
+                model: m,
+                fitted: f,
+                gain,
+                tested,
+            });
+        }
+        evaluations.sort_by(|a, b| b.gain.total_cmp(&a.gain));
+        let mut qualified: Vec<(Evaluation, f64)> = Vec::new();
+        for e in evaluations {
+            let (t, reason) = judge(signals, &model, &fitted, &e, tried, settings);
+            considered.insert(
+                e.effect,
+                Considered {
+                    effect: e.effect,
+                    outcome: match &reason {
+                        Some(r) => Outcome::Rejected(r.clone()),
+                        None => Outcome::Qualified,
+                    },
+                    holdout_gain: e.gain,
+                    t_stat: t,
+                },
+            );
+            if reason.is_none() {
+                qualified.push((e, t));
+            }
+        }
+        let Some(best) = qualified.first() else { break };
+        // The simplest of those that explain the held-out data as well as the best.
+        let as_good = best.0.fitted.holdout_rmse() * (1.0 + EQUAL_RMSE);
+        let chosen = (0..qualified.len())
+            .filter(|&i| qualified[i].0.fitted.holdout_rmse() <= as_good)
+            .min_by_key(|&i| qualified[i].0.effect.preference())
+            .unwrap_or(0);
+        let (e, t) = qualified.swap_remove(chosen);
+        let (coefficients, term_settings) = added_term(&e);
+        let params = parameters(
+            e.effect,
+            &coefficients,
+            &term_settings,
+            gravity_coefficient(&e.model, &e.fitted),
+            signals.rate_hz,
+            e.model.delay,
+        );
+        if let Some(c) = considered.get_mut(&e.effect) {
+            c.outcome = Outcome::Accepted;
+        }
+        found.push(Found {
+            effect: e.effect,
+            params,
+            t_stat: t,
+            holdout_gain: e.gain,
+        });
+        model = e.model;
+        fitted = e.fitted;
+        if found.len() >= Effect::ALL.len() {
+            break;
+        }
+    }
+    for c in considered.values_mut() {
+        if c.outcome == Outcome::Qualified {
+            c.outcome = Outcome::Rejected("another effect explained the same part first".into());
+        }
+    }
+    SearchResult {
+        model,
+        fitted,
+        found,
+        considered: considered.into_values().collect(),
+    }
+}

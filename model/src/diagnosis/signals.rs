@@ -1,0 +1,402 @@
+//! From recorded channels to the signals the effects are built on: uniform sampling,
+//! velocities and accelerations by zero-phase filtered differentiation, the filter's edges
+//! dropped, the fit and held-out parts.
+
+use std::ops::Range;
+
+use crate::zero_phase::{derivative, edge_samples, low_pass};
+
+use super::DiagnosisError;
+
+/// One recorded run, SI units: every channel has one value per entry of `t_s`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Record {
+    /// Name for messages (the file).
+    pub name: String,
+    /// Time, s.
+    pub t_s: Vec<f64>,
+    /// The channel to explain.
+    pub target: Vec<f64>,
+    /// Positions, one series per joint of the chain (one series without a chain), rad or m.
+    pub q: Vec<Vec<f64>>,
+    /// Velocities, when recorded; else differentiated from `q`.
+    pub dq: Option<Vec<Vec<f64>>>,
+    /// Accelerations, when recorded; else differentiated from `dq`.
+    pub ddq: Option<Vec<Vec<f64>>>,
+}
+
+/// The rows every effect is computed on: the fit record's kept samples, then the held-out
+/// ones (the last part of the same record, or the validation record).
+#[derive(Debug, Clone)]
+pub(crate) struct Signals {
+    pub t_s: Vec<f64>,
+    pub target: Vec<f64>,
+    pub q: Vec<Vec<f64>>,
+    pub dq: Vec<Vec<f64>>,
+    pub ddq: Vec<Vec<f64>>,
+    /// Rows `..holdout_from` are the fit part.
+    pub holdout_from: usize,
+    /// Contiguous runs of rows from one record: a delay never reaches across two.
+    pub segments: Vec<Range<usize>>,
+    /// Sampling rate after resampling, Hz.
+    pub rate_hz: f64,
+    /// The zero-phase low-pass every signal went through, when any was differentiated.
+    pub cutoff_hz: Option<f64>,
+    /// Samples at each end of each record still marked by the filter's edges: inputs to a
+    /// delayed model, never fitted or scored.
+    pub edge_dropped: usize,
+}
+
+/// How the records are prepared.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Preparation {
+    /// Cutoff of the zero-phase filter; `None`: 20 Hz, or a quarter of the sampling rate
+    /// when that is lower.
+    pub cutoff_hz: Option<f64>,
+    /// Fraction of a single record held out (its end), when no validation record is given.
+    pub holdout_fraction: f64,
+}
+
+impl Signals {
+    /// Prepares `fit` (and `validate`) for `joints` joints.
+    pub(crate) fn prepare(
+        fit: &Record,
+        validate: Option<&Record>,
+        preparation: &Preparation,
+    ) -> Result<Signals, DiagnosisError> {
+        let mut parts = vec![Prepared::of(fit, preparation)?];
+        if let Some(v) = validate {
+            let p = Prepared::of(v, preparation)?;
+            if p.q.len() != parts[0].q.len() {
+                return Err(DiagnosisError::Data(format!(
+                    "{}: {} position channels, {} has {}",
+                    v.name,
+                    p.q.len(),
+                    fit.name,
+                    parts[0].q.len()
+                )));
+            }
+            parts.push(p);
+        }
+        let holdout_from = match validate {
+            Some(_) => parts[0].t_s.len(),
+            None => {
+                let p = &parts[0];
+                let kept = &p.t_s[p.edge..p.t_s.len() - p.edge];
+                let split = kept[0]
+                    + (1.0 - preparation.holdout_fraction) * (kept[kept.len() - 1] - kept[0]);
+                p.t_s.partition_point(|v| *v < split)
+            }
+        };
+        let joints = parts[0].q.len();
+        let mut signals = Signals {
+            t_s: Vec::new(),
+            target: Vec::new(),
+            q: vec![Vec::new(); joints],
+            dq: vec![Vec::new(); joints],
+            ddq: vec![Vec::new(); joints],
+            holdout_from,
+            segments: Vec::new(),
+            rate_hz: parts[0].rate_hz,
+            cutoff_hz: parts[0].cutoff_hz,
+            edge_dropped: parts[0].edge,
+        };
+        for p in parts {
+            let start = signals.t_s.len();
+            signals.t_s.extend(p.t_s);
+            signals.target.extend(p.target);
+            for j in 0..joints {
+                signals.q[j].extend_from_slice(&p.q[j]);
+                signals.dq[j].extend_from_slice(&p.dq[j]);
+                signals.ddq[j].extend_from_slice(&p.ddq[j]);
+            }
+            signals.segments.push(start..signals.t_s.len());
+        }
+        let fit = (0..holdout_from).filter(|&r| signals.is_kept(r)).count();
+        let holdout = (holdout_from..signals.len())
+            .filter(|&r| signals.is_kept(r))
+            .count();
+        if fit < 20 || holdout < 20 {
+            return Err(DiagnosisError::Data(format!(
+                "too few samples to fit and to check: {fit} fit, {holdout} held out \
+                 (at least 20 each)"
+            )));
+        }
+        Ok(signals)
+    }
+
+    /// Number of rows.
+    pub(crate) fn len(&self) -> usize {
+        self.t_s.len()
+    }
+
+    /// Whether `row` lies clear of its record's filter edges.
+    pub(crate) fn is_kept(&self, row: usize) -> bool {
+        self.segments.iter().any(|s| {
+            s.contains(&row)
+                && row >= s.start + self.edge_dropped
+                && row + self.edge_dropped < s.end
+        })
+    }
+
+    /// The first row of the segment holding `row`.
+    pub(crate) fn segment_start(&self, row: usize) -> usize {
+        self.segments
+            .iter()
+            .find(|s| s.contains(&row))
+            .map_or(0, |s| s.start)
+    }
+}
+
+/// One record, uniform, differentiated and trimmed.
+struct Prepared {
+    t_s: Vec<f64>,
+    target: Vec<f64>,
+    q: Vec<Vec<f64>>,
+    dq: Vec<Vec<f64>>,
+    ddq: Vec<Vec<f64>>,
+    rate_hz: f64,
+    cutoff_hz: Option<f64>,
+    edge: usize,
+}
+
+impl Prepared {
+    fn of(record: &Record, preparation: &Preparation) -> Result<Prepared, DiagnosisError> {
+        check_lengths(record)?;
+        let (t_s, rate_hz) = uniform_times(record)?;
+        let resample = |x: &[f64]| interpolate(&record.t_s, x, &t_s);
+        let mut target = resample(&record.target);
+        let mut q: Vec<Vec<f64>> = record.q.iter().map(|x| resample(x)).collect();
+        let dq_given: Option<Vec<Vec<f64>>> = record
+            .dq
+            .as_ref()
+            .map(|d| d.iter().map(|x| resample(x)).collect());
+        let ddq_given: Option<Vec<Vec<f64>>> = record
+            .ddq
+            .as_ref()
+            .map(|d| d.iter().map(|x| resample(x)).collect());
+        let differentiates = dq_given.is_none() || ddq_given.is_none();
+        let cutoff_hz = match (preparation.cutoff_hz, differentiates) {
+            (Some(fc), _) => Some(fc),
+            (None, true) => Some(20.0_f64.min(0.25 * rate_hz)),
+            (None, false) => None,
+        };
+        if let Some(fc) = cutoff_hz
+            && !(fc > 0.0 && fc < 0.5 * rate_hz)
+        {
+            return Err(DiagnosisError::Spec(format!(
+                "cutoff_hz = {fc}: must lie between 0 and half the sampling rate ({} Hz)",
+                0.5 * rate_hz
+            )));
+        }
+        // Every signal through the same filter, so the regressors and the target keep the
+        // same gain and (zero) phase at every frequency.
+        let filter = |x: &[f64]| match cutoff_hz {
+            Some(fc) => low_pass(x, fc, rate_hz),
+            None => x.to_vec(),
+        };
+        target = filter(&target);
+        q = q.iter().map(|x| filter(x)).collect();
+        let dq = match dq_given {
+            Some(d) => d.iter().map(|x| filter(x)).collect(),
+            None => q.iter().map(|x| derivative(x, &t_s)).collect::<Vec<_>>(),
+        };
+        let ddq: Vec<Vec<f64>> = match ddq_given {
+            Some(d) => d.iter().map(|x| filter(x)).collect(),
+            None => dq.iter().map(|x| derivative(x, &t_s)).collect(),
+        };
+        let edge = cutoff_hz.map_or(0, |fc| edge_samples(fc, rate_hz));
+        let n = t_s.len();
+        if n <= 2 * edge + 40 {
+            return Err(DiagnosisError::Data(format!(
+                "{}: {n} samples; the filter's edges take {edge} at each end",
+                record.name
+            )));
+        }
+        Ok(Prepared {
+            t_s,
+            target,
+            q,
+            dq,
+            ddq,
+            rate_hz,
+            cutoff_hz,
+            edge,
+        })
+    }
+}
+
+fn check_lengths(record: &Record) -> Result<(), DiagnosisError> {
+    let n = record.t_s.len();
+    let bad = |what: &str, len: usize| {
+        DiagnosisError::Data(format!(
+            "{}: {what} has {len} samples, t has {n}",
+            record.name
+        ))
+    };
+    if record.target.len() != n {
+        return Err(bad("the target", record.target.len()));
+    }
+    if record.q.is_empty() {
+        return Err(DiagnosisError::Data(format!(
+            "{}: no position channel",
+            record.name
+        )));
+    }
+    let optional = [record.dq.as_ref(), record.ddq.as_ref()];
+    for series in record
+        .q
+        .iter()
+        .chain(optional.into_iter().flatten().flatten())
+    {
+        if series.len() != n {
+            return Err(bad(
+                "a position, velocity or acceleration channel",
+                series.len(),
+            ));
+        }
+    }
+    let all = std::iter::once(&record.t_s)
+        .chain(std::iter::once(&record.target))
+        .chain(&record.q)
+        .chain(optional.into_iter().flatten().flatten());
+    for series in all {
+        if let Some(i) = series.iter().position(|v| !v.is_finite()) {
+            return Err(DiagnosisError::Data(format!(
+                "{}: a value that is not a number at sample {i}",
+                record.name
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// The record's times if they are uniform (every step within 1 % of the median), else a
+/// uniform grid at the median step over the same span; and the rate, Hz.
+fn uniform_times(record: &Record) -> Result<(Vec<f64>, f64), DiagnosisError> {
+    let t = &record.t_s;
+    let mut steps: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    if steps.iter().any(|s| *s < 0.0) {
+        return Err(DiagnosisError::Data(format!(
+            "{}: time goes backwards",
+            record.name
+        )));
+    }
+    steps.retain(|s| *s > 0.0);
+    if steps.is_empty() {
+        return Err(DiagnosisError::Data(format!(
+            "{}: time does not advance",
+            record.name
+        )));
+    }
+    steps.sort_by(f64::total_cmp);
+    let median = steps[steps.len() / 2];
+    let uniform = t
+        .windows(2)
+        .all(|w| ((w[1] - w[0]) - median).abs() <= 0.01 * median);
+    if uniform {
+        return Ok((t.clone(), 1.0 / median));
+    }
+    let n = ((t[t.len() - 1] - t[0]) / median + 1e-6).floor() as usize + 1;
+    Ok((
+        (0..n).map(|i| t[0] + i as f64 * median).collect(),
+        1.0 / median,
+    ))
+}
+
+/// `x(t)` linearly interpolated at `at` (both sorted); `x` itself when the times agree.
+fn interpolate(t: &[f64], x: &[f64], at: &[f64]) -> Vec<f64> {
+    if t == at {
+        return x.to_vec();
+    }
+    let mut k = 0;
+    at.iter()
+        .map(|&time| {
+            while k + 2 < t.len() && t[k + 1] <= time {
+                k += 1;
+            }
+            let (t0, t1) = (t[k], t[k + 1]);
+            if t1 > t0 {
+                let w = ((time - t0) / (t1 - t0)).clamp(0.0, 1.0);
+                x[k] + w * (x[k + 1] - x[k])
+            } else {
+                x[k + 1]
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(n: usize, dt: f64) -> Record {
+        let t_s: Vec<f64> = (0..n).map(|i| i as f64 * dt).collect();
+        let q: Vec<f64> = t_s.iter().map(|t| (t * 2.0).sin()).collect();
+        Record {
+            name: "r".into(),
+            target: q.clone(),
+            t_s,
+            q: vec![q],
+            dq: None,
+            ddq: None,
+        }
+    }
+
+    #[test]
+    fn velocity_and_acceleration_of_a_sine_and_the_split() {
+        let prep = Preparation {
+            cutoff_hz: None,
+            holdout_fraction: 0.3,
+        };
+        let s = Signals::prepare(&record(10_000, 0.001), None, &prep).unwrap();
+        assert_eq!(s.cutoff_hz, Some(20.0));
+        assert_eq!(s.edge_dropped, 200);
+        assert_eq!(s.len(), 10_000);
+        assert!(!s.is_kept(199) && s.is_kept(200) && s.is_kept(9_799) && !s.is_kept(9_800));
+        for i in (200..9_800).step_by(97) {
+            let t = s.t_s[i];
+            assert!((s.dq[0][i] - 2.0 * (2.0 * t).cos()).abs() < 1e-4);
+            let e = (s.ddq[0][i] + 4.0 * (2.0 * t).sin()).abs();
+            assert!(e < 1e-3, "ddq error {e} at {t} s");
+        }
+        // 70 % of the span 0.1 .. 9.899 s.
+        let split = s.t_s[s.holdout_from];
+        assert!((split - (0.2 + 0.7 * 9.599)).abs() < 0.0011, "{split}");
+    }
+
+    #[test]
+    fn uneven_times_are_resampled_and_bad_records_refused() {
+        let mut r = record(3_000, 0.001);
+        r.t_s[1500] += 0.0004;
+        let (t, rate) = uniform_times(&r).unwrap();
+        assert!((rate - 1000.0).abs() < 1e-6);
+        assert_eq!(t.len(), 3_000);
+        let mut short = record(3_000, 0.001);
+        short.target.pop();
+        let err = Signals::prepare(
+            &short,
+            None,
+            &Preparation {
+                cutoff_hz: None,
+                holdout_fraction: 0.3,
+            },
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("the target has 2999 samples"), "{err}");
+        let mut nan = record(3_000, 0.001);
+        nan.q[0][7] = f64::NAN;
+        let err = Signals::prepare(
+            &nan,
+            None,
+            &Preparation {
+                cutoff_hz: Some(600.0),
+                holdout_fraction: 0.3,
+            },
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("sample 7"), "{err}");
+    }
+}

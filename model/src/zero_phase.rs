@@ -1,0 +1,179 @@
+//! Zero-phase low-pass filtering and differentiation of recorded signals, for the offline
+//! identification: a 4th-order Butterworth run forwards then backwards (`filtfilt`), so
+//! the filtered signal has no delay and its regressors and target stay aligned in time.
+//!
+//! This is the recipe of the EMPS benchmark (Janot, Gautier and Brunot, 2019): filter the
+//! position, then central differences for the velocity and again for the acceleration.
+//! Edges: the record is extended at both ends by its odd reflection about the end values
+//! (`2 x_0 - x_k`) before filtering, which keeps the end transients small; the callers
+//! still drop [`edge_samples`] at each end, where what remains of them lives.
+//!
+//! Offline: these allocate.
+
+use std::f64::consts::PI;
+
+/// One second-order section in transposed direct form II.
+#[derive(Debug, Clone, Copy)]
+struct Biquad {
+    b: [f64; 3],
+    a: [f64; 2],
+}
+
+impl Biquad {
+    /// The bilinear-transform (pre-warped) low-pass section of quality factor `q` at
+    /// `k = tan(pi fc / fs)`.
+    fn low_pass(k: f64, q: f64) -> Biquad {
+        let norm = 1.0 / (1.0 + k / q + k * k);
+        let b0 = k * k * norm;
+        Biquad {
+            b: [b0, 2.0 * b0, b0],
+            a: [2.0 * (k * k - 1.0) * norm, (1.0 - k / q + k * k) * norm],
+        }
+    }
+
+    /// Filters `x` in place, starting in the steady state of its first value.
+    fn run(&self, x: &mut [f64]) {
+        let Some(&first) = x.first() else { return };
+        // The steady state of a constant input (unit DC gain: output = input).
+        let mut s1 = (1.0 - self.b[0]) * first;
+        let mut s2 = (self.b[2] - self.a[1]) * first;
+        for v in x.iter_mut() {
+            let input = *v;
+            let y = self.b[0] * input + s1;
+            s1 = self.b[1] * input - self.a[0] * y + s2;
+            s2 = self.b[2] * input - self.a[1] * y;
+            *v = y;
+        }
+    }
+}
+
+/// The two sections of a 4th-order Butterworth low-pass at `cutoff_hz`, sampled at
+/// `rate_hz`: quality factors `1 / (2 cos(pi/8))` and `1 / (2 cos(3 pi/8))`.
+fn butterworth4(cutoff_hz: f64, rate_hz: f64) -> [Biquad; 2] {
+    let k = (PI * cutoff_hz / rate_hz).tan();
+    [
+        Biquad::low_pass(k, 1.0 / (2.0 * (PI / 8.0).cos())),
+        Biquad::low_pass(k, 1.0 / (2.0 * (3.0 * PI / 8.0).cos())),
+    ]
+}
+
+/// Samples at each end of a filtered record still marked by the filter's start and end:
+/// four periods of the cutoff. The slowest pole (`Q = 1.31`) decays as `exp(-0.38 w_c t)`,
+/// to `e^-9.6` over four periods: what the reflection's kink at the end leaves is that
+/// fraction of the signal's content above the cutoff.
+pub fn edge_samples(cutoff_hz: f64, rate_hz: f64) -> usize {
+    (4.0 * rate_hz / cutoff_hz).ceil() as usize
+}
+
+/// `x` through a zero-phase 4th-order Butterworth low-pass (8th order in magnitude, -6 dB at
+/// `cutoff_hz`). `cutoff_hz` must lie below half of `rate_hz`; a record of fewer than 3
+/// samples is returned as it is.
+pub fn low_pass(x: &[f64], cutoff_hz: f64, rate_hz: f64) -> Vec<f64> {
+    let n = x.len();
+    if n < 3 {
+        return x.to_vec();
+    }
+    // An edge's worth: the start from a steady state of the first padded value has died
+    // away by the first sample kept.
+    let pad = edge_samples(cutoff_hz, rate_hz).min(n - 1);
+    let mut padded = Vec::with_capacity(n + 2 * pad);
+    padded.extend((1..=pad).rev().map(|k| 2.0 * x[0] - x[k]));
+    padded.extend_from_slice(x);
+    padded.extend((1..=pad).map(|k| 2.0 * x[n - 1] - x[n - 1 - k]));
+    let sections = butterworth4(cutoff_hz, rate_hz);
+    for section in &sections {
+        section.run(&mut padded);
+    }
+    padded.reverse();
+    for section in &sections {
+        section.run(&mut padded);
+    }
+    padded.reverse();
+    padded[pad..pad + n].to_vec()
+}
+
+/// The derivative of `x` sampled at times `t_s`: central differences inside, one-sided at
+/// the two ends. Repeated times give the neighbouring difference rather than a division by
+/// zero.
+pub fn derivative(x: &[f64], t_s: &[f64]) -> Vec<f64> {
+    let n = x.len().min(t_s.len());
+    if n < 2 {
+        return vec![0.0; n];
+    }
+    let slope = |a: usize, b: usize| {
+        let dt = t_s[b] - t_s[a];
+        if dt > 0.0 { (x[b] - x[a]) / dt } else { 0.0 }
+    };
+    (0..n)
+        .map(|i| match i {
+            0 => slope(0, 1),
+            i if i == n - 1 => slope(n - 2, n - 1),
+            i => slope(i - 1, i + 1),
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sine(freq_hz: f64, rate_hz: f64, n: usize) -> (Vec<f64>, Vec<f64>) {
+        let t: Vec<f64> = (0..n).map(|i| i as f64 / rate_hz).collect();
+        let x = t.iter().map(|t| (2.0 * PI * freq_hz * t).sin()).collect();
+        (t, x)
+    }
+
+    #[test]
+    fn the_pass_band_is_kept_without_delay_and_the_stop_band_removed() {
+        let (_, slow) = sine(1.0, 1000.0, 4000);
+        let filtered = low_pass(&slow, 20.0, 1000.0);
+        let edge = edge_samples(20.0, 1000.0);
+        assert_eq!(edge, 200);
+        // 1 Hz is 1/20 of the cutoff: |H|^2 of 8th order = 1 / (1 + (1/20)^16), i.e. 1.
+        let worst = slow[edge..4000 - edge]
+            .iter()
+            .zip(&filtered[edge..4000 - edge])
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-4, "pass band error {worst}");
+        // At the cutoff the zero-phase magnitude is |H|^2 = 1/2.
+        let (_, at_cutoff) = sine(20.0, 1000.0, 4000);
+        let out = low_pass(&at_cutoff, 20.0, 1000.0);
+        let amplitude = out[edge..4000 - edge]
+            .iter()
+            .fold(0.0_f64, |m, v| m.max(v.abs()));
+        assert!((amplitude - 0.5).abs() < 0.01, "gain at cutoff {amplitude}");
+        // Two octaves above: 1 / (1 + 4^8) = 1.5e-5.
+        let (_, fast) = sine(80.0, 1000.0, 4000);
+        let out = low_pass(&fast, 20.0, 1000.0);
+        let amplitude = out[edge..4000 - edge]
+            .iter()
+            .fold(0.0_f64, |m, v| m.max(v.abs()));
+        assert!(amplitude < 1e-4, "stop band gain {amplitude}");
+    }
+
+    #[test]
+    fn a_ramp_and_its_derivative_survive_to_the_edges() {
+        let t: Vec<f64> = (0..500).map(|i| i as f64 * 0.001).collect();
+        let x: Vec<f64> = t.iter().map(|t| 3.0 * t + 1.0).collect();
+        // The odd reflection continues a straight line; what is left of the filter's start
+        // is far below anything measured.
+        let filtered = low_pass(&x, 10.0, 1000.0);
+        for (a, b) in x.iter().zip(&filtered) {
+            assert!((a - b).abs() < 1e-5, "{a} {b}");
+        }
+        let d = derivative(&filtered, &t);
+        assert!(d.iter().all(|v| (v - 3.0).abs() < 1e-3));
+    }
+
+    #[test]
+    fn derivative_of_a_parabola_at_uneven_times() {
+        let t = [0.0, 0.1, 0.3, 0.4, 0.4, 0.7];
+        let x: Vec<f64> = t.iter().map(|t| t * t).collect();
+        let d = derivative(&x, &t);
+        // Central difference over [0.0, 0.3] of t^2: 0.3.
+        assert!((d[1] - 0.3).abs() < 1e-12);
+        // The repeated time 0.4 gives a finite slope, never a division by zero.
+        assert!(d.iter().all(|v| v.is_finite()));
+    }
+}
