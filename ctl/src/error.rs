@@ -90,6 +90,14 @@ pub enum CtlError {
         /// What the OS said.
         source: io::Error,
     },
+    /// A plot of a report could not be drawn.
+    #[error("{}: cannot draw the plot: {detail}", .path.display())]
+    Plot {
+        /// The SVG file.
+        path: PathBuf,
+        /// What the plotting library said.
+        detail: String,
+    },
     /// exod's `Describe` reply could not be understood.
     #[error("exod's rig description (Describe) is not understood by this exoctl: {detail}")]
     BadDescribe {
@@ -159,6 +167,7 @@ impl CtlError {
             | CtlError::BadArgument { .. }
             | CtlError::Rejected { .. }
             | CtlError::File { .. }
+            | CtlError::Plot { .. }
             | CtlError::Stdout { .. } => exit::USAGE,
             CtlError::NoRigRunning | CtlError::Ipc(IpcError::NotRunning { .. }) => {
                 exit::NOT_RUNNING

@@ -3,6 +3,9 @@
 
 mod feedforward;
 mod recording;
+// The diagnose command writes its --report DIR with it.
+#[cfg_attr(not(test), allow(dead_code))]
+mod report;
 mod torque_net;
 
 use std::path::PathBuf;
