@@ -347,10 +347,10 @@ fn frame<'a, 'b>(
     Ok(chart)
 }
 
-fn legend<'a, 'b: 'a>(chart: &mut Chart<'a, 'b>) -> Drawn {
+fn legend<'a, 'b: 'a>(chart: &mut Chart<'a, 'b>, position: SeriesLabelPosition) -> Drawn {
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
+        .position(position)
         .label_font(("sans-serif", 14))
         .background_style(WHITE.mix(0.85))
         .border_style(GUIDE)
@@ -368,7 +368,7 @@ fn residual_time(root: &Root, d: &Data) -> Drawn {
     let before = thin::line(t, &d.before, COLUMNS);
     let after = thin::line(t, &d.after, COLUMNS);
     let x = axis(t.iter().copied(), 0.0);
-    let y = axis(before.iter().chain(&after).map(|p| p.1), 0.05);
+    let y = with_legend_room(axis(before.iter().chain(&after).map(|p| p.1), 0.05));
     let title = format!("Residual of {} against time", d.input.target);
     let mut chart = frame(
         root,
@@ -391,14 +391,18 @@ fn residual_time(root: &Root, d: &Data) -> Drawn {
                 Rectangle::new([(px, py - 6), (px + 20, py + 6)], shade.filled())
             });
         chart.draw_series(LineSeries::new([(start, y.start), (start, y.end)], GUIDE))?;
-        chart.draw_series(std::iter::once(
-            EmptyElement::at((start, y.end))
-                + Text::new("held-out", (6, 6), ("sans-serif", 14).into_font()),
-        ))?;
     }
     horizontal(&mut chart, &x, 0.0)?;
     lines(&mut chart, before, after, d, false)?;
-    legend(&mut chart)
+    if let Some(&start) = t[d.held()..].iter().find(|v| v.is_finite()) {
+        // At the bottom, on top of the lines: the legend holds the top right.
+        let text = format!("held-out from t = {} s", summary::num(start));
+        chart.draw_series(std::iter::once(
+            EmptyElement::at((start, y.start))
+                + Text::new(text, (6, -22), ("sans-serif", 14).into_font()),
+        ))?;
+    }
+    legend(&mut chart, SeriesLabelPosition::UpperRight)
 }
 
 /// The before and after series as lines, after drawn on top; with markers for few points.
@@ -447,7 +451,7 @@ fn residual_scatter(root: &Root, d: &Data, x: &[f64], title: &str, x_desc: &str)
     };
     let (before, after) = (pairs(&d.before), pairs(&d.after));
     let xr = axis(before.iter().chain(&after).map(|p| p.0), 0.03);
-    let yr = axis(before.iter().chain(&after).map(|p| p.1), 0.05);
+    let yr = with_legend_room(axis(before.iter().chain(&after).map(|p| p.1), 0.05));
     let mut chart = frame(
         root,
         title,
@@ -458,7 +462,7 @@ fn residual_scatter(root: &Root, d: &Data, x: &[f64], title: &str, x_desc: &str)
     )?;
     horizontal(&mut chart, &xr, 0.0)?;
     scatters(&mut chart, &before, &after, &xr, &yr, d)?;
-    legend(&mut chart)
+    legend(&mut chart, SeriesLabelPosition::UpperRight)
 }
 
 /// The before and after points, thinned, after drawn on top.
@@ -496,14 +500,14 @@ fn autocorrelation(root: &Root, d: &Data) -> Drawn {
     let (before, after) = (series(d.input.acf_before), series(d.input.acf_after));
     let band = d.input.acf_band;
     let x = 0.0..(d.input.acf_before.len() + 1) as f64 * lag;
-    let y = axis(
+    let y = with_legend_room(axis(
         before
             .iter()
             .chain(&after)
             .map(|p| p.1)
             .chain([-band, band]),
         0.08,
-    );
+    ));
     let title = format!(
         "Autocorrelation of the held-out residual of {}",
         d.input.target
@@ -531,7 +535,7 @@ fn autocorrelation(root: &Root, d: &Data) -> Drawn {
     // Markers: the lags are few and each one is a value of its own.
     let markers = before.len() <= 200;
     lines(&mut chart, before, after, d, markers)?;
-    legend(&mut chart)
+    legend(&mut chart, SeriesLabelPosition::UpperRight)
 }
 
 fn measured_vs_predicted(root: &Root, d: &Data) -> Drawn {
@@ -563,7 +567,14 @@ fn measured_vs_predicted(root: &Root, d: &Data) -> Drawn {
         .label("identity: measured = predicted")
         .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], GUIDE.stroke_width(2)));
     scatters(&mut chart, &before, &after, &r, &r, d)?;
-    legend(&mut chart)
+    // The data lie along the diagonal: the upper left is free.
+    legend(&mut chart, SeriesLabelPosition::UpperLeft)
+}
+
+/// `y` with room above the data for the upper-right legend (three lines, about a sixth of
+/// the plot's height), so that it covers no point.
+fn with_legend_room(y: Range<f64>) -> Range<f64> {
+    y.start..y.end + 0.22 * (y.end - y.start)
 }
 
 /// The range of the finite `values`, widened by `pad` of its width each side; a single
