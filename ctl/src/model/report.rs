@@ -379,7 +379,8 @@ fn residual_time(root: &Root, d: &Data) -> Drawn {
         &d.residual_label(),
     )?;
     // The first finite time from the held-out index on: where the shading starts.
-    if let Some(&start) = t[d.held()..].iter().find(|v| v.is_finite()) {
+    let held_start = t[d.held()..].iter().copied().find(|v| v.is_finite());
+    if let Some(start) = held_start {
         let shade = GUIDE.mix(0.12);
         chart
             .draw_series(std::iter::once(Rectangle::new(
@@ -394,7 +395,7 @@ fn residual_time(root: &Root, d: &Data) -> Drawn {
     }
     horizontal(&mut chart, &x, 0.0)?;
     lines(&mut chart, before, after, d, false)?;
-    if let Some(&start) = t[d.held()..].iter().find(|v| v.is_finite()) {
+    if let Some(start) = held_start {
         // At the bottom, on top of the lines: the legend holds the top right.
         let text = format!("held-out from t = {} s", summary::num(start));
         chart.draw_series(std::iter::once(
