@@ -7,6 +7,10 @@
 //!
 //! Any value can be overridden with `key.path=value` strings (the daemon's `--set`), which
 //! go through exactly the same checks as the file.
+//!
+//! A declared model can also stand alone, in a model file (`config/models/*.toml`) that holds
+//! only a `[model]`: [`load_model_file`] reads it, or the `[model]` of a rig file, with the
+//! same checks and messages.
 
 mod duration;
 mod errors;
@@ -15,4 +19,5 @@ mod types;
 
 pub use duration::parse_duration_ns;
 pub use errors::{ConfigIssue, Origin, RigErrors};
+pub use parse::{load_model_file, parse_model_str};
 pub use types::*;

@@ -7,6 +7,7 @@
 
 mod impedance;
 mod model;
+mod model_file;
 mod overrides;
 mod reader;
 mod sim;
@@ -14,6 +15,8 @@ mod supervisor;
 mod tree;
 
 use std::path::Path;
+
+pub use model_file::{load_model_file, parse_model_str};
 
 use reader::{IntRange, Issues, Range, Table, TableArray};
 use tree::Node;

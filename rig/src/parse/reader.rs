@@ -468,15 +468,18 @@ impl<'a> Table<'a> {
 
     /// A required string.
     pub fn req_str(&mut self, issues: &mut Issues, key: &'static str) -> Option<&'a str> {
+        let s = self.maybe_str(issues, key)?;
+        self.required(issues, key, s)
+    }
+
+    /// A string; `Some(None)` when absent.
+    pub fn maybe_str(&mut self, issues: &mut Issues, key: &'static str) -> Option<Option<&'a str>> {
         match self.take(key) {
-            None => {
-                self.missing(issues, key);
-                None
-            }
+            None => Some(None),
             Some(Node {
                 kind: Kind::String(s),
                 ..
-            }) => Some(s),
+            }) => Some(Some(s)),
             Some(node) => {
                 self.wrong_type(issues, key, node, "a string");
                 None
