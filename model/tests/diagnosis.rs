@@ -75,9 +75,9 @@ const NOISE_NM: f64 = 0.05;
 /// A record of `inertia 0.12, gravity 4.0, viscous 0.8` plus `extra(t, q, dq, ddq, i)` and
 /// white noise of [`NOISE_NM`]; the position carries 2e-5 rad of noise.
 /// The undeclared effect at sample `i`, from `t, q, dq, ddq`.
-type Extra = dyn Fn(&[f64], &[f64], &[f64], &[f64], usize) -> f64;
+type Extra<'a> = dyn Fn(&[f64], &[f64], &[f64], &[f64], usize) -> f64 + 'a;
 
-fn record(seed: u64, extra: &Extra) -> Record {
+fn record(seed: u64, extra: &Extra<'_>) -> Record {
     let (t, q, dq, ddq) = motion(30.0);
     let mut noise = Noise(seed);
     let target = (0..t.len())
@@ -116,7 +116,7 @@ fn spec(declared: &[Effect]) -> DiagnosisSpec {
 
 const DECLARED: [Effect; 3] = [Effect::Inertia, Effect::Gravity, Effect::ViscousFriction];
 
-fn run(extra: &Extra, seed: u64) -> Diagnosis {
+fn run(extra: &Extra<'_>, seed: u64) -> Diagnosis {
     let d = diagnose(&spec(&DECLARED), &record(seed, extra), None).unwrap();
     println!(
         "found {:?}; before {:.4} after {:.4} N m; verdict {:?} (LB p {:.3}, depends {:?})",
