@@ -104,10 +104,9 @@
 //! a time constant of [`BUMPLESS_DECAY_S`]; `pd-robust` instead starts its filter where its
 //! output is the applied torque (its `tau_RB` is an integrator-like state).
 
-use exo_model::any_chain::{AnyChain, link_of, with_point_mass};
+use exo_model::any_chain::{AnyChain, declared_chains};
 use exo_rig::{
-    ActuatorMapPoint, LawKind, MAX_JOINTS, ModelConfig, PdAdaptiveSettings, PdGains,
-    PdRobustSettings, Rig,
+    ActuatorMapPoint, LawKind, MAX_JOINTS, PdAdaptiveSettings, PdGains, PdRobustSettings, Rig,
 };
 
 use crate::law::{ControlLaw, LawInput, LawOutput, ParamSpec};
@@ -617,22 +616,6 @@ impl ControlLaw for PdLaw {
             _ => self.estimator.estimate_kg = value,
         }
     }
-}
-
-/// The declared chain without and with 1 kg at the payload's position; `None` for a chain of
-/// no or more than [`MAX_JOINTS`] links (the parser admits neither).
-fn declared_chains(model: &ModelConfig) -> Option<(AnyChain, Option<AnyChain>)> {
-    let links: Vec<_> = model.joints.iter().map(|j| link_of(&j.link)).collect();
-    let bare = AnyChain::on_base(&links, &model.base, model.gravity_m_s2)?;
-    let unit = match model.payload {
-        Some(payload) if payload.joint < links.len() => {
-            let mut loaded = links.clone();
-            loaded[payload.joint] = with_point_mass(links[payload.joint], 1.0, payload.position_m);
-            AnyChain::on_base(&loaded, &model.base, model.gravity_m_s2)
-        }
-        _ => None,
-    };
-    Some((bare, unit))
 }
 
 fn identity() -> Matrix {

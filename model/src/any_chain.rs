@@ -6,7 +6,7 @@
 //! a generic body on it. The slice-based methods here copy in and out of `[f64]`, which is
 //! all a caller with a runtime joint count needs. Nothing allocates.
 
-use exo_rig::{SimChain, SimMdhLink};
+use exo_rig::{ModelConfig, SimChain, SimMdhLink};
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
 use crate::chain::{JointVector, Link, RigidChain};
@@ -202,4 +202,20 @@ pub fn with_point_mass(link: Link, mass_kg: f64, position_m: [f64; 3]) -> Link {
         inertia_com_kg_m2: inertia,
         ..link
     }
+}
+
+/// The chain of a rig's declared `[model]`, without and with 1 kg at its payload's position
+/// (`None` when it declares no payload); `None` for a chain of no or more than 8 links.
+pub fn declared_chains(model: &ModelConfig) -> Option<(AnyChain, Option<AnyChain>)> {
+    let links: Vec<_> = model.joints.iter().map(|j| link_of(&j.link)).collect();
+    let bare = AnyChain::on_base(&links, &model.base, model.gravity_m_s2)?;
+    let unit = match model.payload {
+        Some(payload) if payload.joint < links.len() => {
+            let mut loaded = links.clone();
+            loaded[payload.joint] = with_point_mass(links[payload.joint], 1.0, payload.position_m);
+            AnyChain::on_base(&loaded, &model.base, model.gravity_m_s2)
+        }
+        _ => None,
+    };
+    Some((bare, unit))
 }

@@ -1,10 +1,9 @@
 //! `exoctl model ...`: models fitted on recorded runs, printed as the rig-file lines that
 //! use them. Here --rig names a rig FILE.
 
+mod diagnose;
 mod feedforward;
 mod recording;
-// The diagnose command writes its --report DIR with it.
-#[cfg_attr(not(test), allow(dead_code))]
 mod report;
 mod torque_net;
 
@@ -13,6 +12,7 @@ use std::path::PathBuf;
 use clap::Subcommand;
 use exo_rig::Rig;
 
+pub use diagnose::DiagnoseArgs;
 pub use feedforward::FeedforwardArgs;
 pub use torque_net::TorqueNetArgs;
 
@@ -29,6 +29,11 @@ pub enum ModelAction {
     /// free motion (Levenberg-Marquardt). Prints each joint's [joints.impedance.torque_net]
     /// with the fit on the runs and on --validate.
     TorqueNet(TorqueNetArgs),
+    /// Fit a declared model to measured data, test its held-out residual, name the effects
+    /// it lacks from a library (inertia, gravity, friction, misalignment, delay ...), refit
+    /// and report the error before and after (003 sec. 2.2). --rig is not used: the spec
+    /// names its rig or model file.
+    Diagnose(DiagnoseArgs),
 }
 
 impl ModelAction {
@@ -36,6 +41,7 @@ impl ModelAction {
         match self {
             ModelAction::Feedforward(_) => "exoctl model feedforward",
             ModelAction::TorqueNet(_) => "exoctl model torque-net",
+            ModelAction::Diagnose(_) => "exoctl model diagnose",
         }
     }
 
@@ -43,6 +49,7 @@ impl ModelAction {
         match self {
             ModelAction::Feedforward(args) => &args.overrides,
             ModelAction::TorqueNet(args) => &args.overrides,
+            ModelAction::Diagnose(_) => &[],
         }
     }
 }
@@ -77,6 +84,9 @@ impl JointChoice<'_> {
 /// # Errors
 /// A missing or rejected rig file, and what the subcommand refuses.
 pub fn run(rig_file: Option<String>, action: &ModelAction) -> Result<String, CtlError> {
+    if let ModelAction::Diagnose(args) = action {
+        return diagnose::run(args);
+    }
     let name = action.name();
     let rig_file = PathBuf::from(
         rig_file.ok_or_else(|| rejected(format!("{name} needs --rig FILE (a rig file)")))?,
@@ -86,5 +96,6 @@ pub fn run(rig_file: Option<String>, action: &ModelAction) -> Result<String, Ctl
     match action {
         ModelAction::Feedforward(args) => feedforward::run(&rig, args),
         ModelAction::TorqueNet(args) => torque_net::run(&rig, args),
+        ModelAction::Diagnose(args) => diagnose::run(args),
     }
 }

@@ -255,7 +255,7 @@ impl Fitted {
 /// The Bartlett bandwidth for a residual: Newey and West's `4 (n / 100)^(2/9)`, widened to
 /// the lag at which the residual's own autocorrelation has fallen below 0.1 (oversampled
 /// records correlate over many samples), at most `n / 10`.
-fn hac_bandwidth(residual: &[f64]) -> usize {
+pub(crate) fn hac_bandwidth(residual: &[f64]) -> usize {
     let n = residual.len();
     let rule = (4.0 * (n as f64 / 100.0).powf(2.0 / 9.0)).floor() as usize;
     let cap = (n / 10).max(1);

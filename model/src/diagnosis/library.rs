@@ -143,6 +143,16 @@ impl<'a> Library<'a> {
                 *c = self.filtered(c, fc);
             }
         }
+        if effect == Effect::PositionRipple {
+            // About its mean on the fit part: over a range that holds no whole number of
+            // periods a ripple has a mean, which is the offset's, not the ripple's.
+            let s = self.signals;
+            let rows: Vec<usize> = (0..s.holdout_from).filter(|&r| s.is_kept(r)).collect();
+            for c in &mut columns {
+                let mean = rows.iter().map(|&r| c[r]).sum::<f64>() / rows.len().max(1) as f64;
+                c.iter_mut().for_each(|v| *v -= mean);
+            }
+        }
         let settings = match self.setting(effect) {
             Some(s) => vec![(s.name, value)],
             None => Vec::new(),

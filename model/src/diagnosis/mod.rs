@@ -149,7 +149,7 @@ impl Verdict {
 /// A fitted model's parameters, term by term.
 pub type Parameters = Vec<(Effect, Vec<(String, f64)>)>;
 
-/// Every kept row, for plots.
+/// Every kept row (clear of the filter's edges), for plots.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Series {
     /// Time, s.
@@ -316,15 +316,12 @@ pub fn diagnose(
         rate_hz: signals.rate_hz,
         cutoff_hz: signals.cutoff_hz,
         edge_dropped: signals.edge_dropped,
-        series: Series {
-            t_s: signals.t_s.clone(),
-            q: signals.q[joint].clone(),
-            dq: signals.dq[joint].clone(),
-            measured: signals.target.clone(),
-            before: before_fit.prediction,
-            after: result.fitted.prediction,
-            holdout_from: signals.holdout_from,
-        },
+        series: kept_series(
+            &signals,
+            joint,
+            before_fit.prediction,
+            result.fitted.prediction,
+        ),
     })
 }
 
@@ -430,6 +427,21 @@ fn model_parameters(model: &Model, fitted: &Fitted, rate_hz: f64) -> Parameters 
         ));
     }
     out
+}
+
+/// The kept rows' signals and predictions.
+fn kept_series(signals: &Signals, joint: usize, before: Vec<f64>, after: Vec<f64>) -> Series {
+    let rows: Vec<usize> = (0..signals.len()).filter(|&r| signals.is_kept(r)).collect();
+    let pick = |x: &[f64]| -> Vec<f64> { rows.iter().map(|&r| x[r]).collect() };
+    Series {
+        t_s: pick(&signals.t_s),
+        q: pick(&signals.q[joint]),
+        dq: pick(&signals.dq[joint]),
+        measured: pick(&signals.target),
+        before: pick(&before),
+        after: pick(&after),
+        holdout_from: rows.partition_point(|&r| r < signals.holdout_from),
+    }
 }
 
 fn errors(signals: &Signals, fitted: &Fitted) -> Errors {

@@ -4,8 +4,8 @@
 //! the fit part and the one with the smallest fit error kept (the held-out part is never
 //! used to choose), then its held-out gain is measured. An effect qualifies when
 //!
-//! 1. it is identifiable: its columns are not empty and not (nearly) a combination of the
-//!    model's (`1 - R^2 >= 1e-6`), and it has motion to show in when it needs motion;
+//! 1. it is identifiable: its columns are not empty and not nearly a combination of the
+//!    model's (`1 - R^2 >= 1e-3`), and it has motion to show in when it needs motion;
 //! 2. its held-out RMSE falls by at least `min_holdout_gain` (default 2 %);
 //! 3. its coefficients are significant with autocorrelation-robust (Newey-West) standard
 //!    errors: the Wald statistic beats the chi-square quantile at `significance` divided by
@@ -15,31 +15,38 @@
 //!    under 60 degrees; a delay of the target behind the model).
 //!
 //! The qualifying effect with the largest gain is accepted, unless one earlier in
-//! [`Effect::ALL`] explains the held-out data as well (RMSE within 1 %): then the simpler
-//! is taken. This is orthogonal forward selection in the spirit of the error reduction
+//! [`Effect::ALL`] explains the held-out data as well (a Diebold-Mariano test cannot tell
+//! their held-out errors apart): then the simpler is taken. This is orthogonal forward selection in the spirit of the error reduction
 //! ratio (Billings, Chen and Korenberg, Int. J. Control 49(6), 1989), with the held-out
 //! error as the criterion and a significance test that holds for autocorrelated residuals.
 //! Rounds go on until nothing qualifies.
 
 use std::collections::BTreeMap;
 
-use crate::residual::chi_square_survival;
+use crate::residual::{chi_square_survival, newey_west_variance};
 use crate::zero_phase::derivative;
 
 use super::effect::Effect;
-use super::fit::{Fitted, Model, Term, fit};
+use super::fit::{Fitted, Model, Term, fit, hac_bandwidth};
 use super::library::{Library, parameters, unphysical};
 use super::signals::Signals;
 use super::{Considered, Found, Outcome, SearchSettings};
 
-/// The smallest `1 - R^2` of a new column on the model's columns that is still
-/// identifiable.
+/// The smallest `1 - R^2` of a declared column on the others that is still identifiable:
+/// below it the column is a combination of them to working precision.
 pub const MIN_TOLERANCE: f64 = 1e-6;
+/// The smallest `1 - R^2` of a candidate's column on the model's: below it (a variance
+/// inflation above 1000) its coefficient only trades off against the model's, as gravity
+/// `cos q` does against an offset over a small range of `q`.
+pub const MIN_CANDIDATE_TOLERANCE: f64 = 1e-3;
 /// A joint that moves in less than this share of the fit samples shows no motion effect.
 pub const MIN_MOVING_FRACTION: f64 = 0.05;
-/// Two candidates whose held-out RMSE differ by less than this fraction explain the data
-/// equally well.
-pub const EQUAL_RMSE: f64 = 0.01;
+/// A backlash (an offset kept at rest) is told from Coulomb friction (none at rest) only by
+/// the samples at rest: at least this share of the fit part.
+pub const MIN_RESTING_FRACTION: f64 = 0.05;
+/// Two candidates explain the held-out data equally well unless the Diebold-Mariano test
+/// of their squared errors rejects equality at this two-sided normal quantile (5 %).
+pub const EQUAL_ACCURACY_Z: f64 = 1.96;
 
 /// One candidate's evaluation in a round.
 struct Evaluation {
@@ -205,6 +212,34 @@ fn delay_t(signals: &Signals, model: &Model, current: &Fitted) -> (f64, bool) {
     }
 }
 
+/// Whether `a` predicts the held-out data significantly better than `b`: the Diebold and
+/// Mariano test (J. Business & Economic Statistics 13(3), 1995) of equal mean squared
+/// error, `mean(d) / sqrt(LRV(d) / n)` with `d = e_b^2 - e_a^2` and a Newey-West long-run
+/// variance, since held-out errors of an oversampled record correlate. Two models scored on
+/// different rows (a delay drops some) are compared on the rows both have.
+fn better_predictor(a: &Fitted, b: &Fitted) -> bool {
+    let mut d = Vec::with_capacity(a.holdout_rows.len());
+    let (mut i, mut j) = (0, 0);
+    while i < a.holdout_rows.len() && j < b.holdout_rows.len() {
+        match a.holdout_rows[i].cmp(&b.holdout_rows[j]) {
+            std::cmp::Ordering::Less => i += 1,
+            std::cmp::Ordering::Greater => j += 1,
+            std::cmp::Ordering::Equal => {
+                d.push(b.holdout_residual[j].powi(2) - a.holdout_residual[i].powi(2));
+                i += 1;
+                j += 1;
+            }
+        }
+    }
+    if d.len() < 10 {
+        return false;
+    }
+    let n = d.len() as f64;
+    let mean = d.iter().sum::<f64>() / n;
+    let variance = newey_west_variance(&d, hac_bandwidth(&d));
+    variance > 0.0 && mean / (variance / n).sqrt() > EQUAL_ACCURACY_Z
+}
+
 /// `x` with `P(chi2_k >= x) = p`, by bisection.
 pub(crate) fn chi_square_quantile(p: f64, k: usize) -> f64 {
     let (mut lo, mut hi) = (0.0, 1.0);
@@ -345,6 +380,19 @@ pub(crate) fn search(
                 );
                 continue;
             }
+            let resting = 1.0 - library.moving_fraction();
+            if effect == Effect::Backlash && resting < MIN_RESTING_FRACTION {
+                considered.insert(
+                    effect,
+                    not_identifiable(format!(
+                        "the joint rests (slower than {:.3e}/s) in only {:.1} % of the fit \
+                         samples: a backlash differs from Coulomb friction only at rest",
+                        library.moving_speed,
+                        100.0 * resting
+                    )),
+                );
+                continue;
+            }
             let candidate = if effect == Effect::TimeDelay {
                 if max_delay == 0 {
                     continue;
@@ -372,7 +420,7 @@ pub(crate) fn search(
                 .iter()
                 .map(|&k| f.tolerance[k])
                 .fold(1.0_f64, f64::min);
-            if worst < MIN_TOLERANCE {
+            if worst < MIN_CANDIDATE_TOLERANCE {
                 considered.insert(
                     effect,
                     not_identifiable(format!(
@@ -412,10 +460,9 @@ pub(crate) fn search(
             }
         }
         let Some(best) = qualified.first() else { break };
-        // The simplest of those that explain the held-out data as well as the best.
-        let as_good = best.0.fitted.holdout_rmse() * (1.0 + EQUAL_RMSE);
+        // The simplest of those the held-out data cannot tell from the best.
         let chosen = (0..qualified.len())
-            .filter(|&i| qualified[i].0.fitted.holdout_rmse() <= as_good)
+            .filter(|&i| i == 0 || !better_predictor(&best.0.fitted, &qualified[i].0.fitted))
             .min_by_key(|&i| qualified[i].0.effect.preference())
             .unwrap_or(0);
         let (e, t) = qualified.swap_remove(chosen);
