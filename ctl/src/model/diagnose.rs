@@ -175,6 +175,8 @@ fn to_json(args: &DiagnoseArgs, spec: &Spec, d: &Diagnosis) -> Value {
         "after": errors(&d.after, &d.after_params),
         "residual": {
             "verdict": d.verdict.name(),
+            "noise_floor": number(d.noise_floor),
+            "rmse_over_noise_floor": number(d.after.rmse / d.noise_floor),
             "ljung_box_p": number(d.residual_after.ljung_box_p),
             "depends_on": depends(&d.residual_after),
             "explained": explained(&d.residual_after),
@@ -277,11 +279,14 @@ fn text(args: &DiagnoseArgs, spec: &Spec, d: &Diagnosis) -> String {
         .collect();
     let _ = writeln!(
         out,
-        "residual: {} (Ljung-Box p {:.3} over {} lags, every {} samples){}",
+        "residual: {} (Ljung-Box p {:.3} over {} lags, every {} samples; RMSE {:.2} x the \
+         noise floor {:.6}){}",
         d.verdict.name(),
         d.residual_after.ljung_box_p,
         d.residual_after.lags,
         d.residual_after.step,
+        d.after.rmse / d.noise_floor,
+        d.noise_floor,
         if depends.is_empty() {
             String::new()
         } else {

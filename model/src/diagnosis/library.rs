@@ -2,11 +2,14 @@
 //! nonlinear effect is tried at (a grid; the search keeps the one with the smallest fit
 //! error), and the physical meaning of the fitted coefficients.
 
+use std::cell::RefCell;
+
 use crate::any_chain::AnyChain;
 use crate::zero_phase::low_pass;
 
 use super::effect::Effect;
-use super::fit::{Model, Term, rms};
+use super::fit::{Model, Term, fit, rms};
+use super::search::term_coefficients;
 use super::signals::Signals;
 
 /// The rig's chain for `rigid_body` and `payload`: the declared chain, and the same chain
@@ -32,6 +35,8 @@ pub(crate) struct Library<'a> {
     velocity_scale: f64,
     rigid_body: Option<Vec<f64>>,
     payload: Option<Vec<f64>>,
+    /// [`Library::position_slope`] of the last model asked about, keyed by its effects.
+    slope_cache: RefCell<Option<(Vec<Effect>, Vec<f64>)>>,
 }
 
 /// The setting a nonlinear effect's columns are built at, and the grid it is searched on
@@ -52,9 +57,9 @@ impl<'a> Library<'a> {
         let moving_speed = (0.05 * (hi - lo)).max(1e-12);
         let speeds: Vec<f64> = fit_rows().map(|r| signals.dq[joint][r]).collect();
         let velocity_scale = rms(&speeds).max(1e-12);
-        let rigid_body = chain.map(|c| chain_torque(signals, joint, &c.chain));
+        let rigid_body = chain.map(|c| chain_torque(signals, joint, &c.chain, 0.0));
         let payload = chain.and_then(|c| {
-            let loaded = chain_torque(signals, joint, c.unit_payload.as_ref()?);
+            let loaded = chain_torque(signals, joint, c.unit_payload.as_ref()?, 0.0);
             let bare = rigid_body.as_ref()?;
             Some(loaded.iter().zip(bare).map(|(l, b)| l - b).collect())
         });
@@ -66,6 +71,7 @@ impl<'a> Library<'a> {
             velocity_scale,
             rigid_body,
             payload,
+            slope_cache: RefCell::new(None),
         }
     }
 
@@ -135,7 +141,35 @@ impl<'a> Library<'a> {
     /// target is a smoothed step and not a switch of the filtered velocity. A gain's column
     /// is made of filtered columns already.
     pub fn term_at(&self, effect: Effect, model: &Model, value: f64) -> Result<Term, String> {
-        let mut columns = self.columns(effect, model, value)?;
+        self.term_in_form(effect, model, value, 0)
+    }
+
+    /// The forms an effect comes in, tried one by one: a backlash sits at the output (an
+    /// offset towards the last motion) or between the joint and its position sensor (the
+    /// sensor lags the joint by half the play towards the last motion, so the model's
+    /// position terms see `q + s b / 2`: the column `s dy/dq`).
+    pub fn forms(&self, effect: Effect) -> usize {
+        if effect == Effect::Backlash { 2 } else { 1 }
+    }
+
+    /// [`Library::term_at`] in form `form` (see [`Library::forms`]).
+    pub fn term_in_form(
+        &self,
+        effect: Effect,
+        model: &Model,
+        value: f64,
+        form: usize,
+    ) -> Result<Term, String> {
+        let mut columns = if effect == Effect::Backlash && form == 1 {
+            let s = self.last_direction(value);
+            let slope = self.position_slope(model);
+            if slope.iter().all(|v| *v == 0.0) {
+                return Err("the model has no position term for a sensor's play to shift".into());
+            }
+            vec![s.iter().zip(&slope).map(|(a, b)| a * b).collect()]
+        } else {
+            self.columns(effect, model, value, 0.0)?
+        };
         if let Some(fc) = self.signals.cutoff_hz
             && effect != Effect::Gain
         {
@@ -153,10 +187,13 @@ impl<'a> Library<'a> {
                 c.iter_mut().for_each(|v| *v -= mean);
             }
         }
-        let settings = match self.setting(effect) {
+        let mut settings = match self.setting(effect) {
             Some(s) => vec![(s.name, value)],
             None => Vec::new(),
         };
+        if effect == Effect::Backlash {
+            settings.push(("at_sensor", form as f64));
+        }
         Ok(Term {
             effect,
             columns,
@@ -178,9 +215,59 @@ impl<'a> Library<'a> {
         out
     }
 
-    fn columns(&self, effect: Effect, model: &Model, value: f64) -> Result<Vec<Vec<f64>>, String> {
+    /// `dy/dq` of `model` fitted as it stands: the change of its prediction per unit of the
+    /// target joint's position, by central differences of its position terms (filtered like
+    /// them). Cached for the model of the round.
+    fn position_slope(&self, model: &Model) -> Vec<f64> {
+        let key: Vec<Effect> = model.terms.iter().map(|t| t.effect).collect();
+        if let Some((k, slope)) = self.slope_cache.borrow().as_ref()
+            && *k == key
+        {
+            return slope.clone();
+        }
+        let n = self.signals.len();
+        let mut slope = vec![0.0; n];
+        if let Some(fitted) = fit(self.signals, model) {
+            let h = 1e-4 * (self.moving_speed / 0.05).max(1e-3);
+            for (i, term) in model.terms.iter().enumerate() {
+                if matches!(term.effect, Effect::Gain | Effect::Backlash) {
+                    continue;
+                }
+                let value = term.settings.first().map_or(f64::NAN, |s| s.1);
+                let (Ok(plus), Ok(minus)) = (
+                    self.columns(term.effect, model, value, h),
+                    self.columns(term.effect, model, value, -h),
+                ) else {
+                    continue;
+                };
+                let c = term_coefficients(model, &fitted, i);
+                for ((p, m), coef) in plus.iter().zip(&minus).zip(&c) {
+                    for r in 0..n {
+                        slope[r] += coef * (p[r] - m[r]) / (2.0 * h);
+                    }
+                }
+            }
+        }
+        *self.slope_cache.borrow_mut() = Some((key, slope.clone()));
+        slope
+    }
+
+    /// The columns of `effect` with the target joint's position moved by `q_shift`.
+    fn columns(
+        &self,
+        effect: Effect,
+        model: &Model,
+        value: f64,
+        q_shift: f64,
+    ) -> Result<Vec<Vec<f64>>, String> {
         let s = self.signals;
-        let q = &s.q[self.joint];
+        let shifted: Vec<f64>;
+        let q = if q_shift == 0.0 {
+            &s.q[self.joint]
+        } else {
+            shifted = s.q[self.joint].iter().map(|v| v + q_shift).collect();
+            &shifted
+        };
         let dq = &s.dq[self.joint];
         let ddq = &s.ddq[self.joint];
         let map =
@@ -190,7 +277,7 @@ impl<'a> Library<'a> {
             Effect::Gravity => vec![map(q, &f64::cos)],
             Effect::ViscousFriction => vec![dq.clone()],
             Effect::Offset => vec![vec![1.0; s.len()]],
-            Effect::Spring => vec![q.clone()],
+            Effect::Spring => vec![q.to_vec()],
             Effect::Backlash => vec![self.last_direction(value)],
             Effect::CoulombFriction => vec![map(dq, &|v| (v / value).tanh())],
             Effect::Stribeck => {
@@ -210,16 +297,26 @@ impl<'a> Library<'a> {
                 }
                 vec![map(q, &f64::sin)]
             }
-            Effect::RigidBody => match &self.rigid_body {
-                Some(column) => vec![column.clone()],
-                None => return Err("needs the rig's chain (`rig` in the spec)".into()),
+            Effect::RigidBody => match (&self.rigid_body, self.chain) {
+                (Some(column), _) if q_shift == 0.0 => vec![column.clone()],
+                (Some(_), Some(c)) => vec![chain_torque(s, self.joint, &c.chain, q_shift)],
+                _ => return Err("needs the rig's chain (`rig` in the spec)".into()),
             },
             Effect::Payload => match (&self.payload, self.chain) {
-                (Some(column), _) => vec![column.clone()],
+                (Some(column), _) if q_shift == 0.0 => vec![column.clone()],
+                (Some(_), Some(c)) => {
+                    let unit = c
+                        .unit_payload
+                        .as_ref()
+                        .expect("a payload column has its chain");
+                    let loaded = chain_torque(s, self.joint, unit, q_shift);
+                    let bare = chain_torque(s, self.joint, &c.chain, q_shift);
+                    vec![loaded.iter().zip(&bare).map(|(l, b)| l - b).collect()]
+                }
                 (None, Some(_)) => {
                     return Err("needs a payload position in the rig's [model.payload]".into());
                 }
-                (None, None) => return Err("needs the rig's chain (`rig` in the spec)".into()),
+                (_, None) => return Err("needs the rig's chain (`rig` in the spec)".into()),
             },
             Effect::Gain => {
                 let fixed = model.fixed_prediction(s.len());
@@ -281,8 +378,9 @@ impl<'a> Library<'a> {
     }
 }
 
-/// The chain's inverse dynamics at every row, joint `joint`'s torque.
-fn chain_torque(signals: &Signals, joint: usize, chain: &AnyChain) -> Vec<f64> {
+/// The chain's inverse dynamics at every row, joint `joint`'s torque, with that joint's
+/// position moved by `q_shift`.
+fn chain_torque(signals: &Signals, joint: usize, chain: &AnyChain, q_shift: f64) -> Vec<f64> {
     let n = chain.len();
     let mut q = vec![0.0; n];
     let mut dq = vec![0.0; n];
@@ -296,6 +394,7 @@ fn chain_torque(signals: &Signals, joint: usize, chain: &AnyChain) -> Vec<f64> {
                 dq[j] = signals.dq[j][r];
                 ddq[j] = signals.ddq[j][r];
             }
+            q[joint] += q_shift;
             chain.bias_into(&q, &dq, &mut bias);
             chain.inertial_into(&q, &ddq, &mut inertial);
             bias[joint] + inertial[joint]
@@ -329,6 +428,9 @@ pub(crate) fn parameters(
         Effect::Payload => vec![named("mass_kg", c[0])],
         Effect::Spring => vec![named("stiffness", c[0])],
         Effect::Gain => vec![named("gain", c[0])],
+        Effect::Backlash if settings.iter().any(|(k, v)| *k == "at_sensor" && *v == 1.0) => {
+            vec![named("play", 2.0 * c[0])]
+        }
         Effect::Backlash => vec![named("offset", c[0])],
         Effect::PositionRipple => vec![
             named("sin", c[0]),
@@ -356,7 +458,12 @@ pub(crate) fn misalignment_angle(sine_coefficient: f64, gravity: f64) -> f64 {
 /// Why fitted coefficients are not physical, if they are not: inertia, friction and mass
 /// are positive, a misalignment stays within 60 degrees, a scaled prediction keeps its
 /// sign.
-pub(crate) fn unphysical(effect: Effect, c: &[f64], gravity: Option<f64>) -> Option<String> {
+pub(crate) fn unphysical(
+    effect: Effect,
+    c: &[f64],
+    settings: &[(&'static str, f64)],
+    gravity: Option<f64>,
+) -> Option<String> {
     let positive =
         |what: &str| (c[0] <= 0.0).then(|| format!("{what} {:.4} is not positive", c[0]));
     match effect {
@@ -366,6 +473,9 @@ pub(crate) fn unphysical(effect: Effect, c: &[f64], gravity: Option<f64>) -> Opt
         Effect::Stribeck => positive("the Stribeck excess"),
         Effect::Payload => positive("the payload mass"),
         Effect::RigidBody => positive("the chain's scale"),
+        Effect::Backlash if settings.iter().any(|(k, v)| *k == "at_sensor" && *v == 1.0) => {
+            positive("the sensor's play")
+        }
         Effect::Gain => (c[0] <= -1.0).then(|| format!("gain {:.4} flips the prediction", c[0])),
         Effect::Misalignment => {
             let phi = misalignment_angle(c[0], gravity.unwrap_or(0.0));

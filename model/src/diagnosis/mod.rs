@@ -14,8 +14,10 @@
 //!    the data cannot identify are dropped and reported).
 //! 3. [`search`]: forward selection over the library of [`Effect`]s.
 //! 4. [`structure`]: the held-out residual before and after, tested for whiteness and for
-//!    what it depends on. The verdict is `structured_unexplained` when it is not white or a
-//!    variable explains part of it.
+//!    what it depends on. The verdict is `structured_unexplained` when it is not white, a
+//!    variable explains part of it, or it is more than [`NOISE_FLOOR_FACTOR`] times the
+//!    target's own noise (estimated from its second differences): sparse errors, such as
+//!    spikes where a sensor's play distorts the derivatives, pass the other two tests.
 
 mod effect;
 mod fit;
@@ -35,10 +37,14 @@ use search::{gravity_coefficient, search, term_coefficients};
 use signals::Signals;
 use structure::{HeldOut, bandwidth_hz, test_residual, thinning_step};
 
+/// A final residual RMSE above this many noise floors is structure, white or not.
+pub const NOISE_FLOOR_FACTOR: f64 = 1.5;
+
 /// The thresholds of the search and of the verdict.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SearchSettings {
-    /// Least fall of the held-out RMSE for an effect to be worth its parameters (0.02).
+    /// Least fall of the held-out RMSE for an effect to be worth its parameters (0.05: an
+    /// effect that removes less is smaller than a third of the residual it leaves).
     pub min_holdout_gain: f64,
     /// Family-wise level of the significance test of a round (0.01).
     pub significance: f64,
@@ -51,7 +57,7 @@ pub struct SearchSettings {
 impl Default for SearchSettings {
     fn default() -> Self {
         SearchSettings {
-            min_holdout_gain: 0.02,
+            min_holdout_gain: 0.05,
             significance: 0.01,
             max_delay_s: 0.2,
             whiteness_level: 0.01,
@@ -191,6 +197,9 @@ pub struct Diagnosis {
     pub after_params: Parameters,
     /// Every other candidate and why it was not accepted.
     pub considered: Vec<Considered>,
+    /// The RMSE a model that explains all but the target's white noise would leave (that
+    /// noise, estimated from the target's second differences, through the filter).
+    pub noise_floor: f64,
     /// Tests of the held-out residual of the declared model.
     pub residual_before: ResidualTests,
     /// And of the final one.
@@ -291,9 +300,38 @@ pub fn diagnose(
         )
     };
     let residual_before = tests(&before_fit);
-    let residual_after = tests(&result.fitted);
+    let mut residual_after = tests(&result.fitted);
+    let after = errors(&signals, &result.fitted);
+    let above_floor = after.rmse > NOISE_FLOOR_FACTOR * signals.noise_floor;
+    if above_floor && residual_after.depends_on.is_empty() {
+        // Larger than the noise, yet white and with a mean that depends on nothing: sparse
+        // errors (spikes). Where they are is what the size of the residual depends on.
+        let squared: Vec<f64> = result
+            .fitted
+            .holdout_residual
+            .iter()
+            .map(|e| e * e)
+            .collect();
+        let pick =
+            |x: &[f64]| -> Vec<f64> { result.fitted.holdout_rows.iter().map(|&r| x[r]).collect() };
+        let (t, q, dq, ddq) = (
+            pick(&signals.t_s),
+            pick(&signals.q[joint]),
+            pick(&signals.dq[joint]),
+            pick(&signals.ddq[joint]),
+        );
+        residual_after.depends_on = structure::dependence(&HeldOut {
+            residual: &squared,
+            t_s: &t,
+            q: &q,
+            dq: &dq,
+            ddq: &ddq,
+            moving_speed: library.moving_speed,
+        });
+    }
     let verdict = if residual_after.ljung_box_p < spec.search.whiteness_level
         || !residual_after.depends_on.is_empty()
+        || above_floor
     {
         Verdict::StructuredUnexplained
     } else {
@@ -307,7 +345,8 @@ pub fn diagnose(
         before: errors(&signals, &before_fit),
         before_params,
         found: result.found,
-        after: errors(&signals, &result.fitted),
+        after,
+        noise_floor: signals.noise_floor,
         after_params,
         considered: result.considered,
         residual_before,

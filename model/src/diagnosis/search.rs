@@ -6,7 +6,7 @@
 //!
 //! 1. it is identifiable: its columns are not empty and not nearly a combination of the
 //!    model's (`1 - R^2 >= 1e-3`), and it has motion to show in when it needs motion;
-//! 2. its held-out RMSE falls by at least `min_holdout_gain` (default 2 %);
+//! 2. its held-out RMSE falls by at least `min_holdout_gain` (default 5 %);
 //! 3. its coefficients are significant with autocorrelation-robust (Newey-West) standard
 //!    errors: the Wald statistic beats the chi-square quantile at `significance` divided by
 //!    the number of settings tried in the round (Bonferroni), so a grid of 60 ripple
@@ -103,37 +103,49 @@ pub(crate) fn with_best_term(
                 Ok(if sse(&c) < sse(&best) { c } else { best })
             });
     };
-    let mut evaluated = Vec::with_capacity(setting.grid.len());
-    for &v in &setting.grid {
-        evaluated.push(try_term(library.term_at(effect, model, v)?)?);
-    }
-    let Some(best) =
-        (0..evaluated.len()).min_by(|&a, &b| sse(&evaluated[a]).total_cmp(&sse(&evaluated[b])))
-    else {
-        return Err("its setting has no value to try".into());
-    };
-    let grid = &setting.grid;
-    let (mut lo, mut hi) = (
-        grid[best.saturating_sub(1)].ln(),
-        grid[(best + 1).min(grid.len() - 1)].ln(),
-    );
-    let mut winner = evaluated.swap_remove(best);
-    let golden = 0.5 * (5f64.sqrt() - 1.0);
-    for _ in 0..12 {
-        let a = hi - golden * (hi - lo);
-        let b = lo + golden * (hi - lo);
-        let ca = try_term(library.term_at(effect, model, a.exp())?)?;
-        let cb = try_term(library.term_at(effect, model, b.exp())?)?;
-        if sse(&ca) < sse(&cb) {
-            hi = b;
-            if sse(&ca) < sse(&winner) {
-                winner = ca;
+    let mut winner: Option<(Model, Fitted)> = None;
+    for form in 0..library.forms(effect) {
+        let term = |v: f64| library.term_in_form(effect, model, v, form);
+        let mut evaluated = Vec::with_capacity(setting.grid.len());
+        for &v in &setting.grid {
+            match term(v) {
+                Ok(t) => evaluated.push(try_term(t)?),
+                // A form this model cannot have (no position term to shift).
+                Err(_) if form > 0 => break,
+                Err(why) => return Err(why),
             }
-        } else {
-            lo = a;
-            if sse(&cb) < sse(&winner) {
-                winner = cb;
+        }
+        let Some(best) =
+            (0..evaluated.len()).min_by(|&a, &b| sse(&evaluated[a]).total_cmp(&sse(&evaluated[b])))
+        else {
+            continue;
+        };
+        let grid = &setting.grid;
+        let (mut lo, mut hi) = (
+            grid[best.saturating_sub(1)].ln(),
+            grid[(best + 1).min(grid.len() - 1)].ln(),
+        );
+        let mut form_best = evaluated.swap_remove(best);
+        let golden = 0.5 * (5f64.sqrt() - 1.0);
+        for _ in 0..12 {
+            let a = hi - golden * (hi - lo);
+            let b = lo + golden * (hi - lo);
+            let ca = try_term(term(a.exp())?)?;
+            let cb = try_term(term(b.exp())?)?;
+            if sse(&ca) < sse(&cb) {
+                hi = b;
+                if sse(&ca) < sse(&form_best) {
+                    form_best = ca;
+                }
+            } else {
+                lo = a;
+                if sse(&cb) < sse(&form_best) {
+                    form_best = cb;
+                }
             }
+        }
+        if sse(&form_best) < sse(&winner) {
+            winner = form_best;
         }
     }
     Ok(winner)
@@ -329,10 +341,11 @@ fn judge(
     } else if e.effect == Effect::TimeDelay {
         None
     } else {
-        let (coefficients, _) = added_term(e);
+        let (coefficients, settings) = added_term(e);
         unphysical(
             e.effect,
             &coefficients,
+            &settings,
             gravity_coefficient(&e.model, &e.fitted),
         )
     };

@@ -45,6 +45,9 @@ pub(crate) struct Signals {
     /// Samples at each end of each record still marked by the filter's edges: inputs to a
     /// delayed model, never fitted or scored.
     pub edge_dropped: usize,
+    /// What a model that explains everything but the target's white noise leaves: that
+    /// noise's deviation, through the filter (the fit record's).
+    pub noise_floor: f64,
 }
 
 /// How the records are prepared.
@@ -100,6 +103,7 @@ impl Signals {
             rate_hz: parts[0].rate_hz,
             cutoff_hz: parts[0].cutoff_hz,
             edge_dropped: parts[0].edge,
+            noise_floor: parts[0].noise_floor,
         };
         for p in parts {
             let start = signals.t_s.len();
@@ -158,6 +162,7 @@ struct Prepared {
     rate_hz: f64,
     cutoff_hz: Option<f64>,
     edge: usize,
+    noise_floor: f64,
 }
 
 impl Prepared {
@@ -195,6 +200,8 @@ impl Prepared {
             Some(fc) => low_pass(x, fc, rate_hz),
             None => x.to_vec(),
         };
+        let noise_floor =
+            white_noise_level(&target) * cutoff_hz.map_or(1.0, |fc| filter_gain(fc, rate_hz));
         target = filter(&target);
         q = q.iter().map(|x| filter(x)).collect();
         let dq = match dq_given {
@@ -222,8 +229,39 @@ impl Prepared {
             rate_hz,
             cutoff_hz,
             edge,
+            noise_floor,
         })
     }
+}
+
+/// The standard deviation of the white noise on `x`, from its second differences, which
+/// remove a signal smooth at the sample scale: `var(d2 x) = 6 sigma^2` for white noise. A
+/// median of absolute values (times 1.4826, the normal's ratio to the deviation) keeps the
+/// estimate from the few large second differences at steps and spikes.
+pub(crate) fn white_noise_level(x: &[f64]) -> f64 {
+    let mut d2: Vec<f64> = x
+        .windows(3)
+        .map(|w| (w[2] - 2.0 * w[1] + w[0]).abs())
+        .collect();
+    if d2.is_empty() {
+        return 0.0;
+    }
+    let mid = d2.len() / 2;
+    let (_, median, _) = d2.select_nth_unstable_by(mid, f64::total_cmp);
+    1.4826 * *median / 6f64.sqrt()
+}
+
+/// The factor by which the zero-phase filter scales the deviation of white noise: the root
+/// of the sum of squares of its impulse response.
+fn filter_gain(cutoff_hz: f64, rate_hz: f64) -> f64 {
+    let n = 8 * edge_samples(cutoff_hz, rate_hz) + 1;
+    let mut impulse = vec![0.0; n];
+    impulse[n / 2] = 1.0;
+    low_pass(&impulse, cutoff_hz, rate_hz)
+        .iter()
+        .map(|v| v * v)
+        .sum::<f64>()
+        .sqrt()
 }
 
 fn check_lengths(record: &Record) -> Result<(), DiagnosisError> {
@@ -363,6 +401,27 @@ mod tests {
         // 70 % of the span 0.1 .. 9.899 s.
         let split = s.t_s[s.holdout_from];
         assert!((split - (0.2 + 0.7 * 9.599)).abs() < 0.0011, "{split}");
+    }
+
+    #[test]
+    fn the_noise_level_of_a_noisy_sine_and_its_floor_after_the_filter() {
+        let mut state = 1u64;
+        let mut normal = || {
+            let mut u = || {
+                state = state.wrapping_mul(6364136223846793005).wrapping_add(1);
+                ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+            };
+            (-2.0 * u().ln()).sqrt() * (std::f64::consts::TAU * u()).cos()
+        };
+        let x: Vec<f64> = (0..20_000)
+            .map(|i| (i as f64 * 0.002).sin() + 0.05 * normal())
+            .collect();
+        let sigma = white_noise_level(&x);
+        assert!((sigma - 0.05).abs() < 0.002, "{sigma}");
+        // An 8th-order magnitude at 20 Hz of 1 kHz passes about 2 fc / fs of white noise's
+        // variance: a deviation of about 0.2.
+        let g = filter_gain(20.0, 1000.0);
+        assert!((g - 0.2).abs() < 0.02, "{g}");
     }
 
     #[test]

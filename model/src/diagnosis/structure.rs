@@ -6,7 +6,7 @@
 //!   of the two). `B` is Rice's mean frequency of the position, `rms(dq) / (2 pi rms(q -
 //!   mean q))`: the frequency of a sine, a weighted mean for anything else.
 //! - Dependence: each candidate variable gets a flexible model of the residual (bin means
-//!   over position, over velocity, over the direction of motion; the three strongest
+//!   over position, velocity, acceleration, and over the direction of motion; the three strongest
 //!   periodic components in time), fitted on one half of the held-out residual and scored
 //!   on the other (both ways round). A variable counts when it explains at least
 //!   [`EXPLAINED`] of the variance it is scored on. The physical variables go first,
@@ -29,6 +29,8 @@ pub enum Variable {
     Position,
     /// The joint's velocity.
     Velocity,
+    /// The joint's acceleration.
+    Acceleration,
     /// The direction of motion, and of the last motion at rest.
     Direction,
     /// Time: a periodic component or a drift.
@@ -41,6 +43,7 @@ impl Variable {
         match self {
             Variable::Position => "position",
             Variable::Velocity => "velocity",
+            Variable::Acceleration => "acceleration",
             Variable::Direction => "direction",
             Variable::Time => "time",
         }
@@ -317,14 +320,15 @@ fn cross_validated(model: &dyn Explainer, r: &[f64]) -> f64 {
 /// periodogram's cost grows with their square.
 const DEPENDENCE_ROWS: usize = 6000;
 
-fn dependence(held: &HeldOut) -> Vec<(Variable, f64)> {
+pub(crate) fn dependence(held: &HeldOut) -> Vec<(Variable, f64)> {
     let stride = held.residual.len().div_ceil(DEPENDENCE_ROWS).max(1);
     let thin = |x: &[f64]| -> Vec<f64> { x.iter().step_by(stride).copied().collect() };
-    let (residual, t_s, q, dq) = (
+    let (residual, t_s, q, dq, ddq) = (
         thin(held.residual),
         thin(held.t_s),
         thin(held.q),
         thin(held.dq),
+        thin(held.ddq),
     );
     let n = residual.len();
     if n < 40 {
@@ -332,14 +336,16 @@ fn dependence(held: &HeldOut) -> Vec<(Variable, f64)> {
     }
     let position = Bins { x: &q, count: 12 };
     let velocity = Bins { x: &dq, count: 12 };
+    let acceleration = Bins { x: &ddq, count: 12 };
     let direction = Direction {
         dq: &dq,
         moving_speed: held.moving_speed,
     };
     let time = Periodic { t_s: &t_s };
-    let physical: [(Variable, &dyn Explainer); 3] = [
+    let physical: [(Variable, &dyn Explainer); 4] = [
         (Variable::Position, &position),
         (Variable::Velocity, &velocity),
+        (Variable::Acceleration, &acceleration),
         (Variable::Direction, &direction),
     ];
     let total: f64 = residual.iter().map(|v| v * v).sum();

@@ -17,7 +17,7 @@
 //! gravity = 4.1
 //!
 //! [search]                          # optional: the thresholds (defaults shown)
-//! min_holdout_gain = 0.02
+//! min_holdout_gain = 0.05
 //! significance = 0.01
 //! max_delay_s = 0.2
 //! whiteness_level = 0.01
