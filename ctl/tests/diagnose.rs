@@ -333,3 +333,61 @@ fn a_bad_spec_or_data_file_is_refused_with_the_file_and_the_key() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("emps_est.csv: no column 'torque'"), "{err}");
 }
+
+/// 003 sec. 2.1: 20 static postures over the elbow's range, each held 2 s after a 1 s move.
+fn postures(dir: &Path) -> PathBuf {
+    let path = dir.join("postures.csv");
+    let (lo, hi) = (-85.0, 39.0);
+    let mut text = String::from("t_s,elbow_deg\n");
+    let mut t = 0.0;
+    let mut previous = lo;
+    for k in 0..20 {
+        let q = lo + (hi - lo) * k as f64 / 19.0;
+        for i in 0..300 {
+            let x = (i as f64 / 100.0).min(1.0);
+            let v = previous + (q - previous) * 0.5 * (1.0 - (PI * x).cos());
+            text.push_str(&format!("{:.3},{v:.4}\n", t + i as f64 / 100.0));
+        }
+        t += 3.0;
+        previous = q;
+    }
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn a_misaligned_forearm_on_static_postures_is_found_as_in_003() {
+    // able-elbow's relaxed participant: m_eq 1.93 kg, phi = 0.21 rad (003 Table 2).
+    let dir = TempDir::new("diagnose-003");
+    let data = dir.path().join("postures-run.csv");
+    let rig = rig_file("able-elbow.toml");
+    ok(&[
+        "--rig",
+        &rig.display().to_string(),
+        "sim",
+        "run",
+        "--for",
+        "60s",
+        "--traj",
+        &format!("csv:file={}", postures(dir.path()).display()),
+        "--out",
+        &data.display().to_string(),
+        "--set",
+        "sim.joints[elbow].start_deg=-85",
+    ]);
+    let d = diagnose(&data, &spec("able-elbow-weight.toml"), &[]);
+    let (before, after) = (
+        d["before"]["mae"].as_f64().unwrap(),
+        d["after"]["mae"].as_f64().unwrap(),
+    );
+    println!(
+        "found {:?}; held-out MAE {before:.4} -> {after:.4} N m ({:.0}x); phi {:.4} rad",
+        found(&d),
+        before / after,
+        found_param(&d, "phi_rad")
+    );
+    assert_eq!(found(&d)[0], "misalignment");
+    assert!((found_param(&d, "phi_rad") - 0.21).abs() < 0.01);
+    // 003: 1.9 N without the angle, 0.62 N with it.
+    assert!(before > 2.5 * after, "{before} {after}");
+}

@@ -455,26 +455,42 @@ pub(crate) fn misalignment_angle(sine_coefficient: f64, gravity: f64) -> f64 {
     (-sine_coefficient / gravity).atan()
 }
 
-/// Why fitted coefficients are not physical, if they are not: inertia, friction and mass
-/// are positive, a misalignment stays within 60 degrees, a scaled prediction keeps its
-/// sign.
+/// Why fitted coefficients are not physical, if they are not. `orientation` is +1 when the
+/// target is the torque that drives the joint (inertia, friction and mass then enter with
+/// positive coefficients) and -1 when it is the torque a load puts on it (a person's on a
+/// cuff: they enter negative). A misalignment stays within 60 degrees, a sensor's play is
+/// positive, a scaled prediction keeps its sign.
 pub(crate) fn unphysical(
     effect: Effect,
     c: &[f64],
     settings: &[(&'static str, f64)],
     gravity: Option<f64>,
+    orientation: f64,
 ) -> Option<String> {
-    let positive =
-        |what: &str| (c[0] <= 0.0).then(|| format!("{what} {:.4} is not positive", c[0]));
+    let expected = |what: &str, sign: f64| {
+        (c[0] * sign <= 0.0).then(|| {
+            let side = if sign > 0.0 { "positive" } else { "negative" };
+            format!("{what} {:.4} is not {side}", c[0])
+        })
+    };
+    let passive = |what: &str| {
+        expected(what, orientation).map(|why| {
+            if orientation > 0.0 {
+                why
+            } else {
+                format!("{why} (the target takes a load's side: its inertia is negative)")
+            }
+        })
+    };
     match effect {
-        Effect::Inertia => positive("inertia"),
-        Effect::ViscousFriction => positive("viscous friction"),
-        Effect::CoulombFriction => positive("Coulomb friction"),
-        Effect::Stribeck => positive("the Stribeck excess"),
-        Effect::Payload => positive("the payload mass"),
-        Effect::RigidBody => positive("the chain's scale"),
+        Effect::Inertia => passive("inertia"),
+        Effect::ViscousFriction => passive("viscous friction"),
+        Effect::CoulombFriction => passive("Coulomb friction"),
+        Effect::Stribeck => passive("the Stribeck excess"),
+        Effect::Payload => passive("the payload mass"),
+        Effect::RigidBody => passive("the chain's scale"),
         Effect::Backlash if settings.iter().any(|(k, v)| *k == "at_sensor" && *v == 1.0) => {
-            positive("the sensor's play")
+            expected("the sensor's play", 1.0)
         }
         Effect::Gain => (c[0] <= -1.0).then(|| format!("gain {:.4} flips the prediction", c[0])),
         Effect::Misalignment => {

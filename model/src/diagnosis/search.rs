@@ -269,6 +269,23 @@ pub(crate) fn chi_square_quantile(p: f64, k: usize) -> f64 {
     0.5 * (lo + hi)
 }
 
+/// +1 when the target drives the joint, -1 when it is a load's torque on it: the sign of
+/// the model's inertia, else of its gravity (q from the horizontal, raised by +torque),
+/// else of the rig's chain (held at +1); +1 without any of them.
+pub(crate) fn orientation(model: &Model, fitted: &Fitted) -> f64 {
+    for effect in [Effect::Inertia, Effect::Gravity, Effect::RigidBody] {
+        if let Some(i) = model.terms.iter().position(|t| t.effect == effect) {
+            let c = term_coefficients(model, fitted, i);
+            if let Some(v) = c.first()
+                && *v != 0.0
+            {
+                return v.signum();
+            }
+        }
+    }
+    1.0
+}
+
 /// The model's gravity coefficient (held or fitted), for the misalignment angle.
 pub(crate) fn gravity_coefficient(model: &Model, fitted: &Fitted) -> Option<f64> {
     let offsets = model.coefficient_offsets();
@@ -347,6 +364,7 @@ fn judge(
             &coefficients,
             &settings,
             gravity_coefficient(&e.model, &e.fitted),
+            orientation(model, fitted),
         )
     };
     (t, reason)
