@@ -56,18 +56,19 @@ pub struct RigidChain<const N: usize> {
     pub gravity_m_s2: Vector3<f64>,
 }
 
-/// Per-link kinematic state of one Newton-Euler forward pass, in link frames.
-struct Kinematics<const N: usize> {
+/// Per-link kinematic state of one Newton-Euler forward pass, in link frames (shared with
+/// [`crate::regressor`], which needs the same motion of every link).
+pub(crate) struct Kinematics<const N: usize> {
     /// `R_{i-1,i}`: frame `i` to frame `i-1`.
-    rot: [Matrix3<f64>; N],
+    pub(crate) rot: [Matrix3<f64>; N],
     /// Origin of frame `i` in frame `i-1`, m.
-    pos: [Vector3<f64>; N],
+    pub(crate) pos: [Vector3<f64>; N],
     /// Angular velocity of link `i` in frame `i`, rad/s.
-    omega: [Vector3<f64>; N],
+    pub(crate) omega: [Vector3<f64>; N],
     /// Angular acceleration of link `i` in frame `i`, rad/s^2.
-    domega: [Vector3<f64>; N],
+    pub(crate) domega: [Vector3<f64>; N],
     /// Linear acceleration of the origin of frame `i` (gravity included), m/s^2.
-    dv: [Vector3<f64>; N],
+    pub(crate) dv: [Vector3<f64>; N],
 }
 
 impl<const N: usize> RigidChain<N> {
@@ -88,7 +89,7 @@ impl<const N: usize> RigidChain<N> {
 
     /// Forward velocity/acceleration pass of `001_39357a64c1087311.txt` eq. (4) (Craig 6.45-
     /// 6.49). Gravity enters as an upward acceleration `-g` of the base when `with_gravity`.
-    fn forward_pass(
+    pub(crate) fn forward_pass(
         &self,
         q: &JointVector<N>,
         dq: &JointVector<N>,
