@@ -430,10 +430,12 @@ pub fn design(
     starts.sort_by(|a, b| a.0.total_cmp(&b.0));
     starts.truncate(3);
 
-    // (1+1)-ES from each, the step relative to the shape's RMS coefficient.
-    let budget = settings.evaluations.saturating_sub(evaluations) / starts.len();
+    // (1+1)-ES from each, the step relative to the shape's RMS coefficient; a search that
+    // converges early leaves its budget to the next.
     let mut best = starts[0].clone();
-    for (mut value, mut x) in starts {
+    let count = starts.len();
+    for (i, (mut value, mut x)) in starts.into_iter().enumerate() {
+        let budget = settings.evaluations.saturating_sub(evaluations) / (count - i);
         let mut sigma = 0.3;
         for _ in 0..budget {
             let rms = (x.iter().map(|v| v * v).sum::<f64>() / dim as f64)

@@ -1,7 +1,9 @@
 //! `exoctl model ...`: models fitted on recorded runs, printed as the rig-file lines that
 //! use them. Here --rig names a rig FILE.
 
+mod excite;
 mod feedforward;
+mod identify;
 mod recording;
 mod torque_net;
 
@@ -10,7 +12,9 @@ use std::path::PathBuf;
 use clap::Subcommand;
 use exo_rig::Rig;
 
+pub use excite::ExciteArgs;
 pub use feedforward::FeedforwardArgs;
+pub use identify::IdentifyArgs;
 pub use torque_net::TorqueNetArgs;
 
 use crate::error::CtlError;
@@ -26,6 +30,13 @@ pub enum ModelAction {
     /// free motion (Levenberg-Marquardt). Prints each joint's [joints.impedance.torque_net]
     /// with the fit on the runs and on --validate.
     TorqueNet(TorqueNetArgs),
+    /// Design an excitation trajectory for rigid-body identification (001 sec. 2.2.3): a
+    /// Fourier series per joint within the limits, of small condition number. Writes the
+    /// table `exoctl traj csv:file=FILE` plays.
+    Excite(ExciteArgs),
+    /// Identify the rigid-body base parameters and joint friction from recorded runs on an
+    /// excitation (001 sec. 2.2.4, weighted least squares); --validate predicts another run.
+    Identify(IdentifyArgs),
 }
 
 impl ModelAction {
@@ -33,6 +44,8 @@ impl ModelAction {
         match self {
             ModelAction::Feedforward(_) => "exoctl model feedforward",
             ModelAction::TorqueNet(_) => "exoctl model torque-net",
+            ModelAction::Excite(_) => "exoctl model excite",
+            ModelAction::Identify(_) => "exoctl model identify",
         }
     }
 
@@ -40,6 +53,8 @@ impl ModelAction {
         match self {
             ModelAction::Feedforward(args) => &args.overrides,
             ModelAction::TorqueNet(args) => &args.overrides,
+            ModelAction::Excite(args) => &args.overrides,
+            ModelAction::Identify(args) => &args.overrides,
         }
     }
 }
@@ -83,5 +98,7 @@ pub fn run(rig_file: Option<String>, action: &ModelAction) -> Result<String, Ctl
     match action {
         ModelAction::Feedforward(args) => feedforward::run(&rig, args),
         ModelAction::TorqueNet(args) => torque_net::run(&rig, args),
+        ModelAction::Excite(args) => excite::run(&rig, args),
+        ModelAction::Identify(args) => identify::run(&rig, args),
     }
 }
