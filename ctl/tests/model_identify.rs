@@ -144,6 +144,12 @@ fn a_fifth_order_excitation_identifies_a_model_that_predicts_a_new_trajectory() 
     println!("{report}");
     let fit = total_error(&report, "(fit)");
     let validated = total_error(&report, "(validation");
+    // The simulated drives' Coulomb friction turns with 0.29 deg/s; the rig file's model
+    // with 2 deg/s: a Coulomb column closer to the plant's predicts better.
+    a.extend(["--coulomb-smoothing-deg-s".into(), "0.3".into()]);
+    let closer = total_error(&exoctl(&a), "(validation");
+    println!("with v_eps = 0.3 deg/s: {closer:.2} % on the new trajectory");
+    assert!(closer < validated, "{closer} vs {validated}");
     println!(
         "excitation cond {cond:.2} (validation trajectory {cond_validation:.2}); relative \
          torque error {fit:.2} % on the run, {validated:.2} % on the new trajectory (001: 7.62 %)"

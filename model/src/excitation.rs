@@ -253,22 +253,6 @@ impl Problem<'_> {
         2 * (self.order - 1)
     }
 
-    /// The full coefficients `(a, b)` of one joint from its free ones (rest conditions).
-    fn coefficients(&self, free: &[f64]) -> (Vec<f64>, Vec<f64>) {
-        let l_count = self.order;
-        let mut a = vec![0.0; l_count];
-        let mut b = vec![0.0; l_count];
-        a[1..].copy_from_slice(&free[..l_count - 1]);
-        b[1..].copy_from_slice(&free[l_count - 1..]);
-        a[0] = -a[1..].iter().sum::<f64>();
-        b[0] = -b[1..]
-            .iter()
-            .enumerate()
-            .map(|(i, v)| (i + 2) as f64 * v)
-            .sum::<f64>();
-        (a, b)
-    }
-
     /// The feasible trajectory of the free vector `x` (each joint scaled to its limits).
     fn trajectory(&self, x: &[f64]) -> FourierTrajectory {
         let joints = self
@@ -276,7 +260,7 @@ impl Problem<'_> {
             .iter()
             .zip(x.chunks(self.free()))
             .map(|(bounds, free)| {
-                let (a, b) = self.coefficients(free);
+                let (a, b) = rest_coefficients(free, self.order);
                 let scale = self.scale(bounds, &a, &b);
                 let a: Vec<f64> = a.iter().map(|v| v * scale).collect();
                 let b: Vec<f64> = b.iter().map(|v| v * scale).collect();
@@ -334,6 +318,22 @@ impl Problem<'_> {
         let cond = self.model.condition_number(&motion);
         if cond.is_finite() { cond.ln() } else { 1e3 }
     }
+}
+
+/// The full coefficients `(a, b)` of one joint of order `order` from its free ones
+/// (`a_l, b_l` for `l = 2..L`), with `a_1` and `b_1` set by the rest conditions at `t = 0`.
+fn rest_coefficients(free: &[f64], order: usize) -> (Vec<f64>, Vec<f64>) {
+    let mut a = vec![0.0; order];
+    let mut b = vec![0.0; order];
+    a[1..].copy_from_slice(&free[..order - 1]);
+    b[1..].copy_from_slice(&free[order - 1..2 * (order - 1)]);
+    a[0] = -a[1..].iter().sum::<f64>();
+    b[0] = -b[1..]
+        .iter()
+        .enumerate()
+        .map(|(i, v)| (i + 2) as f64 * v)
+        .sum::<f64>();
+    (a, b)
 }
 
 /// `sum_l b_l / (l w)`: what `q0` must add to the start for `q(0) = q_start`.
@@ -492,5 +492,175 @@ fn clamp_to_bounds(trajectory: &mut FourierTrajectory, bounds: &[JointBounds], g
             }
             joint.q0_rad = b.start_rad + q0_offset(&joint.b, w);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::any_chain::AnyChain;
+    use crate::regressor::{FrictionColumns, Regressor};
+    use crate::rigs;
+
+    /// The BK-Gait leg (2 joints) with viscous and Coulomb columns: 10 base parameters.
+    fn leg() -> BaseModel {
+        let c = rigs::bk_gait_leg();
+        let chain = AnyChain::new(&c.links, &c.base_rotation, &c.gravity_m_s2).unwrap();
+        BaseModel::new(
+            Regressor::new(chain, FrictionColumns::viscous_coulomb(0.02)),
+            1,
+        )
+    }
+
+    fn bounds() -> Vec<JointBounds> {
+        vec![
+            JointBounds {
+                start_rad: -1.2,
+                min_rad: -2.0,
+                max_rad: -0.5,
+                max_velocity_rad_s: 1.5,
+                max_acceleration_rad_s2: 5.0,
+            },
+            JointBounds {
+                start_rad: 0.3,
+                min_rad: 0.0,
+                max_rad: 1.5,
+                max_velocity_rad_s: 2.0,
+                max_acceleration_rad_s2: 8.0,
+            },
+        ]
+    }
+
+    fn settings(evaluations: usize, seed: u64) -> ExcitationSettings {
+        ExcitationSettings {
+            order: 4,
+            base_frequency_hz: 0.25,
+            seed,
+            restarts: 20,
+            evaluations,
+            samples_per_period: 60,
+        }
+    }
+
+    #[test]
+    fn rest_conditions_by_hand() {
+        // Order 2, a_2 = 1, b_2 = 0.5: a_1 = -1, b_1 = -2 * 0.5 = -1, so dq(0) = -1 + 1 = 0
+        // and ddq(0) = w (1 * -1 + 2 * 0.5) = 0; q0 = q_start + (-1 / w + 0.5 / (2 w)).
+        let (a, b) = rest_coefficients(&[1.0, 0.5], 2);
+        assert_eq!(
+            (a.as_slice(), b.as_slice()),
+            ([-1.0, 1.0].as_slice(), [-1.0, 0.5].as_slice())
+        );
+        let w = 2.0;
+        let t = FourierTrajectory {
+            base_frequency_rad_s: w,
+            joints: vec![FourierJoint {
+                q0_rad: 0.7 + q0_offset(&b, w),
+                a,
+                b,
+            }],
+        };
+        assert!((q0_offset(&t.joints[0].b, w) + 0.375).abs() < 1e-15);
+        for time in [0.0, t.period_s(), 3.0 * t.period_s()] {
+            let (q, dq, ddq) = t.at(0, time);
+            assert!((q - 0.7).abs() < 1e-12 && dq.abs() < 1e-12 && ddq.abs() < 1e-12);
+        }
+        // Mid-period it moves: at t = T / 4 (w t = pi / 2), q - q_start =
+        // -1/2 sin(pi/2) - 1/2 (1 - cos(pi/2)) + 1/4 sin(pi) + 0.5/4 (1 - cos pi)
+        // = -0.5 - 0.5 + 0 + 0.25 = -0.75.
+        let (q, _, _) = t.at(0, t.period_s() / 4.0);
+        assert!((q - 0.7 + 0.75).abs() < 1e-12, "{q}");
+    }
+
+    #[test]
+    fn a_design_starts_and_ends_at_rest_within_its_limits() {
+        let model = leg();
+        let b = bounds();
+        let e = design(&model, &b, &settings(600, 3)).unwrap();
+        let t = &e.trajectory;
+        assert_eq!(t.order(), 4);
+        assert!((t.period_s() - 4.0).abs() < 1e-12);
+        for (j, bound) in b.iter().enumerate() {
+            for time in [0.0, t.period_s()] {
+                let (q, dq, ddq) = t.at(j, time);
+                assert!(
+                    (q - bound.start_rad).abs() < 1e-12,
+                    "joint {j} at {time}: q {q}"
+                );
+                assert!(
+                    dq.abs() < 1e-12 && ddq.abs() < 1e-11,
+                    "joint {j}: {dq} {ddq}"
+                );
+            }
+        }
+        for (e, bound) in t.extremes(20_000).iter().zip(&b) {
+            assert!(e.min_rad >= bound.min_rad - 1e-9 && e.max_rad <= bound.max_rad + 1e-9);
+            assert!(e.max_velocity_rad_s <= bound.max_velocity_rad_s + 1e-9);
+            assert!(e.max_acceleration_rad_s2 <= bound.max_acceleration_rad_s2 + 1e-9);
+            // The scaling makes one limit of each joint active (within the 1 % margin).
+            let used = ((e.max_rad - bound.start_rad) / (bound.max_rad - bound.start_rad))
+                .max((bound.start_rad - e.min_rad) / (bound.start_rad - bound.min_rad))
+                .max(e.max_velocity_rad_s / bound.max_velocity_rad_s)
+                .max(e.max_acceleration_rad_s2 / bound.max_acceleration_rad_s2);
+            assert!(used > 0.98, "{used}");
+        }
+        // The reported condition number is the model's on the same instants.
+        let dense = t.motion(100.0, t.period_s());
+        let cond = model.condition_number(&dense);
+        println!(
+            "leg excitation: cond {:.2} on the grid, {cond:.2} at 100 Hz",
+            e.condition_number
+        );
+        assert!((cond / e.condition_number - 1.0).abs() < 0.1);
+    }
+
+    #[test]
+    fn the_local_search_lowers_the_condition_number_and_the_seed_fixes_the_result() {
+        let model = leg();
+        let b = bounds();
+        let restarts_only = design(&model, &b, &settings(20, 3)).unwrap();
+        let searched = design(&model, &b, &settings(600, 3)).unwrap();
+        println!(
+            "cond after 20 random shapes {:.2}, after {} evaluations {:.2}",
+            restarts_only.condition_number, searched.evaluations, searched.condition_number
+        );
+        assert_eq!(restarts_only.evaluations, 20);
+        assert!(searched.condition_number < 0.9 * restarts_only.condition_number);
+        let again = design(&model, &b, &settings(600, 3)).unwrap();
+        assert_eq!(again, searched);
+        let other = design(&model, &b, &settings(600, 4)).unwrap();
+        assert_ne!(other.trajectory, searched.trajectory);
+    }
+
+    #[test]
+    fn bad_designs_are_refused() {
+        let model = leg();
+        let b = bounds();
+        let order_one = ExcitationSettings {
+            order: 1,
+            ..settings(10, 1)
+        };
+        assert_eq!(
+            design(&model, &b, &order_one),
+            Err(ExcitationError::OrderTooLow(1))
+        );
+        let stopped = ExcitationSettings {
+            base_frequency_hz: 0.0,
+            ..settings(10, 1)
+        };
+        assert!(matches!(
+            design(&model, &b, &stopped),
+            Err(ExcitationError::BadFrequency(_))
+        ));
+        assert!(matches!(
+            design(&model, &b[..1], &settings(10, 1)),
+            Err(ExcitationError::Bounds(_))
+        ));
+        let mut outside = bounds();
+        outside[1].start_rad = 2.0;
+        assert!(matches!(
+            design(&model, &outside, &settings(10, 1)),
+            Err(ExcitationError::Bounds(_))
+        ));
     }
 }

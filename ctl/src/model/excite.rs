@@ -162,7 +162,7 @@ pub fn run(rig: &Rig, args: &ExciteArgs) -> Result<String, CtlError> {
             "--samples-hz must be > 0 and --periods at least 1".into(),
         ));
     }
-    let model = base_model(rig, args.offset)?;
+    let model = base_model(rig, args.offset, None)?;
     let bounds = bounds(rig, args)?;
     let settings = ExcitationSettings {
         order: args.order,

@@ -59,15 +59,25 @@ pub struct IdentifyArgs {
     /// Identify a torque offset per joint as well (sensor or drive offset).
     #[arg(long)]
     pub offset: bool,
+    /// Velocity below which the Coulomb column fades, `v_eps` of its `tanh(dq / v_eps)`,
+    /// deg/s (default: the rig's [model] coulomb_smoothing_deg_s). The filtered velocity
+    /// here is clean: a smaller value follows a drive's friction closer at reversals.
+    #[arg(long = "coulomb-smoothing-deg-s", value_name = "V", value_parser = parse_finite)]
+    pub coulomb_smoothing_deg_s: Option<f64>,
 }
 
 /// The identification model of `rig`: its declared chain (payload included), viscous and
-/// smoothed Coulomb friction per joint with the model's smoothing, and an offset when
-/// `offset`.
+/// smoothed Coulomb friction per joint with smoothing `smoothing_rad_s` (default: the
+/// model's), and an offset when `offset`.
 ///
 /// # Errors
-/// [`CtlError::Rejected`] for a rig without `[model]` or a chain the model cannot build.
-pub fn base_model(rig: &Rig, offset: bool) -> Result<BaseModel, CtlError> {
+/// [`CtlError::Rejected`] for a rig without `[model]`, a chain the model cannot build, or a
+/// smoothing that is not positive.
+pub fn base_model(
+    rig: &Rig,
+    offset: bool,
+    smoothing_rad_s: Option<f64>,
+) -> Result<BaseModel, CtlError> {
     let model = rig.model.as_ref().ok_or_else(|| {
         rejected(format!(
             "rig '{}' has no [model]: identification needs the declared chain (MDH rows, \
@@ -85,9 +95,16 @@ pub fn base_model(rig: &Rig, offset: bool) -> Result<BaseModel, CtlError> {
     }
     let chain = AnyChain::on_base(&links, &model.base, model.gravity_m_s2)
         .ok_or_else(|| rejected("[model]: 1 to 8 joints are needed".into()))?;
+    let smoothing = smoothing_rad_s.unwrap_or(model.coulomb_smoothing_rad_s);
+    if smoothing.is_nan() || smoothing <= 0.0 {
+        return Err(rejected(format!(
+            "--coulomb-smoothing-deg-s {}: must be > 0",
+            smoothing.to_degrees()
+        )));
+    }
     let friction = FrictionColumns {
         offset,
-        ..FrictionColumns::viscous_coulomb(model.coulomb_smoothing_rad_s)
+        ..FrictionColumns::viscous_coulomb(smoothing)
     };
     Ok(BaseModel::new(
         Regressor::new(chain, friction),
@@ -268,7 +285,8 @@ fn parameter_table(out: &mut String, model: &BaseModel, fit: &Identification) {
 /// # Errors
 /// No `[model]`, what [`samples`] refuses, and a fit the data do not determine.
 pub fn run(rig: &Rig, args: &IdentifyArgs) -> Result<String, CtlError> {
-    let model = base_model(rig, args.offset)?;
+    let smoothing = args.coulomb_smoothing_deg_s.map(f64::to_radians);
+    let model = base_model(rig, args.offset, smoothing)?;
     let period_s = rig.period_ns as f64 * 1e-9;
     let pre = Preprocessing::of(args, period_s)?;
     let mut factors: Vec<_> = Vec::new();
