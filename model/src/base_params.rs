@@ -295,6 +295,22 @@ impl Identification {
     }
 }
 
+/// One joint's torque fitted alone ([`BaseModel::fit_joint`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointFit {
+    /// Which combinations of the base parameters the joint determines; `parameters[k]` is
+    /// base parameter `structure.kept[k]` plus the base parameters regrouped into it.
+    pub structure: BaseStructure,
+    /// The OLS estimates of those combinations.
+    pub parameters: Vec<f64>,
+    /// Their standard deviations, from the residual variance.
+    pub std_dev: Vec<f64>,
+    /// `sqrt(|residual|^2 / (n - rank))`, N m.
+    pub noise_std_nm: f64,
+    /// Measured less fitted torque at every sample, N m.
+    pub residual_nm: Vec<f64>,
+}
+
 /// A rank decision below this fraction of `R`'s largest diagonal entry means a base
 /// parameter the data do not determine (far below any excitation worth fitting on: that
 /// would be a condition number of 1e10).
@@ -526,6 +542,108 @@ impl BaseModel {
             noise_std_nm: sigma,
             condition_number: ols.condition_number(),
             samples: factors[0].rows,
+        })
+    }
+
+    /// Which combinations of the base parameters the torque of `joint` alone determines: a
+    /// [`BaseStructure`] over the base parameters (its `kept` are base-parameter indices),
+    /// found as [`BaseModel::new`] finds the base parameters, on that joint's rows only.
+    /// Base parameters of links before the joint come out as zero columns.
+    pub fn joint_structure(&self, joint: usize, seed: u64) -> BaseStructure {
+        let (n, r) = (self.joints(), self.rank());
+        let samples = (4 * r).max(40);
+        let w = random_regressor(&self.regressor, samples, seed);
+        let rows: Vec<usize> = (0..samples).map(|s| s * n + joint).collect();
+        let w_joint = w.select_rows(&rows).select_columns(&self.structure.kept);
+        BaseStructure::of_columns(&w_joint)
+    }
+
+    /// Ordinary least squares of one joint's measured torque `torque_nm` (one value per
+    /// sample of `motion`, N m) on that joint's base-regressor row, reduced to the
+    /// combinations it determines ([`joint_structure`](Self::joint_structure) of `seed`):
+    /// what a residual diagnosis of that joint fits.
+    ///
+    /// # Errors
+    /// [`FitError::Shape`] for a wrong joint or length, [`FitError::TooFewSamples`],
+    /// [`FitError::NotExcited`] when the motion leaves a combination undetermined.
+    pub fn fit_joint(
+        &self,
+        joint: usize,
+        motion: &Motion,
+        torque_nm: &[f64],
+        seed: u64,
+    ) -> Result<JointFit, FitError> {
+        let n = self.joints();
+        if joint >= n || motion.joints() != n || torque_nm.len() != motion.len() {
+            return Err(FitError::Shape(format!(
+                "joint {joint} of {n}: {} samples of {} joints and {} torques",
+                motion.len(),
+                motion.joints(),
+                torque_nm.len()
+            )));
+        }
+        let structure = self.joint_structure(joint, seed);
+        let r = structure.rank();
+        if motion.len() <= r {
+            return Err(FitError::TooFewSamples {
+                equations: motion.len(),
+                parameters: r,
+            });
+        }
+        let mut scratch = vec![0.0; n * self.regressor.columns()];
+        let mut yb = vec![0.0; n * self.rank()];
+        let mut row = vec![0.0; r];
+        let mut rows = |k: usize, row: &mut [f64]| {
+            self.regressor_into(
+                motion.q(k),
+                motion.dq(k),
+                motion.ddq(k),
+                &mut scratch,
+                &mut yb,
+            );
+            let base_row = &yb[joint * self.rank()..(joint + 1) * self.rank()];
+            for (slot, &c) in row.iter_mut().zip(&structure.kept) {
+                *slot = base_row[c];
+            }
+        };
+        let mut factor = TriangularFactor::new(r);
+        for (k, tau) in torque_nm.iter().enumerate() {
+            rows(k, &mut row);
+            factor.push_row(&row, *tau);
+        }
+        let factor = factor.finish();
+        let x = factor.solve(SOLVE_TOLERANCE).ok_or_else(|| {
+            let d = factor.r.diagonal();
+            let index = d
+                .iter()
+                .position(|v| v.abs() <= SOLVE_TOLERANCE * d.amax())
+                .unwrap_or(0);
+            let base_names = self.describe();
+            FitError::NotExcited {
+                index,
+                parameter: structure.describe(&base_names).swap_remove(index),
+            }
+        })?;
+        let variance = factor.residual_norm.powi(2) / (motion.len() - r) as f64;
+        let covariance = factor
+            .inverse_gram()
+            .unwrap_or_else(|| DMatrix::zeros(r, r))
+            * variance;
+        let mut residual_nm = Vec::with_capacity(motion.len());
+        for (k, tau) in torque_nm.iter().enumerate() {
+            rows(k, &mut row);
+            residual_nm.push(tau - row.iter().zip(x.iter()).map(|(a, b)| a * b).sum::<f64>());
+        }
+        Ok(JointFit {
+            parameters: x.iter().copied().collect(),
+            std_dev: covariance
+                .diagonal()
+                .iter()
+                .map(|v| v.max(0.0).sqrt())
+                .collect(),
+            noise_std_nm: variance.sqrt(),
+            residual_nm,
+            structure,
         })
     }
 
@@ -812,6 +930,47 @@ mod tests {
         );
         assert!(z2 > 0.3 && z2 < 2.5, "{z2}");
         assert!(large.condition_number.is_finite() && large.condition_number > 1.0);
+    }
+
+    #[test]
+    fn one_joint_alone_fits_what_it_determines() {
+        let model = arm_model(FrictionColumns::viscous_coulomb(0.02));
+        let (motion, tau, truth) = arm_data(400, &[0.0; 5], 9);
+        for joint in [0, 4] {
+            let torque: Vec<f64> = tau.iter().skip(joint).step_by(5).copied().collect();
+            let fit = model.fit_joint(joint, &motion, &torque, 1).unwrap();
+            // Noiseless: the joint's own combinations of the true base parameters, exactly.
+            let want = fit.structure.project(&truth);
+            for (x, t) in fit.parameters.iter().zip(&want) {
+                assert!(
+                    (x - t).abs() < 1e-9 * (1.0 + t.abs()),
+                    "joint {joint}: {x} vs {t}"
+                );
+            }
+            assert!(fit.residual_nm.iter().all(|e| e.abs() < 1e-9));
+            println!(
+                "joint {}: {} of the {} base parameters' combinations",
+                joint + 1,
+                fit.structure.rank(),
+                model.rank()
+            );
+        }
+        // The wrist's torque knows nothing of links 1-4: only link 5's inertia and its own
+        // friction act on it (7 rigid-body combinations, FV5, FC5).
+        let wrist = model.joint_structure(4, 1);
+        assert_eq!(wrist.rank(), 9);
+        let (noisy, tau_noisy, _) = arm_data(2000, &[0.1; 5], 10);
+        let torque: Vec<f64> = tau_noisy.iter().step_by(5).copied().collect();
+        let fit = model.fit_joint(0, &noisy, &torque, 1).unwrap();
+        assert!(
+            (fit.noise_std_nm / 0.1 - 1.0).abs() < 0.05,
+            "{}",
+            fit.noise_std_nm
+        );
+        assert!(matches!(
+            model.fit_joint(5, &noisy, &torque, 1),
+            Err(FitError::Shape(_))
+        ));
     }
 
     #[test]

@@ -55,7 +55,7 @@ pub fn low_pass(x: &[f64], cutoff_hz: f64, sample_hz: f64) -> Option<Vec<f64>> {
         return Some(x.to_vec());
     }
     let section = Section::butterworth(cutoff_hz, sample_hz);
-    // Two time constants of the cut-off on each side, at most the signal's length.
+    // Two periods of the cut-off on each side, at most the signal's length.
     let pad = ((2.0 * sample_hz / cutoff_hz).ceil() as usize).min(n - 1);
     let mut padded = Vec::with_capacity(n + 2 * pad);
     padded.extend((1..=pad).rev().map(|k| 2.0 * x[0] - x[k]));

@@ -10,8 +10,8 @@
 //! differences of `q` through a zero-phase low-pass ([`exo_model::zero_phase`]); the
 //! recorded `<joint>.dq_deg_s` is the loop's causal estimate, which lags. The torques go
 //! through the same filter, so neither side of the fit is delayed against the other. The
-//! filter's first and last time constants of each run are dropped, and the rest is
-//! decimated to four times the cut-off, where the filtered noise is close to independent
+//! first and last two cut-off periods of each run (the filter's transients) are dropped,
+//! and the rest is decimated to four times the cut-off, where the filtered noise is close to independent
 //! from sample to sample (what the parameters' standard deviations assume).
 
 use std::fmt::Write as _;
@@ -159,7 +159,7 @@ pub struct Samples {
     pub torque_nm: Vec<f64>,
 }
 
-/// One run of consecutive enabled rows: time, positions (rad) and torques (N m) per joint.
+/// One run of consecutive enabled rows: positions (rad) and torques (N m) per joint.
 struct Segment {
     q: Vec<Vec<f64>>,
     tau: Vec<Vec<f64>>,
@@ -184,6 +184,14 @@ impl Segment {
 /// [`CtlError::Rejected`] for an unreadable recording, a missing column, a bad number, or
 /// no usable rows.
 pub fn samples(rig: &Rig, path: &Path, pre: &Preprocessing) -> Result<Samples, CtlError> {
+    let dt_s = rig.period_ns as f64 * 1e-9;
+    let rate = 1.0 / dt_s;
+    if zero_phase::low_pass(&[0.0, 0.0], pre.cutoff_hz, rate).is_none() || pre.decimate == 0 {
+        return Err(rejected(format!(
+            "cut-off {} Hz must lie below half the rig's {rate} Hz, decimation above 0",
+            pre.cutoff_hz
+        )));
+    }
     let run = Recording::read(path)?;
     let n = rig.joints.len();
     let (t_col, state_col) = (run.column("t_s")?, run.column("state")?);
@@ -193,7 +201,6 @@ pub fn samples(rig: &Rig, path: &Path, pre: &Preprocessing) -> Result<Samples, C
         q_cols.push(run.column(&format!("{}.q_deg", j.name))?);
         tau_cols.push(run.column(&format!("{}.torque_nm", j.name))?);
     }
-    let dt_s = rig.period_ns as f64 * 1e-9;
     let mut segments = vec![Segment::new(n)];
     let mut previous_t: Option<f64> = None;
     for row in run.rows() {
@@ -213,15 +220,13 @@ pub fn samples(rig: &Rig, path: &Path, pre: &Preprocessing) -> Result<Samples, C
             segment.tau[j].push(row.number(tau_cols[j])?);
         }
     }
-    let rate = 1.0 / dt_s;
-    // The filter's transient: two time constants of the cut-off at each end.
+    // The filter's transient: two periods of the cut-off at each end (0.2 s at 10 Hz).
     let edge = (2.0 * rate / pre.cutoff_hz).ceil() as usize;
     let mut motion = Motion::new(n);
     let mut torque_nm = Vec::new();
     for segment in segments.iter().filter(|s| s.len() > 3 * edge) {
-        let filter = |x: &[f64]| {
-            zero_phase::low_pass(x, pre.cutoff_hz, rate).expect("cut-off checked below Nyquist")
-        };
+        let filter =
+            |x: &[f64]| zero_phase::low_pass(x, pre.cutoff_hz, rate).unwrap_or_else(|| x.to_vec());
         let q: Vec<Vec<f64>> = segment.q.iter().map(|x| filter(x)).collect();
         let dq: Vec<Vec<f64>> = q.iter().map(|x| zero_phase::derivative(x, dt_s)).collect();
         let ddq: Vec<Vec<f64>> = q
