@@ -2,7 +2,9 @@
 //! use them. Here --rig names a rig FILE.
 
 mod diagnose;
+mod excite;
 mod feedforward;
+mod identify;
 mod recording;
 mod report;
 mod torque_net;
@@ -13,7 +15,9 @@ use clap::Subcommand;
 use exo_rig::Rig;
 
 pub use diagnose::DiagnoseArgs;
+pub use excite::ExciteArgs;
 pub use feedforward::FeedforwardArgs;
+pub use identify::IdentifyArgs;
 pub use torque_net::TorqueNetArgs;
 
 use crate::error::CtlError;
@@ -34,6 +38,13 @@ pub enum ModelAction {
     /// and report the error before and after (003 sec. 2.2). --rig is not used: the spec
     /// names its rig or model file.
     Diagnose(DiagnoseArgs),
+    /// Design an excitation trajectory for rigid-body identification (001 sec. 2.2.3): a
+    /// Fourier series per joint within the limits, of small condition number. Writes the
+    /// table `exoctl traj csv:file=FILE` plays.
+    Excite(ExciteArgs),
+    /// Identify the rigid-body base parameters and joint friction from recorded runs on an
+    /// excitation (001 sec. 2.2.4, weighted least squares); --validate predicts another run.
+    Identify(IdentifyArgs),
 }
 
 impl ModelAction {
@@ -42,6 +53,8 @@ impl ModelAction {
             ModelAction::Feedforward(_) => "exoctl model feedforward",
             ModelAction::TorqueNet(_) => "exoctl model torque-net",
             ModelAction::Diagnose(_) => "exoctl model diagnose",
+            ModelAction::Excite(_) => "exoctl model excite",
+            ModelAction::Identify(_) => "exoctl model identify",
         }
     }
 
@@ -50,6 +63,8 @@ impl ModelAction {
             ModelAction::Feedforward(args) => &args.overrides,
             ModelAction::TorqueNet(args) => &args.overrides,
             ModelAction::Diagnose(_) => &[],
+            ModelAction::Excite(args) => &args.overrides,
+            ModelAction::Identify(args) => &args.overrides,
         }
     }
 }
@@ -97,5 +112,7 @@ pub fn run(rig_file: Option<String>, action: &ModelAction) -> Result<String, Ctl
         ModelAction::Feedforward(args) => feedforward::run(&rig, args),
         ModelAction::TorqueNet(args) => torque_net::run(&rig, args),
         ModelAction::Diagnose(args) => diagnose::run(args),
+        ModelAction::Excite(args) => excite::run(&rig, args),
+        ModelAction::Identify(args) => identify::run(&rig, args),
     }
 }
