@@ -201,6 +201,7 @@ fn to_json(args: &DiagnoseArgs, spec: &Spec, d: &Diagnosis) -> Value {
             "rate_hz": number(d.rate_hz),
             "cutoff_hz": d.cutoff_hz.map(number),
             "edge_samples": d.edge_dropped,
+            "stride": d.stride,
         },
     })
 }
@@ -366,7 +367,7 @@ fn report(
             predicted: &d.series.after,
         },
         holdout_from: d.series.holdout_from,
-        acf_lag_s: d.residual_after.step as f64 / d.rate_hz,
+        acf_lag_s: (d.residual_after.step * d.stride) as f64 / d.rate_hz,
         acf_before: &d.residual_before.autocorrelation,
         acf_after: &d.residual_after.autocorrelation,
         acf_band: 1.96 / tested.sqrt(),

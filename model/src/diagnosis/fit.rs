@@ -95,7 +95,8 @@ pub(crate) struct Fitted {
     design: DMatrix<f64>,
 }
 
-/// Kept rows of the fit or held-out part whose delayed input lies in their own record.
+/// Every `stride`-th kept row of the fit or held-out part whose delayed input lies in its
+/// own record.
 fn rows(signals: &Signals, delay: usize, holdout: bool) -> Vec<usize> {
     let range = if holdout {
         signals.holdout_from..signals.len()
@@ -103,6 +104,7 @@ fn rows(signals: &Signals, delay: usize, holdout: bool) -> Vec<usize> {
         0..signals.holdout_from
     };
     range
+        .step_by(signals.stride)
         .filter(|&r| signals.is_kept(r) && r >= signals.segment_start(r) + delay)
         .collect()
 }

@@ -35,6 +35,8 @@ pub(crate) struct Library<'a> {
     velocity_scale: f64,
     rigid_body: Option<Vec<f64>>,
     payload: Option<Vec<f64>>,
+    /// The wavenumbers a position ripple is tried at.
+    ripple_grid: Vec<f64>,
     /// [`Library::position_slope`] of the last model asked about, keyed by its effects.
     slope_cache: RefCell<Option<(Vec<Effect>, Vec<f64>)>>,
 }
@@ -63,6 +65,7 @@ impl<'a> Library<'a> {
             let bare = rigid_body.as_ref()?;
             Some(loaded.iter().zip(bare).map(|(l, b)| l - b).collect())
         });
+        let ripple_grid = ripple_grid(signals, joint, hi - lo);
         Library {
             signals,
             joint,
@@ -71,6 +74,7 @@ impl<'a> Library<'a> {
             velocity_scale,
             rigid_body,
             payload,
+            ripple_grid,
             slope_cache: RefCell::new(None),
         }
     }
@@ -108,7 +112,7 @@ impl<'a> Library<'a> {
             }),
             Effect::PositionRipple => Some(Setting {
                 name: "k",
-                grid: self.ripple_grid(),
+                grid: self.ripple_grid.clone(),
             }),
             _ => None,
         }
@@ -351,31 +355,36 @@ impl<'a> Library<'a> {
         }
         direction
     }
+}
 
-    /// Ripple wavenumbers `k` (per unit of position): from two periods over the fit part's
-    /// range of positions to a period of 20 typical steps between samples, at most 60
-    /// values spaced by 5 %.
-    fn ripple_grid(&self) -> Vec<f64> {
-        let s = self.signals;
-        let q = &s.q[self.joint][..s.holdout_from];
-        let range = self.moving_speed / 0.05;
-        let mut steps: Vec<f64> = q.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
-        steps.sort_by(f64::total_cmp);
-        let typical = steps.get(steps.len() * 3 / 4).copied().unwrap_or(0.0);
-        let k_min = 2.0 * std::f64::consts::TAU / range;
-        let k_max = if typical > 0.0 {
-            std::f64::consts::TAU / (20.0 * typical)
-        } else {
-            k_min * 50.0
-        };
-        let mut grid = Vec::new();
-        let mut k = k_min;
-        while k <= k_max && grid.len() < 60 {
-            grid.push(k);
-            k *= 1.05;
-        }
-        grid
+/// Ripple wavenumbers `k` (per unit of position): from two periods over the fit part's
+/// `range` of positions to a period of 20 typical steps between samples, at most 60
+/// values spaced by 5 %.
+fn ripple_grid(signals: &Signals, joint: usize, range: f64) -> Vec<f64> {
+    let q = &signals.q[joint][..signals.holdout_from];
+    let mut steps: Vec<f64> = q.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+    let typical = if steps.is_empty() {
+        0.0
+    } else {
+        let at = steps.len() * 3 / 4;
+        *steps.select_nth_unstable_by(at, f64::total_cmp).1
+    };
+    if range.is_nan() || range <= 0.0 {
+        return Vec::new();
     }
+    let k_min = 2.0 * std::f64::consts::TAU / range;
+    let k_max = if typical > 0.0 {
+        std::f64::consts::TAU / (20.0 * typical)
+    } else {
+        k_min * 50.0
+    };
+    let mut grid = Vec::new();
+    let mut k = k_min;
+    while k <= k_max && grid.len() < 60 {
+        grid.push(k);
+        k *= 1.05;
+    }
+    grid
 }
 
 /// The chain's inverse dynamics at every row, joint `joint`'s torque, with that joint's

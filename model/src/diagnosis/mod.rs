@@ -206,8 +206,11 @@ pub struct Diagnosis {
     pub residual_after: ResidualTests,
     /// The verdict on the final residual.
     pub verdict: Verdict,
-    /// Sampling rate, Hz; filter cutoff, Hz; samples dropped at each end.
+    /// Sampling rate, Hz; filter cutoff, Hz; samples dropped at each end; the rows fitted
+    /// and scored are `stride` samples apart.
     pub rate_hz: f64,
+    /// See `rate_hz`.
+    pub stride: usize,
     /// See `rate_hz`.
     pub cutoff_hz: Option<f64>,
     /// See `rate_hz`.
@@ -273,8 +276,9 @@ pub fn diagnose(
     let joint = spec.joint;
     let fit_q = &signals.q[joint][..signals.holdout_from];
     let fit_dq = &signals.dq[joint][..signals.holdout_from];
+    // In held-out rows, which are `stride` samples apart.
     let step = thinning_step(
-        signals.rate_hz,
+        signals.rate_hz / signals.stride as f64,
         signals.cutoff_hz,
         bandwidth_hz(fit_q, fit_dq),
         before_fit.holdout_rows.len(),
@@ -353,6 +357,7 @@ pub fn diagnose(
         residual_after,
         verdict,
         rate_hz: signals.rate_hz,
+        stride: signals.stride,
         cutoff_hz: signals.cutoff_hz,
         edge_dropped: signals.edge_dropped,
         series: kept_series(

@@ -126,22 +126,30 @@ pub(crate) fn with_best_term(
             grid[(best + 1).min(grid.len() - 1)].ln(),
         );
         let mut form_best = evaluated.swap_remove(best);
+        // Golden section: each step keeps one interior point and evaluates one new one.
         let golden = 0.5 * (5f64.sqrt() - 1.0);
-        for _ in 0..12 {
-            let a = hi - golden * (hi - lo);
-            let b = lo + golden * (hi - lo);
-            let ca = try_term(term(a.exp())?)?;
-            let cb = try_term(term(b.exp())?)?;
+        let mut a = hi - golden * (hi - lo);
+        let mut b = lo + golden * (hi - lo);
+        let mut ca = try_term(term(a.exp())?)?;
+        let mut cb = try_term(term(b.exp())?)?;
+        for _ in 0..10 {
             if sse(&ca) < sse(&cb) {
                 hi = b;
-                if sse(&ca) < sse(&form_best) {
-                    form_best = ca;
-                }
+                b = a;
+                a = hi - golden * (hi - lo);
+                let new = try_term(term(a.exp())?)?;
+                cb = std::mem::replace(&mut ca, new);
             } else {
                 lo = a;
-                if sse(&cb) < sse(&form_best) {
-                    form_best = cb;
-                }
+                a = b;
+                b = lo + golden * (hi - lo);
+                let new = try_term(term(b.exp())?)?;
+                ca = std::mem::replace(&mut cb, new);
+            }
+        }
+        for c in [ca, cb] {
+            if sse(&c) < sse(&form_best) {
+                form_best = c;
             }
         }
         if sse(&form_best) < sse(&winner) {

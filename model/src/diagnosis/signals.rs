@@ -45,6 +45,10 @@ pub(crate) struct Signals {
     /// Samples at each end of each record still marked by the filter's edges: inputs to a
     /// delayed model, never fitted or scored.
     pub edge_dropped: usize,
+    /// Rows fitted and scored: every `stride`-th. After the zero-phase filter nothing
+    /// varies faster than the cutoff, and rows `rate / (4 cutoff)` apart (twice the Nyquist
+    /// rate of the filtered signals) carry all there is; 1 for an unfiltered record.
+    pub stride: usize,
     /// What a model that explains everything but the target's white noise leaves: that
     /// noise's deviation, through the filter (the fit record's).
     pub noise_floor: f64,
@@ -104,6 +108,9 @@ impl Signals {
             cutoff_hz: parts[0].cutoff_hz,
             edge_dropped: parts[0].edge,
             noise_floor: parts[0].noise_floor,
+            stride: parts[0].cutoff_hz.map_or(1, |fc| {
+                ((parts[0].rate_hz / (4.0 * fc)).floor() as usize).max(1)
+            }),
         };
         for p in parts {
             let start = signals.t_s.len();

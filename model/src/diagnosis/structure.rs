@@ -88,7 +88,7 @@ pub(crate) fn thinning_step(
     bandwidth_hz: f64,
     samples: usize,
 ) -> usize {
-    let from_cutoff = cutoff_hz.map_or(1.0, |fc| (rate_hz / fc).ceil());
+    let from_cutoff = cutoff_hz.map_or(1.0, |fc| (rate_hz / fc).ceil().max(1.0));
     let from_signal = if bandwidth_hz > 0.0 {
         (rate_hz / (10.0 * bandwidth_hz)).floor()
     } else {
