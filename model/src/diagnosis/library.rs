@@ -331,10 +331,11 @@ impl<'a> Library<'a> {
                 }
                 vec![fixed]
             }
-            Effect::PositionRipple => vec![
-                map(q, &|v| (value * v).sin()),
-                map(q, &|v| (value * v).cos()),
-            ],
+            Effect::PositionRipple => {
+                let (sin, cos): (Vec<f64>, Vec<f64>) =
+                    q.iter().map(|v| (value * v).sin_cos()).unzip();
+                vec![sin, cos]
+            }
             Effect::TimeDelay => Vec::new(),
         })
     }
@@ -358,8 +359,8 @@ impl<'a> Library<'a> {
 }
 
 /// Ripple wavenumbers `k` (per unit of position): from two periods over the fit part's
-/// `range` of positions to a period of 20 typical steps between samples, at most 60
-/// values spaced by 5 %.
+/// `range` of positions to a period of 20 typical steps between samples, at most 40
+/// values spaced by 8 % (the golden section refines the best).
 fn ripple_grid(signals: &Signals, joint: usize, range: f64) -> Vec<f64> {
     let q = &signals.q[joint][..signals.holdout_from];
     let mut steps: Vec<f64> = q.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
@@ -380,9 +381,9 @@ fn ripple_grid(signals: &Signals, joint: usize, range: f64) -> Vec<f64> {
     };
     let mut grid = Vec::new();
     let mut k = k_min;
-    while k <= k_max && grid.len() < 60 {
+    while k <= k_max && grid.len() < 40 {
         grid.push(k);
-        k *= 1.05;
+        k *= 1.08;
     }
     grid
 }

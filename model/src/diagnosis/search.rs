@@ -9,8 +9,8 @@
 //! 2. its held-out RMSE falls by at least `min_holdout_gain` (default 5 %);
 //! 3. its coefficients are significant with autocorrelation-robust (Newey-West) standard
 //!    errors: the Wald statistic beats the chi-square quantile at `significance` divided by
-//!    the number of settings tried in the round (Bonferroni), so a grid of 60 ripple
-//!    wavenumbers pays for its 60 chances;
+//!    the number of settings tried in the round (Bonferroni), so a grid of 40 ripple
+//!    wavenumbers pays for its 40 chances;
 //! 4. its coefficients are physical (positive friction, inertia and mass; a misalignment
 //!    under 60 degrees; a delay of the target behind the model).
 //!

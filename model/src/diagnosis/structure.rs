@@ -226,8 +226,25 @@ impl Explainer for Periodic<'_> {
             while f <= f_max {
                 let w = TAU * f;
                 let (mut s, mut c, mut ss, mut cc) = (0.0, 0.0, 0.0, 0.0);
-                for &i in fit {
-                    let (si, ci) = (w * t(i)).sin_cos();
+                // The phasor e^{i w t} rotated from row to row (the rows are mostly
+                // evenly spaced: the step's rotation is recomputed only when it changes),
+                // and set afresh every 256 rows against rounding.
+                let (mut si, mut ci) = (w * t(fit[0])).sin_cos();
+                let (mut step, mut rotation) = (f64::NAN, (0.0, 1.0));
+                for (k, &i) in fit.iter().enumerate() {
+                    if k > 0 {
+                        if k % 256 == 0 {
+                            (si, ci) = (w * t(i)).sin_cos();
+                        } else {
+                            let dt = t(i) - t(fit[k - 1]);
+                            if dt != step {
+                                step = dt;
+                                rotation = (w * dt).sin_cos();
+                            }
+                            let (rs, rc) = rotation;
+                            (si, ci) = (si * rc + ci * rs, ci * rc - si * rs);
+                        }
+                    }
                     s += left[i] * si;
                     c += left[i] * ci;
                     ss += si * si;
