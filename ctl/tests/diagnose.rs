@@ -391,3 +391,36 @@ fn a_misaligned_forearm_on_static_postures_is_found_as_in_003() {
     // 003: 1.9 N without the angle, 0.62 N with it.
     assert!(before > 2.5 * after, "{before} {after}");
 }
+
+#[test]
+fn the_pandas_published_model_is_diagnosed_joint_by_joint() {
+    let log = workspace_root().join("../shared/data/franka/exciting_traj_1.csv");
+    if !log.is_file() {
+        println!(
+            "SKIPPED: {} is absent (the Franka Panda's log is not in the repository; \
+             docs/examples/franka-diagnosis/ holds its diagnosis)",
+            log.display()
+        );
+        return;
+    }
+    for joint in [2, 4, 7] {
+        let spec = workspace_root()
+            .join(format!("docs/examples/franka-diagnosis/joint{joint}.toml"))
+            .display()
+            .to_string();
+        let d = diagnose(&log, &spec, &[]);
+        let (before, after) = (
+            d["before"]["nrmse"].as_f64().unwrap(),
+            d["after"]["nrmse"].as_f64().unwrap(),
+        );
+        println!(
+            "joint {joint}: found {:?}; NRMSE {:.1} % -> {:.1} %; {}",
+            found(&d),
+            100.0 * before,
+            100.0 * after,
+            d["residual"]["verdict"]
+        );
+        assert!(after <= before);
+        assert!(d["residual"]["verdict"].is_string());
+    }
+}

@@ -2,6 +2,8 @@
 //! search needs: held-out residuals, how far each column is from the span of the others,
 //! and autocorrelation-robust standard errors.
 
+use std::sync::Arc;
+
 use nalgebra::{DMatrix, DVector};
 
 use crate::residual::autocorrelation;
@@ -14,7 +16,8 @@ use super::signals::Signals;
 #[derive(Debug, Clone)]
 pub(crate) struct Term {
     pub effect: Effect,
-    pub columns: Vec<Vec<f64>>,
+    /// Shared: a model is cloned for every candidate tried, its columns are not.
+    pub columns: Arc<Vec<Vec<f64>>>,
     /// Settings the columns were built with (a smoothing velocity, a ripple's `k`...).
     pub settings: Vec<(&'static str, f64)>,
     /// Held at these coefficients instead of fitted.
@@ -52,7 +55,7 @@ impl Model {
         self.terms
             .iter()
             .filter(|t| t.fixed.is_none())
-            .flat_map(|t| &t.columns)
+            .flat_map(|t| t.columns.iter())
     }
 
     /// Index of the first free coefficient of each term (`None` for held terms).

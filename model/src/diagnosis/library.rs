@@ -2,7 +2,7 @@
 //! nonlinear effect is tried at (a grid; the search keeps the one with the smallest fit
 //! error), and the physical meaning of the fitted coefficients.
 
-use std::cell::RefCell;
+use std::sync::{Arc, Mutex};
 
 use crate::any_chain::AnyChain;
 use crate::zero_phase::low_pass;
@@ -38,7 +38,7 @@ pub(crate) struct Library<'a> {
     /// The wavenumbers a position ripple is tried at.
     ripple_grid: Vec<f64>,
     /// [`Library::position_slope`] of the last model asked about, keyed by its effects.
-    slope_cache: RefCell<Option<(Vec<Effect>, Vec<f64>)>>,
+    slope_cache: Mutex<Option<(Vec<Effect>, Vec<f64>)>>,
 }
 
 /// The setting a nonlinear effect's columns are built at, and the grid it is searched on
@@ -75,7 +75,7 @@ impl<'a> Library<'a> {
             rigid_body,
             payload,
             ripple_grid,
-            slope_cache: RefCell::new(None),
+            slope_cache: Mutex::new(None),
         }
     }
 
@@ -200,7 +200,7 @@ impl<'a> Library<'a> {
         }
         Ok(Term {
             effect,
-            columns,
+            columns: Arc::new(columns),
             settings,
             fixed: None,
         })
@@ -224,7 +224,7 @@ impl<'a> Library<'a> {
     /// them). Cached for the model of the round.
     fn position_slope(&self, model: &Model) -> Vec<f64> {
         let key: Vec<Effect> = model.terms.iter().map(|t| t.effect).collect();
-        if let Some((k, slope)) = self.slope_cache.borrow().as_ref()
+        if let Some((k, slope)) = self.slope_cache.lock().expect("unpoisoned").as_ref()
             && *k == key
         {
             return slope.clone();
@@ -252,7 +252,7 @@ impl<'a> Library<'a> {
                 }
             }
         }
-        *self.slope_cache.borrow_mut() = Some((key, slope.clone()));
+        *self.slope_cache.lock().expect("unpoisoned") = Some((key, slope.clone()));
         slope
     }
 

@@ -219,7 +219,7 @@ fn delay_t(signals: &Signals, model: &Model, current: &Fitted) -> (f64, bool) {
     m.delay = 0;
     m.terms.push(Term {
         effect: Effect::TimeDelay,
-        columns: vec![rate],
+        columns: std::sync::Arc::new(vec![rate]),
         settings: Vec::new(),
         fixed: None,
     });
@@ -378,6 +378,121 @@ fn judge(
     (t, reason)
 }
 
+/// What every candidate of a round is evaluated against.
+struct Round<'a> {
+    signals: &'a Signals,
+    library: &'a Library<'a>,
+    model: &'a Model,
+    moves: bool,
+    max_delay: usize,
+    current_rmse: f64,
+}
+
+impl Round<'_> {
+    /// `effect` added to the round's model at its best setting, with the number of settings
+    /// tried; `Err` with the reason when it is not identifiable in these data.
+    fn evaluate(&self, effect: Effect) -> (usize, Result<Evaluation, String>) {
+        let library = self.library;
+        if effect.needs_motion() && !self.moves {
+            return (
+                0,
+                Err(format!(
+                    "the joint moves faster than {:.3e}/s in only {:.1} % of the fit samples",
+                    library.moving_speed,
+                    100.0 * library.moving_fraction()
+                )),
+            );
+        }
+        let resting = 1.0 - library.moving_fraction();
+        if effect == Effect::Backlash && resting < MIN_RESTING_FRACTION {
+            return (
+                0,
+                Err(format!(
+                    "the joint rests (slower than {:.3e}/s) in only {:.1} % of the fit \
+                     samples: a backlash differs from Coulomb friction only at rest",
+                    library.moving_speed,
+                    100.0 * resting
+                )),
+            );
+        }
+        let (tried, candidate) = if effect == Effect::TimeDelay {
+            (
+                self.max_delay.min(40),
+                best_delay(self.signals, self.model, self.max_delay)
+                    .map(|(m, f)| (m, f, Vec::new())),
+            )
+        } else {
+            let tried = library.setting(effect).map_or(1, |s| s.grid.len());
+            match with_best_term(self.signals, library, effect, self.model, None) {
+                Ok(c) => (
+                    tried,
+                    c.map(|(m, f)| {
+                        let tested = last_term_coefficients(&m);
+                        (m, f, tested)
+                    }),
+                ),
+                Err(why) => return (tried, Err(why)),
+            }
+        };
+        let Some((model, fitted, tested)) = candidate else {
+            return (tried, Err("too few samples".into()));
+        };
+        let worst = tested
+            .iter()
+            .map(|&k| fitted.tolerance[k])
+            .fold(1.0_f64, f64::min);
+        if worst < MIN_CANDIDATE_TOLERANCE {
+            return (
+                tried,
+                Err(format!(
+                    "its column is empty or a combination of the model's in these data \
+                     (1 - R^2 = {worst:.1e})"
+                )),
+            );
+        }
+        let gain = 1.0 - fitted.holdout_rmse() / self.current_rmse;
+        (
+            tried,
+            Ok(Evaluation {
+                effect,
+                model,
+                fitted,
+                gain,
+                tested,
+            }),
+        )
+    }
+}
+
+/// `f` of every item, on as many threads as the machine has cores (offline: a round's
+/// candidates are independent), in the items' order. Items are dealt out in turn, so the
+/// costly ones (the gridded effects sit at the end of [`Effect::ALL`]) spread over the
+/// threads.
+fn in_parallel<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .clamp(1, items.len().max(1));
+    let mut results: Vec<(usize, R)> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..threads)
+            .map(|k| {
+                let f = &f;
+                scope.spawn(move || {
+                    (k..items.len())
+                        .step_by(threads)
+                        .map(|i| (i, f(&items[i])))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().expect("a candidate's evaluation panicked"))
+            .collect()
+    });
+    results.sort_by_key(|(i, _)| *i);
+    results.into_iter().map(|(_, r)| r).collect()
+}
+
 /// Runs the forward selection from the declared `model`, fitted as `fitted`.
 pub(crate) fn search(
     signals: &Signals,
@@ -393,90 +508,38 @@ pub(crate) fn search(
     let max_delay = (settings.max_delay_s * signals.rate_hz).round() as usize;
     loop {
         let current_rmse = fitted.holdout_rmse();
+        let candidates: Vec<Effect> = Effect::ALL
+            .into_iter()
+            .filter(|e| !declared.contains(e) && !model.has(*e))
+            .filter(|e| *e != Effect::TimeDelay || (model.delay == 0 && max_delay > 0))
+            .collect();
+        let round = Round {
+            signals,
+            library,
+            model: &model,
+            moves,
+            max_delay,
+            current_rmse,
+        };
+        let outcomes = in_parallel(&candidates, |effect| round.evaluate(*effect));
         let mut evaluations = Vec::new();
         let mut tried = 0usize;
-        for effect in Effect::ALL {
-            if declared.contains(&effect) || model.has(effect) {
-                continue;
-            }
-            if effect == Effect::TimeDelay && model.delay > 0 {
-                continue;
-            }
-            let not_identifiable = |why: String| Considered {
-                effect,
-                outcome: Outcome::NotIdentifiable(why),
-                holdout_gain: 0.0,
-                t_stat: 0.0,
-            };
-            if effect.needs_motion() && !moves {
-                considered.insert(
-                    effect,
-                    not_identifiable(format!(
-                        "the joint moves faster than {:.3e}/s in only {:.1} % of the fit samples",
-                        library.moving_speed,
-                        100.0 * library.moving_fraction()
-                    )),
-                );
-                continue;
-            }
-            let resting = 1.0 - library.moving_fraction();
-            if effect == Effect::Backlash && resting < MIN_RESTING_FRACTION {
-                considered.insert(
-                    effect,
-                    not_identifiable(format!(
-                        "the joint rests (slower than {:.3e}/s) in only {:.1} % of the fit \
-                         samples: a backlash differs from Coulomb friction only at rest",
-                        library.moving_speed,
-                        100.0 * resting
-                    )),
-                );
-                continue;
-            }
-            let candidate = if effect == Effect::TimeDelay {
-                if max_delay == 0 {
-                    continue;
+        for (effect, (settings_tried, outcome)) in candidates.iter().zip(outcomes) {
+            tried += settings_tried;
+            match outcome {
+                Ok(e) => evaluations.push(e),
+                Err(why) => {
+                    considered.insert(
+                        *effect,
+                        Considered {
+                            effect: *effect,
+                            outcome: Outcome::NotIdentifiable(why),
+                            holdout_gain: 0.0,
+                            t_stat: 0.0,
+                        },
+                    );
                 }
-                tried += max_delay.min(40);
-                best_delay(signals, &model, max_delay).map(|(m, f)| (m, f, Vec::new()))
-            } else {
-                tried += library.setting(effect).map_or(1, |s| s.grid.len());
-                match with_best_term(signals, library, effect, &model, None) {
-                    Ok(c) => c.map(|(m, f)| {
-                        let tested = last_term_coefficients(&m);
-                        (m, f, tested)
-                    }),
-                    Err(why) => {
-                        considered.insert(effect, not_identifiable(why));
-                        continue;
-                    }
-                }
-            };
-            let Some((m, f, tested)) = candidate else {
-                considered.insert(effect, not_identifiable("too few samples".into()));
-                continue;
-            };
-            let worst = tested
-                .iter()
-                .map(|&k| f.tolerance[k])
-                .fold(1.0_f64, f64::min);
-            if worst < MIN_CANDIDATE_TOLERANCE {
-                considered.insert(
-                    effect,
-                    not_identifiable(format!(
-                        "its column is empty or a combination of the model's in these data \
-                         (1 - R^2 = {worst:.1e})"
-                    )),
-                );
-                continue;
             }
-            let gain = 1.0 - f.holdout_rmse() / current_rmse;
-            evaluations.push(Evaluation {
-                effect,
-                model: m,
-                fitted: f,
-                gain,
-                tested,
-            });
         }
         evaluations.sort_by(|a, b| b.gain.total_cmp(&a.gain));
         let mut qualified: Vec<(Evaluation, f64)> = Vec::new();
