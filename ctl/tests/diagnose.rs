@@ -390,6 +390,33 @@ fn a_misaligned_forearm_on_static_postures_is_found_as_in_003() {
     assert!((found_param(&d, "phi_rad") - 0.21).abs() < 0.01);
     // 003: 1.9 N without the angle, 0.62 N with it.
     assert!(before > 2.5 * after, "{before} {after}");
+
+    // The same postures through eq. (5) itself, by Levenberg-Marquardt.
+    let text = ok(&[
+        "--rig",
+        &rig.display().to_string(),
+        "model",
+        "weight",
+        "--recording",
+        &data.display().to_string(),
+    ]);
+    println!("{text}");
+    let value = |key: &str| -> f64 {
+        let line = text.lines().find(|l| l.starts_with(key)).unwrap();
+        line.split('=').nth(1).unwrap().trim().parse().unwrap()
+    };
+    assert!((value("m_eq_kg") - 1.93).abs() < 0.02);
+    assert!((value("misalignment_deg").to_radians() - 0.21).abs() < 0.005);
+    let mae = |label: &str| -> f64 {
+        let line = text.lines().find(|l| l.contains(label)).unwrap();
+        let after = line.split("MAE ").nth(1).unwrap();
+        after.split(' ').next().unwrap().parse().unwrap()
+    };
+    let (without, with) = (mae("without the misalignment"), mae("with it"));
+    assert!(
+        without > 2.5 * with,
+        "MAE {without} N without, {with} N with"
+    );
 }
 
 #[test]

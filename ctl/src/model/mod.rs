@@ -8,6 +8,7 @@ mod identify;
 mod recording;
 mod report;
 mod torque_net;
+mod weight;
 
 use std::path::PathBuf;
 
@@ -19,6 +20,7 @@ pub use excite::ExciteArgs;
 pub use feedforward::FeedforwardArgs;
 pub use identify::IdentifyArgs;
 pub use torque_net::TorqueNetArgs;
+pub use weight::WeightArgs;
 
 use crate::error::CtlError;
 
@@ -45,6 +47,10 @@ pub enum ModelAction {
     /// Identify the rigid-body base parameters and joint friction from recorded runs on an
     /// excitation (001 sec. 2.2.4, weighted least squares); --validate predicts another run.
     Identify(IdentifyArgs),
+    /// Identify the person's weight model on static postures (003 eq. 5: m_eq and the
+    /// misalignment angle, by Levenberg-Marquardt) and print the [joints.weight_support]
+    /// lines, with the fit without the angle beside it.
+    Weight(WeightArgs),
 }
 
 impl ModelAction {
@@ -55,6 +61,7 @@ impl ModelAction {
             ModelAction::Diagnose(_) => "exoctl model diagnose",
             ModelAction::Excite(_) => "exoctl model excite",
             ModelAction::Identify(_) => "exoctl model identify",
+            ModelAction::Weight(_) => "exoctl model weight",
         }
     }
 
@@ -65,6 +72,7 @@ impl ModelAction {
             ModelAction::Diagnose(_) => &[],
             ModelAction::Excite(args) => &args.overrides,
             ModelAction::Identify(args) => &args.overrides,
+            ModelAction::Weight(args) => &args.overrides,
         }
     }
 }
@@ -114,5 +122,6 @@ pub fn run(rig_file: Option<String>, action: &ModelAction) -> Result<String, Ctl
         ModelAction::Diagnose(args) => diagnose::run(args),
         ModelAction::Excite(args) => excite::run(&rig, args),
         ModelAction::Identify(args) => identify::run(&rig, args),
+        ModelAction::Weight(args) => weight::run(&rig, args),
     }
 }
