@@ -183,6 +183,32 @@ fn each_undeclared_effect_of_the_simulator_is_named_and_the_error_falls_to_the_n
 }
 
 #[test]
+fn a_play_before_the_angle_sensor_is_named_backlash() {
+    // 1 deg of play between the joint and its encoder: the sensor stands still at each
+    // reversal while the joint crosses the play, and the controller, closing on it, pushes.
+    let dir = TempDir::new("diagnose-play");
+    let data = simulate(
+        dir.path(),
+        "play",
+        &["sim.joints[arm].sensors.backlash_deg=1".into()],
+    );
+    let d = diagnose(&data, &spec("pendulum.toml"), &[]);
+    println!(
+        "found {:?} {}; held-out RMSE {:.4} -> {:.4} N m; {} {:?}",
+        found(&d),
+        d["found"][0]["params"],
+        d["before"]["rmse"].as_f64().unwrap(),
+        d["after"]["rmse"].as_f64().unwrap(),
+        d["residual"]["verdict"],
+        d["residual"]["depends_on"]
+    );
+    assert_eq!(found(&d), ["backlash"]);
+    assert!(d["found"][0]["params"]["play"].as_f64().unwrap() > 0.0);
+    // The crossings are not all explained: the residual says so.
+    assert_eq!(d["residual"]["verdict"], "structured_unexplained");
+}
+
+#[test]
 fn a_payload_is_weighed_against_the_rig_files_chain() {
     let dir = TempDir::new("diagnose-payload");
     let data = simulate(

@@ -2,14 +2,13 @@
 //! nonlinear effect is tried at (a grid; the search keeps the one with the smallest fit
 //! error), and the physical meaning of the fitted coefficients.
 
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 use crate::any_chain::AnyChain;
 use crate::zero_phase::low_pass;
 
 use super::effect::Effect;
-use super::fit::{Model, Term, fit, rms};
-use super::search::term_coefficients;
+use super::fit::{Model, Term, rms};
 use super::signals::Signals;
 
 /// The rig's chain for `rigid_body` and `payload`: the declared chain, and the same chain
@@ -37,8 +36,6 @@ pub(crate) struct Library<'a> {
     payload: Option<Vec<f64>>,
     /// The wavenumbers a position ripple is tried at.
     ripple_grid: Vec<f64>,
-    /// [`Library::position_slope`] of the last model asked about, keyed by its effects.
-    slope_cache: Mutex<Option<(Vec<Effect>, Vec<f64>)>>,
 }
 
 /// The setting a nonlinear effect's columns are built at, and the grid it is searched on
@@ -59,9 +56,9 @@ impl<'a> Library<'a> {
         let moving_speed = (0.05 * (hi - lo)).max(1e-12);
         let speeds: Vec<f64> = fit_rows().map(|r| signals.dq[joint][r]).collect();
         let velocity_scale = rms(&speeds).max(1e-12);
-        let rigid_body = chain.map(|c| chain_torque(signals, joint, &c.chain, 0.0));
+        let rigid_body = chain.map(|c| chain_torque(signals, joint, &c.chain));
         let payload = chain.and_then(|c| {
-            let loaded = chain_torque(signals, joint, c.unit_payload.as_ref()?, 0.0);
+            let loaded = chain_torque(signals, joint, c.unit_payload.as_ref()?);
             let bare = rigid_body.as_ref()?;
             Some(loaded.iter().zip(bare).map(|(l, b)| l - b).collect())
         });
@@ -75,8 +72,19 @@ impl<'a> Library<'a> {
             rigid_body,
             payload,
             ripple_grid,
-            slope_cache: Mutex::new(None),
         }
+    }
+
+    /// The target's joint and the rig's chain the library was built with.
+    pub fn joint_and_chain(&self) -> (usize, Option<&'a ChainModel>) {
+        (self.joint, self.chain)
+    }
+
+    /// The setting grid of a play before the position sensor: from 0.1 % to 13 % of the fit
+    /// part's range of positions, doubling.
+    pub fn play_grid(&self) -> Vec<f64> {
+        let range = self.moving_speed / 0.05;
+        (0..8).map(|k| range * 1e-3 * 2f64.powi(k)).collect()
     }
 
     /// Fraction of the fit rows at which the joint moves faster than `moving_speed`.
@@ -145,35 +153,7 @@ impl<'a> Library<'a> {
     /// target is a smoothed step and not a switch of the filtered velocity. A gain's column
     /// is made of filtered columns already.
     pub fn term_at(&self, effect: Effect, model: &Model, value: f64) -> Result<Term, String> {
-        self.term_in_form(effect, model, value, 0)
-    }
-
-    /// The forms an effect comes in, tried one by one: a backlash sits at the output (an
-    /// offset towards the last motion) or between the joint and its position sensor (the
-    /// sensor lags the joint by half the play towards the last motion, so the model's
-    /// position terms see `q + s b / 2`: the column `s dy/dq`).
-    pub fn forms(&self, effect: Effect) -> usize {
-        if effect == Effect::Backlash { 2 } else { 1 }
-    }
-
-    /// [`Library::term_at`] in form `form` (see [`Library::forms`]).
-    pub fn term_in_form(
-        &self,
-        effect: Effect,
-        model: &Model,
-        value: f64,
-        form: usize,
-    ) -> Result<Term, String> {
-        let mut columns = if effect == Effect::Backlash && form == 1 {
-            let s = self.last_direction(value);
-            let slope = self.position_slope(model);
-            if slope.iter().all(|v| *v == 0.0) {
-                return Err("the model has no position term for a sensor's play to shift".into());
-            }
-            vec![s.iter().zip(&slope).map(|(a, b)| a * b).collect()]
-        } else {
-            self.columns(effect, model, value, 0.0)?
-        };
+        let mut columns = self.columns(effect, model, value)?;
         if let Some(fc) = self.signals.cutoff_hz
             && effect != Effect::Gain
         {
@@ -191,13 +171,10 @@ impl<'a> Library<'a> {
                 c.iter_mut().for_each(|v| *v -= mean);
             }
         }
-        let mut settings = match self.setting(effect) {
+        let settings = match self.setting(effect) {
             Some(s) => vec![(s.name, value)],
             None => Vec::new(),
         };
-        if effect == Effect::Backlash {
-            settings.push(("at_sensor", form as f64));
-        }
         Ok(Term {
             effect,
             columns: Arc::new(columns),
@@ -219,59 +196,9 @@ impl<'a> Library<'a> {
         out
     }
 
-    /// `dy/dq` of `model` fitted as it stands: the change of its prediction per unit of the
-    /// target joint's position, by central differences of its position terms (filtered like
-    /// them). Cached for the model of the round.
-    fn position_slope(&self, model: &Model) -> Vec<f64> {
-        let key: Vec<Effect> = model.terms.iter().map(|t| t.effect).collect();
-        if let Some((k, slope)) = self.slope_cache.lock().expect("unpoisoned").as_ref()
-            && *k == key
-        {
-            return slope.clone();
-        }
-        let n = self.signals.len();
-        let mut slope = vec![0.0; n];
-        if let Some(fitted) = fit(self.signals, model) {
-            let h = 1e-4 * (self.moving_speed / 0.05).max(1e-3);
-            for (i, term) in model.terms.iter().enumerate() {
-                if matches!(term.effect, Effect::Gain | Effect::Backlash) {
-                    continue;
-                }
-                let value = term.settings.first().map_or(f64::NAN, |s| s.1);
-                let (Ok(plus), Ok(minus)) = (
-                    self.columns(term.effect, model, value, h),
-                    self.columns(term.effect, model, value, -h),
-                ) else {
-                    continue;
-                };
-                let c = term_coefficients(model, &fitted, i);
-                for ((p, m), coef) in plus.iter().zip(&minus).zip(&c) {
-                    for r in 0..n {
-                        slope[r] += coef * (p[r] - m[r]) / (2.0 * h);
-                    }
-                }
-            }
-        }
-        *self.slope_cache.lock().expect("unpoisoned") = Some((key, slope.clone()));
-        slope
-    }
-
-    /// The columns of `effect` with the target joint's position moved by `q_shift`.
-    fn columns(
-        &self,
-        effect: Effect,
-        model: &Model,
-        value: f64,
-        q_shift: f64,
-    ) -> Result<Vec<Vec<f64>>, String> {
+    fn columns(&self, effect: Effect, model: &Model, value: f64) -> Result<Vec<Vec<f64>>, String> {
         let s = self.signals;
-        let shifted: Vec<f64>;
-        let q = if q_shift == 0.0 {
-            &s.q[self.joint]
-        } else {
-            shifted = s.q[self.joint].iter().map(|v| v + q_shift).collect();
-            &shifted
-        };
+        let q = &s.q[self.joint];
         let dq = &s.dq[self.joint];
         let ddq = &s.ddq[self.joint];
         let map =
@@ -301,22 +228,12 @@ impl<'a> Library<'a> {
                 }
                 vec![map(q, &f64::sin)]
             }
-            Effect::RigidBody => match (&self.rigid_body, self.chain) {
-                (Some(column), _) if q_shift == 0.0 => vec![column.clone()],
-                (Some(_), Some(c)) => vec![chain_torque(s, self.joint, &c.chain, q_shift)],
-                _ => return Err("needs the rig's chain (`rig` in the spec)".into()),
+            Effect::RigidBody => match &self.rigid_body {
+                Some(column) => vec![column.clone()],
+                None => return Err("needs the rig's chain (`rig` in the spec)".into()),
             },
             Effect::Payload => match (&self.payload, self.chain) {
-                (Some(column), _) if q_shift == 0.0 => vec![column.clone()],
-                (Some(_), Some(c)) => {
-                    let unit = c
-                        .unit_payload
-                        .as_ref()
-                        .expect("a payload column has its chain");
-                    let loaded = chain_torque(s, self.joint, unit, q_shift);
-                    let bare = chain_torque(s, self.joint, &c.chain, q_shift);
-                    vec![loaded.iter().zip(&bare).map(|(l, b)| l - b).collect()]
-                }
+                (Some(column), _) => vec![column.clone()],
                 (None, Some(_)) => {
                     return Err("needs a payload position in the rig's [model.payload]".into());
                 }
@@ -388,9 +305,8 @@ fn ripple_grid(signals: &Signals, joint: usize, range: f64) -> Vec<f64> {
     grid
 }
 
-/// The chain's inverse dynamics at every row, joint `joint`'s torque, with that joint's
-/// position moved by `q_shift`.
-fn chain_torque(signals: &Signals, joint: usize, chain: &AnyChain, q_shift: f64) -> Vec<f64> {
+/// The chain's inverse dynamics at every row, joint `joint`'s torque.
+fn chain_torque(signals: &Signals, joint: usize, chain: &AnyChain) -> Vec<f64> {
     let n = chain.len();
     let mut q = vec![0.0; n];
     let mut dq = vec![0.0; n];
@@ -404,7 +320,6 @@ fn chain_torque(signals: &Signals, joint: usize, chain: &AnyChain, q_shift: f64)
                 dq[j] = signals.dq[j][r];
                 ddq[j] = signals.ddq[j][r];
             }
-            q[joint] += q_shift;
             chain.bias_into(&q, &dq, &mut bias);
             chain.inertial_into(&q, &ddq, &mut inertial);
             bias[joint] + inertial[joint]
@@ -438,9 +353,8 @@ pub(crate) fn parameters(
         Effect::Payload => vec![named("mass_kg", c[0])],
         Effect::Spring => vec![named("stiffness", c[0])],
         Effect::Gain => vec![named("gain", c[0])],
-        Effect::Backlash if settings.iter().any(|(k, v)| *k == "at_sensor" && *v == 1.0) => {
-            vec![named("play", 2.0 * c[0])]
-        }
+        // A play before the sensor has no coefficient: its size is its setting.
+        Effect::Backlash if c.is_empty() => Vec::new(),
         Effect::Backlash => vec![named("offset", c[0])],
         Effect::PositionRipple => vec![
             named("sin", c[0]),
@@ -473,7 +387,6 @@ pub(crate) fn misalignment_angle(sine_coefficient: f64, gravity: f64) -> f64 {
 pub(crate) fn unphysical(
     effect: Effect,
     c: &[f64],
-    settings: &[(&'static str, f64)],
     gravity: Option<f64>,
     orientation: f64,
 ) -> Option<String> {
@@ -499,9 +412,7 @@ pub(crate) fn unphysical(
         Effect::Stribeck => passive("the Stribeck excess"),
         Effect::Payload => passive("the payload mass"),
         Effect::RigidBody => passive("the chain's scale"),
-        Effect::Backlash if settings.iter().any(|(k, v)| *k == "at_sensor" && *v == 1.0) => {
-            expected("the sensor's play", 1.0)
-        }
+        Effect::Backlash if c.is_empty() => None,
         Effect::Gain => (c[0] <= -1.0).then(|| format!("gain {:.4} flips the prediction", c[0])),
         Effect::Misalignment => {
             let phi = misalignment_angle(c[0], gravity.unwrap_or(0.0));

@@ -283,29 +283,32 @@ pub fn diagnose(
         bandwidth_hz(fit_q, fit_dq),
         before_fit.holdout_rows.len(),
     );
-    let tests = |f: &Fitted| {
-        let pick = |x: &[f64]| -> Vec<f64> { f.holdout_rows.iter().map(|&r| x[r]).collect() };
-        let (t, q, dq, ddq) = (
-            pick(&signals.t_s),
-            pick(&signals.q[joint]),
-            pick(&signals.dq[joint]),
-            pick(&signals.ddq[joint]),
-        );
-        test_residual(
-            &HeldOut {
-                residual: &f.holdout_residual,
-                t_s: &t,
-                q: &q,
-                dq: &dq,
-                ddq: &ddq,
-                moving_speed: library.moving_speed,
-            },
-            step,
+    // The final model's residual is tested on the signals it was fitted on (corrected for
+    // a play before the sensor, when one was found).
+    let after_signals = result.corrected.as_ref().unwrap_or(&signals);
+    let residual_before = test_residual(
+        &held_out(
+            &signals,
+            joint,
+            &before_fit,
+            &before_fit.holdout_residual,
+            library.moving_speed,
         )
-    };
-    let residual_before = tests(&before_fit);
-    let mut residual_after = tests(&result.fitted);
-    let after = errors(&signals, &result.fitted);
+        .view(),
+        step,
+    );
+    let mut residual_after = test_residual(
+        &held_out(
+            after_signals,
+            joint,
+            &result.fitted,
+            &result.fitted.holdout_residual,
+            library.moving_speed,
+        )
+        .view(),
+        step,
+    );
+    let after = errors(after_signals, &result.fitted);
     let above_floor = after.rmse > NOISE_FLOOR_FACTOR * signals.noise_floor;
     if above_floor && residual_after.depends_on.is_empty() {
         // Larger than the noise, yet white and with a mean that depends on nothing: sparse
@@ -316,22 +319,14 @@ pub fn diagnose(
             .iter()
             .map(|e| e * e)
             .collect();
-        let pick =
-            |x: &[f64]| -> Vec<f64> { result.fitted.holdout_rows.iter().map(|&r| x[r]).collect() };
-        let (t, q, dq, ddq) = (
-            pick(&signals.t_s),
-            pick(&signals.q[joint]),
-            pick(&signals.dq[joint]),
-            pick(&signals.ddq[joint]),
+        let held = held_out(
+            after_signals,
+            joint,
+            &result.fitted,
+            &squared,
+            library.moving_speed,
         );
-        residual_after.depends_on = structure::dependence(&HeldOut {
-            residual: &squared,
-            t_s: &t,
-            q: &q,
-            dq: &dq,
-            ddq: &ddq,
-            moving_speed: library.moving_speed,
-        });
+        residual_after.depends_on = structure::dependence(&held.view());
     }
     let verdict = if residual_after.ljung_box_p < spec.search.whiteness_level
         || !residual_after.depends_on.is_empty()
@@ -471,6 +466,47 @@ fn model_parameters(model: &Model, fitted: &Fitted, rate_hz: f64) -> Parameters 
         ));
     }
     out
+}
+
+/// The held-out rows of `fitted` with a residual series: what [`HeldOut`] borrows.
+struct HeldOutRows {
+    residual: Vec<f64>,
+    t_s: Vec<f64>,
+    q: Vec<f64>,
+    dq: Vec<f64>,
+    ddq: Vec<f64>,
+    moving_speed: f64,
+}
+
+impl HeldOutRows {
+    fn view(&self) -> HeldOut<'_> {
+        HeldOut {
+            residual: &self.residual,
+            t_s: &self.t_s,
+            q: &self.q,
+            dq: &self.dq,
+            ddq: &self.ddq,
+            moving_speed: self.moving_speed,
+        }
+    }
+}
+
+fn held_out(
+    signals: &Signals,
+    joint: usize,
+    fitted: &Fitted,
+    residual: &[f64],
+    moving_speed: f64,
+) -> HeldOutRows {
+    let pick = |x: &[f64]| -> Vec<f64> { fitted.holdout_rows.iter().map(|&r| x[r]).collect() };
+    HeldOutRows {
+        residual: residual.to_vec(),
+        t_s: pick(&signals.t_s),
+        q: pick(&signals.q[joint]),
+        dq: pick(&signals.dq[joint]),
+        ddq: pick(&signals.ddq[joint]),
+        moving_speed,
+    }
 }
 
 /// The kept rows' signals and predictions.

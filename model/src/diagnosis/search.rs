@@ -54,8 +54,12 @@ struct Evaluation {
     model: Model,
     fitted: Fitted,
     gain: f64,
-    /// The coefficients the test is about.
+    /// The coefficients the test is about (none for a delay or a play: their test is of
+    /// the fit as a whole).
     tested: Vec<usize>,
+    /// The signals corrected for a play before the position sensor, when that is the
+    /// effect.
+    corrected: Option<Signals>,
 }
 
 pub(crate) struct SearchResult {
@@ -63,6 +67,8 @@ pub(crate) struct SearchResult {
     pub fitted: Fitted,
     pub found: Vec<Found>,
     pub considered: Vec<Considered>,
+    /// The signals corrected for a play before the sensor, when one was found.
+    pub corrected: Option<Signals>,
 }
 
 /// `model` with `effect` added at its best setting by fit error: the setting's grid, then a
@@ -103,60 +109,127 @@ pub(crate) fn with_best_term(
                 Ok(if sse(&c) < sse(&best) { c } else { best })
             });
     };
-    let mut winner: Option<(Model, Fitted)> = None;
-    for form in 0..library.forms(effect) {
-        let term = |v: f64| library.term_in_form(effect, model, v, form);
-        let mut evaluated = Vec::with_capacity(setting.grid.len());
-        for &v in &setting.grid {
-            match term(v) {
-                Ok(t) => evaluated.push(try_term(t)?),
-                // A form this model cannot have (no position term to shift).
-                Err(_) if form > 0 => break,
-                Err(why) => return Err(why),
-            }
+    best_on_grid(&setting.grid, |v| {
+        try_term(library.term_at(effect, model, v)?)
+    })
+}
+
+/// The best of `evaluate` over `grid` (positive settings) by fit error: the grid, then a
+/// golden-section search on the setting's logarithm between the best point's neighbours
+/// (each step keeps one interior point and evaluates one new one).
+fn best_on_grid(
+    grid: &[f64],
+    evaluate: impl Fn(f64) -> Result<Option<(Model, Fitted)>, String>,
+) -> Result<Option<(Model, Fitted)>, String> {
+    let sse = |c: &Option<(Model, Fitted)>| c.as_ref().map_or(f64::INFINITY, |c| c.1.fit_sse());
+    let mut evaluated = Vec::with_capacity(grid.len());
+    for &v in grid {
+        evaluated.push(evaluate(v)?);
+    }
+    let Some(best) =
+        (0..evaluated.len()).min_by(|&a, &b| sse(&evaluated[a]).total_cmp(&sse(&evaluated[b])))
+    else {
+        return Ok(None);
+    };
+    let (mut lo, mut hi) = (
+        grid[best.saturating_sub(1)].ln(),
+        grid[(best + 1).min(grid.len() - 1)].ln(),
+    );
+    let mut winner = evaluated.swap_remove(best);
+    let golden = 0.5 * (5f64.sqrt() - 1.0);
+    let mut a = hi - golden * (hi - lo);
+    let mut b = lo + golden * (hi - lo);
+    let mut ca = evaluate(a.exp())?;
+    let mut cb = evaluate(b.exp())?;
+    for _ in 0..10 {
+        if sse(&ca) < sse(&cb) {
+            hi = b;
+            b = a;
+            a = hi - golden * (hi - lo);
+            let new = evaluate(a.exp())?;
+            cb = std::mem::replace(&mut ca, new);
+        } else {
+            lo = a;
+            a = b;
+            b = lo + golden * (hi - lo);
+            let new = evaluate(b.exp())?;
+            ca = std::mem::replace(&mut cb, new);
         }
-        let Some(best) =
-            (0..evaluated.len()).min_by(|&a, &b| sse(&evaluated[a]).total_cmp(&sse(&evaluated[b])))
-        else {
-            continue;
-        };
-        let grid = &setting.grid;
-        let (mut lo, mut hi) = (
-            grid[best.saturating_sub(1)].ln(),
-            grid[(best + 1).min(grid.len() - 1)].ln(),
-        );
-        let mut form_best = evaluated.swap_remove(best);
-        // Golden section: each step keeps one interior point and evaluates one new one.
-        let golden = 0.5 * (5f64.sqrt() - 1.0);
-        let mut a = hi - golden * (hi - lo);
-        let mut b = lo + golden * (hi - lo);
-        let mut ca = try_term(term(a.exp())?)?;
-        let mut cb = try_term(term(b.exp())?)?;
-        for _ in 0..10 {
-            if sse(&ca) < sse(&cb) {
-                hi = b;
-                b = a;
-                a = hi - golden * (hi - lo);
-                let new = try_term(term(a.exp())?)?;
-                cb = std::mem::replace(&mut ca, new);
-            } else {
-                lo = a;
-                a = b;
-                b = lo + golden * (hi - lo);
-                let new = try_term(term(b.exp())?)?;
-                ca = std::mem::replace(&mut cb, new);
-            }
-        }
-        for c in [ca, cb] {
-            if sse(&c) < sse(&form_best) {
-                form_best = c;
-            }
-        }
-        if sse(&form_best) < sse(&winner) {
-            winner = form_best;
+    }
+    for c in [ca, cb] {
+        if sse(&c) < sse(&winner) {
+            winner = c;
         }
     }
     Ok(winner)
+}
+
+/// `model` on `signals` corrected for a play of `play` before the target joint's position
+/// sensor: every term rebuilt on the corrected position, velocity and acceleration (the
+/// held ones keep their values), and a backlash term that records the play.
+pub(crate) fn with_play(
+    signals: &Signals,
+    library: &Library,
+    model: &Model,
+    play: f64,
+) -> Result<(Signals, Model), String> {
+    let (joint, chain) = library.joint_and_chain();
+    let corrected = signals.with_play(joint, play, PLAY_SWITCH_FRACTION * library.moving_speed);
+    let corrected_library = Library::new(&corrected, joint, chain);
+    let mut rebuilt = Model {
+        terms: Vec::with_capacity(model.terms.len() + 1),
+        delay: model.delay,
+    };
+    for t in &model.terms {
+        let value = t.settings.first().map_or(f64::NAN, |s| s.1);
+        let mut term = corrected_library.term_at(t.effect, &rebuilt, value)?;
+        term.fixed = t.fixed.clone();
+        rebuilt.terms.push(term);
+    }
+    rebuilt.terms.push(Term {
+        effect: Effect::Backlash,
+        columns: std::sync::Arc::new(Vec::new()),
+        settings: vec![("play", play)],
+        fixed: None,
+    });
+    Ok((corrected, rebuilt))
+}
+
+/// A play before the sensor: the direction of motion switches above this share of the
+/// library's moving speed.
+const PLAY_SWITCH_FRACTION: f64 = 0.2;
+
+/// The best play before the target joint's position sensor, by fit error, and the signals
+/// it corrects.
+fn best_play(
+    signals: &Signals,
+    library: &Library,
+    model: &Model,
+) -> Result<Option<(Model, Fitted, Signals)>, String> {
+    // Only the best play's corrected signals are kept: each is a copy of the record.
+    let kept = std::sync::Mutex::new(None::<(f64, f64, Signals)>);
+    let best = best_on_grid(&library.play_grid(), |play| {
+        let (s, m) = with_play(signals, library, model, play)?;
+        let f = fit(&s, &m);
+        if let Some(f) = &f {
+            let mut kept = kept.lock().expect("unpoisoned");
+            if kept.as_ref().is_none_or(|k| f.fit_sse() < k.0) {
+                *kept = Some((f.fit_sse(), play, s));
+            }
+        }
+        Ok(f.map(|f| (m, f)))
+    })?;
+    let Some((m, f)) = best else { return Ok(None) };
+    let play = m
+        .terms
+        .last()
+        .and_then(|t| t.settings.first())
+        .map_or(0.0, |s| s.1);
+    let signals = match kept.into_inner().expect("unpoisoned") {
+        Some((_, p, s)) if p == play => s,
+        _ => with_play(signals, library, model, play)?.0,
+    };
+    Ok(Some((m, f, signals)))
 }
 
 /// The free coefficients of the last term of `model`.
@@ -260,6 +333,19 @@ fn better_predictor(a: &Fitted, b: &Fitted) -> bool {
     variance > 0.0 && mean / (variance / n).sqrt() > EQUAL_ACCURACY_Z
 }
 
+/// The test of a change to the model that adds no column (a play before the sensor): the
+/// likelihood ratio `n_eff ln(SSE_before / SSE_after)`, chi-square with one degree of
+/// freedom, its root signed as a `t`. `n_eff` is the fit rows over the Newey-West bandwidth
+/// of the new residual: correlated rows count once per bandwidth.
+fn likelihood_ratio_t(before: &Fitted, after: &Fitted) -> f64 {
+    let (s0, s1) = (before.fit_sse(), after.fit_sse());
+    if !(s1 > 0.0 && s0 > s1) {
+        return 0.0;
+    }
+    let n_eff = after.fit_residual.len() as f64 / hac_bandwidth(&after.fit_residual).max(1) as f64;
+    (n_eff * (s0 / s1).ln()).sqrt()
+}
+
 /// `x` with `P(chi2_k >= x) = p`, by bisection.
 pub(crate) fn chi_square_quantile(p: f64, k: usize) -> f64 {
     let (mut lo, mut hi) = (0.0, 1.0);
@@ -342,6 +428,8 @@ fn judge(
 ) -> (f64, Option<String>) {
     let (t, lags) = if e.effect == Effect::TimeDelay {
         delay_t(signals, model, fitted)
+    } else if e.corrected.is_some() {
+        (likelihood_ratio_t(fitted, &e.fitted), true)
     } else {
         (e.fitted.robust_t(&e.tested), true)
     };
@@ -366,11 +454,10 @@ fn judge(
     } else if e.effect == Effect::TimeDelay {
         None
     } else {
-        let (coefficients, settings) = added_term(e);
+        let (coefficients, _) = added_term(e);
         unphysical(
             e.effect,
             &coefficients,
-            &settings,
             gravity_coefficient(&e.model, &e.fitted),
             orientation(model, fitted),
         )
@@ -415,6 +502,7 @@ impl Round<'_> {
                 )),
             );
         }
+        let mut corrected = None;
         let (tried, candidate) = if effect == Effect::TimeDelay {
             (
                 self.max_delay.min(40),
@@ -423,16 +511,25 @@ impl Round<'_> {
             )
         } else {
             let tried = library.setting(effect).map_or(1, |s| s.grid.len());
-            match with_best_term(self.signals, library, effect, self.model, None) {
-                Ok(c) => (
-                    tried,
-                    c.map(|(m, f)| {
+            let mut candidate =
+                match with_best_term(self.signals, library, effect, self.model, None) {
+                    Ok(c) => c.map(|(m, f)| {
                         let tested = last_term_coefficients(&m);
                         (m, f, tested)
                     }),
-                ),
-                Err(why) => return (tried, Err(why)),
+                    Err(why) => return (tried, Err(why)),
+                };
+            // A backlash may also sit before the position sensor: the better fit wins.
+            if effect == Effect::Backlash
+                && let Ok(Some((m, f, s))) = best_play(self.signals, library, self.model)
+                && candidate
+                    .as_ref()
+                    .is_none_or(|c| f.fit_sse() < c.1.fit_sse())
+            {
+                candidate = Some((m, f, Vec::new()));
+                corrected = Some(s);
             }
+            (tried + library.play_grid().len(), candidate)
         };
         let Some((model, fitted, tested)) = candidate else {
             return (tried, Err("too few samples".into()));
@@ -459,6 +556,7 @@ impl Round<'_> {
                 fitted,
                 gain,
                 tested,
+                corrected,
             }),
         )
     }
@@ -506,7 +604,21 @@ pub(crate) fn search(
     let mut considered: BTreeMap<Effect, Considered> = BTreeMap::new();
     let moves = library.moving_fraction() >= MIN_MOVING_FRACTION;
     let max_delay = (settings.max_delay_s * signals.rate_hz).round() as usize;
+    let original = (signals, library);
+    // Once a play before the sensor is accepted, the rounds go on with the signals it
+    // corrects.
+    let mut corrected: Option<Signals> = None;
     loop {
+        let signals = corrected.as_ref().unwrap_or(original.0);
+        let corrected_library;
+        let library = match &corrected {
+            Some(s) => {
+                let (joint, chain) = original.1.joint_and_chain();
+                corrected_library = Library::new(s, joint, chain);
+                &corrected_library
+            }
+            None => original.1,
+        };
         let current_rmse = fitted.holdout_rmse();
         let candidates: Vec<Effect> = Effect::ALL
             .into_iter()
@@ -588,6 +700,9 @@ pub(crate) fn search(
         });
         model = e.model;
         fitted = e.fitted;
+        if e.corrected.is_some() {
+            corrected = e.corrected;
+        }
         if found.len() >= Effect::ALL.len() {
             break;
         }
@@ -602,5 +717,6 @@ pub(crate) fn search(
         fitted,
         found,
         considered: considered.into_values().collect(),
+        corrected,
     }
 }

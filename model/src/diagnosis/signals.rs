@@ -150,6 +150,30 @@ impl Signals {
         })
     }
 
+    /// These signals with joint `joint`'s position corrected for a play of `play` between
+    /// the joint and its position sensor, and its velocity and acceleration differentiated
+    /// again from the corrected position (see [`through_play`]).
+    pub(crate) fn with_play(&self, joint: usize, play: f64, switch_speed: f64) -> Signals {
+        let mut corrected = self.clone();
+        for segment in &self.segments {
+            let r = segment.clone();
+            let t = &self.t_s[r.clone()];
+            let q = through_play(
+                &self.q[joint][r.clone()],
+                &self.dq[joint][r.clone()],
+                t,
+                play,
+                switch_speed,
+            );
+            let dq = derivative(&q, t);
+            let ddq = derivative(&dq, t);
+            corrected.q[joint][r.clone()].copy_from_slice(&q);
+            corrected.dq[joint][r.clone()].copy_from_slice(&dq);
+            corrected.ddq[joint][r].copy_from_slice(&ddq);
+        }
+        corrected
+    }
+
     /// The first row of the segment holding `row`.
     pub(crate) fn segment_start(&self, row: usize) -> usize {
         self.segments
@@ -239,6 +263,52 @@ impl Prepared {
             noise_floor,
         })
     }
+}
+
+/// The joint's position from a position sensor behind a play of `play`: the sensor lags the
+/// joint by half the play towards the last motion (`q = q_m + s play / 2`, `s` the sign of
+/// the last motion faster than `switch_speed`), and stands still while the joint crosses the
+/// play after a reversal. The crossing is taken at constant acceleration, ending when the
+/// sensor moves again at the speed it then shows (20 ms later): it lasts `T = 2 play / v`
+/// (at most the whole standstill), along `q_m + s_old play (1/2 - (t - t_a)^2 / T^2)`.
+pub(crate) fn through_play(
+    q: &[f64],
+    dq: &[f64],
+    t: &[f64],
+    play: f64,
+    switch_speed: f64,
+) -> Vec<f64> {
+    let n = q.len();
+    let mut out = q.to_vec();
+    let mut last = 0.0;
+    let mut last_moving: Option<usize> = None;
+    let rate = if n > 1 {
+        (n - 1) as f64 / (t[n - 1] - t[0]).max(1e-12)
+    } else {
+        1.0
+    };
+    let ahead = (0.02 * rate).round() as usize;
+    for i in 0..n {
+        if dq[i].abs() > switch_speed {
+            let direction = dq[i].signum();
+            if let Some(i1) = last_moving
+                && last != 0.0
+                && direction != last
+            {
+                let speed = dq[(i + ahead).min(n - 1)].abs().max(dq[i].abs());
+                let crossing = (2.0 * play / speed).min(t[i] - t[i1]).max(1e-12);
+                let start = t[i] - crossing;
+                for k in i1 + 1..i {
+                    let x = ((t[k] - start) / crossing).clamp(0.0, 1.0);
+                    out[k] = q[k] + last * play * (0.5 - x * x);
+                }
+            }
+            last = direction;
+            last_moving = Some(i);
+        }
+        out[i] = q[i] + last * 0.5 * play;
+    }
+    out
 }
 
 /// The standard deviation of the white noise on `x`, from its second differences, which
@@ -429,6 +499,35 @@ mod tests {
         // variance: a deviation of about 0.2.
         let g = filter_gain(20.0, 1000.0);
         assert!((g - 0.2).abs() < 0.02, "{g}");
+    }
+
+    #[test]
+    fn a_sensor_behind_a_play_is_undone() {
+        // The joint swings as a sine; the sensor follows it through a play of 0.05 rad.
+        let t: Vec<f64> = (0..4000).map(|i| i as f64 * 0.001).collect();
+        let truth: Vec<f64> = t
+            .iter()
+            .map(|t| 0.5 * (std::f64::consts::TAU * 0.5 * t).sin())
+            .collect();
+        let play = 0.05;
+        let mut sensor = Vec::new();
+        let mut at = truth[0];
+        for q in &truth {
+            at = at.clamp(q - 0.5 * play, q + 0.5 * play);
+            sensor.push(at);
+        }
+        let dq = derivative(&sensor, &t);
+        let corrected = through_play(&sensor, &dq, &t, play, 0.01);
+        let worst = |a: &[f64]| {
+            a.iter()
+                .zip(&truth)
+                .skip(600)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max)
+        };
+        // The sensor is up to half the play off; the correction within a tenth of that.
+        assert!(worst(&sensor) > 0.024, "{}", worst(&sensor));
+        assert!(worst(&corrected) < 0.0025, "{}", worst(&corrected));
     }
 
     #[test]
