@@ -1,7 +1,7 @@
 //! The rig's declared model (`[model]`) as the torque laws that follow a person use it: the
 //! chain with its declared payload, and the joints' viscous and smoothed Coulomb friction.
 
-use exo_model::any_chain::{AnyChain, link_of, with_point_mass};
+use exo_model::any_chain::{AnyChain, declared_links};
 use exo_model::friction::JointFriction;
 use exo_rig::{MAX_JOINTS, ModelConfig};
 
@@ -22,14 +22,7 @@ impl DeclaredDynamics {
     /// The model of `model`, its payload at the declared mass; `None` for a chain the model
     /// cannot build.
     pub(crate) fn of(model: &ModelConfig) -> Option<DeclaredDynamics> {
-        let mut links: Vec<_> = model.joints.iter().map(|j| link_of(&j.link)).collect();
-        if let Some(payload) = model.payload
-            && payload.joint < links.len()
-            && payload.mass_kg > 0.0
-        {
-            links[payload.joint] =
-                with_point_mass(links[payload.joint], payload.mass_kg, payload.position_m);
-        }
+        let links = declared_links(model);
         let mut friction = [JointFriction::NONE; MAX_JOINTS];
         for (f, m) in friction.iter_mut().zip(&model.joints) {
             *f = JointFriction {

@@ -204,9 +204,23 @@ pub fn with_point_mass(link: Link, mass_kg: f64, position_m: [f64; 3]) -> Link {
     }
 }
 
+/// The links of a rig's declared `[model]`, its payload at the declared mass.
+pub fn declared_links(model: &ModelConfig) -> Vec<Link> {
+    let mut links: Vec<_> = model.joints.iter().map(|j| link_of(&j.link)).collect();
+    if let Some(payload) = model.payload
+        && payload.joint < links.len()
+        && payload.mass_kg > 0.0
+    {
+        links[payload.joint] =
+            with_point_mass(links[payload.joint], payload.mass_kg, payload.position_m);
+    }
+    links
+}
+
 /// The chain of a rig's declared `[model]`, without and with 1 kg at its payload's position
 /// (`None` when it declares no payload); `None` for a chain of no or more than 8 links.
 pub fn declared_chains(model: &ModelConfig) -> Option<(AnyChain, Option<AnyChain>)> {
+    // The declared payload's mass is what the laws estimate: the bare chain leaves it out.
     let links: Vec<_> = model.joints.iter().map(|j| link_of(&j.link)).collect();
     let bare = AnyChain::on_base(&links, &model.base, model.gravity_m_s2)?;
     let unit = match model.payload {

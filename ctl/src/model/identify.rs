@@ -18,7 +18,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use exo_model::any_chain::{AnyChain, link_of, with_point_mass};
+use exo_model::any_chain::{AnyChain, declared_links};
 use exo_model::base_params::{BaseModel, Identification, relative_error};
 use exo_model::motion::Motion;
 use exo_model::regressor::{FrictionColumns, Regressor};
@@ -85,14 +85,7 @@ pub fn base_model(
             rig.name
         ))
     })?;
-    let mut links: Vec<_> = model.joints.iter().map(|j| link_of(&j.link)).collect();
-    if let Some(payload) = model.payload
-        && payload.joint < links.len()
-        && payload.mass_kg > 0.0
-    {
-        links[payload.joint] =
-            with_point_mass(links[payload.joint], payload.mass_kg, payload.position_m);
-    }
+    let links = declared_links(model);
     let chain = AnyChain::on_base(&links, &model.base, model.gravity_m_s2)
         .ok_or_else(|| rejected("[model]: 1 to 8 joints are needed".into()))?;
     let smoothing = smoothing_rad_s.unwrap_or(model.coulomb_smoothing_rad_s);
