@@ -221,6 +221,19 @@ fn a_payload_is_weighed_against_the_rig_files_chain() {
     assert_eq!(found(&d), ["payload"]);
     assert!((found_param(&d, "mass_kg") - 0.4).abs() < 0.01);
     assert!(d["after"]["rmse"].as_f64().unwrap() < 1.5 * SENSOR_NOISE_NM);
+
+    // A link 1.0 kg where the rig file says 0.9: the chain's torque is off by a scale
+    // (the weight's 1/9; the inertia's less, its own part stays).
+    let data = simulate(
+        dir.path(),
+        "heavier",
+        &["sim.joints[arm].mass_kg=1.0".into()],
+    );
+    let d = diagnose(&data, &spec("pendulum-chain.toml"), &[]);
+    println!("{}", serde_json::to_string_pretty(&d["found"]).unwrap());
+    assert_eq!(found(&d)[0], "gain");
+    assert!((found_param(&d, "gain") - 1.0 / 9.0).abs() < 0.005);
+    assert!(d["after"]["rmse"].as_f64().unwrap() < 1.5 * SENSOR_NOISE_NM);
 }
 
 #[test]
