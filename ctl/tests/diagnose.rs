@@ -203,9 +203,12 @@ fn a_play_before_the_angle_sensor_is_named_backlash() {
         d["residual"]["depends_on"]
     );
     assert_eq!(found(&d), ["backlash"]);
-    assert!(d["found"][0]["params"]["play"].as_f64().unwrap() > 0.0);
-    // The crossings are not all explained: the residual says so.
-    assert_eq!(d["residual"]["verdict"], "structured_unexplained");
+    let play = d["found"][0]["params"]["play"].as_f64().unwrap();
+    assert!(
+        (play - 1f64.to_radians()).abs() < 0.15 * 1f64.to_radians(),
+        "{play}"
+    );
+    assert!(d["after"]["rmse"].as_f64().unwrap() < 1.5 * SENSOR_NOISE_NM);
 }
 
 #[test]

@@ -38,14 +38,19 @@ fn bench(c: &mut Criterion) {
     let force_n = angle_rad
         .iter()
         .enumerate()
-        .map(|(i, q)| 1.93 * 9.81 * (q + 0.21).cos() / 0.21f64.cos() + 0.05 * (i as f64 * 0.7).sin())
+        .map(|(i, q)| {
+            1.93 * 9.81 * (q + 0.21).cos() / 0.21f64.cos() + 0.05 * (i as f64 * 0.7).sin()
+        })
         .collect();
-    let postures = Postures {
-        angle_rad,
-        force_n,
-    };
+    let postures = Postures { angle_rad, force_n };
     group.bench_function("weight_model_eq5_20k_samples", |b| {
-        b.iter(|| black_box(levenberg_marquardt(&postures, &[1.0, 0.0], LmSettings::default())))
+        b.iter(|| {
+            black_box(levenberg_marquardt(
+                &postures,
+                &[1.0, 0.0],
+                LmSettings::default(),
+            ))
+        })
     });
     let examples: Vec<TorqueExample> = (0..2000)
         .map(|i| {

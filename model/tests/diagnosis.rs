@@ -231,3 +231,48 @@ fn a_disturbance_periodic_in_time_is_structured_and_depends_on_time() {
             .any(|(v, _)| v.name() == "time")
     );
 }
+
+#[test]
+fn a_play_before_the_position_sensor_is_found_with_its_size() {
+    // The target follows the joint; the position channel is a sensor behind 0.03 rad of
+    // play, which lags the joint by half of it towards the last motion.
+    let play = 0.03;
+    let (t, q, dq, ddq) = motion(30.0);
+    let mut noise = Noise(21);
+    let target: Vec<f64> = (0..t.len())
+        .map(|i| 0.12 * ddq[i] + 4.0 * q[i].cos() + 0.8 * dq[i] + NOISE_NM * noise.normal())
+        .collect();
+    let mut at = q[0];
+    let sensed: Vec<f64> = q
+        .iter()
+        .map(|v| {
+            at = at.clamp(v - 0.5 * play, v + 0.5 * play);
+            at + 2e-5 * noise.normal()
+        })
+        .collect();
+    let record = Record {
+        name: "play".into(),
+        t_s: t,
+        target,
+        q: vec![sensed],
+        dq: None,
+        ddq: None,
+    };
+    let d = diagnose(&spec(&DECLARED), &record, None).unwrap();
+    println!(
+        "found {:?}; before {:.4} after {:.4}",
+        d.found
+            .iter()
+            .map(|f| (f.effect.name(), f.params.clone()))
+            .collect::<Vec<_>>(),
+        d.before.rmse,
+        d.after.rmse
+    );
+    assert_eq!(names(&d), ["backlash"]);
+    assert!(
+        (param(&d, "play") - play).abs() < 0.2 * play,
+        "{}",
+        param(&d, "play")
+    );
+    assert!(d.after.rmse < 0.5 * d.before.rmse);
+}

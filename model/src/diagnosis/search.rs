@@ -174,7 +174,7 @@ pub(crate) fn with_play(
     play: f64,
 ) -> Result<(Signals, Model), String> {
     let (joint, chain) = library.joint_and_chain();
-    let corrected = signals.with_play(joint, play, PLAY_SWITCH_FRACTION * library.moving_speed);
+    let corrected = signals.with_play(joint, play);
     let corrected_library = Library::new(&corrected, joint, chain);
     let mut rebuilt = Model {
         terms: Vec::with_capacity(model.terms.len() + 1),
@@ -194,10 +194,6 @@ pub(crate) fn with_play(
     });
     Ok((corrected, rebuilt))
 }
-
-/// A play before the sensor: the direction of motion switches above this share of the
-/// library's moving speed.
-const PLAY_SWITCH_FRACTION: f64 = 0.2;
 
 /// The best play before the target joint's position sensor, by fit error, and the signals
 /// it corrects.

@@ -34,6 +34,8 @@ pub(crate) struct Signals {
     pub q: Vec<Vec<f64>>,
     pub dq: Vec<Vec<f64>>,
     pub ddq: Vec<Vec<f64>>,
+    /// The positions before the filter (uniform in time), for a play's correction.
+    pub raw_q: Vec<Vec<f64>>,
     /// Rows `..holdout_from` are the fit part.
     pub holdout_from: usize,
     /// Contiguous runs of rows from one record: a delay never reaches across two.
@@ -100,6 +102,7 @@ impl Signals {
             t_s: Vec::new(),
             target: Vec::new(),
             q: vec![Vec::new(); joints],
+            raw_q: vec![Vec::new(); joints],
             dq: vec![Vec::new(); joints],
             ddq: vec![Vec::new(); joints],
             holdout_from,
@@ -118,6 +121,7 @@ impl Signals {
             signals.target.extend(p.target);
             for j in 0..joints {
                 signals.q[j].extend_from_slice(&p.q[j]);
+                signals.raw_q[j].extend_from_slice(&p.raw_q[j]);
                 signals.dq[j].extend_from_slice(&p.dq[j]);
                 signals.ddq[j].extend_from_slice(&p.ddq[j]);
             }
@@ -153,18 +157,20 @@ impl Signals {
     /// These signals with joint `joint`'s position corrected for a play of `play` between
     /// the joint and its position sensor, and its velocity and acceleration differentiated
     /// again from the corrected position (see [`through_play`]).
-    pub(crate) fn with_play(&self, joint: usize, play: f64, switch_speed: f64) -> Signals {
+    pub(crate) fn with_play(&self, joint: usize, play: f64) -> Signals {
         let mut corrected = self.clone();
         for segment in &self.segments {
             let r = segment.clone();
             let t = &self.t_s[r.clone()];
-            let q = through_play(
-                &self.q[joint][r.clone()],
-                &self.dq[joint][r.clone()],
-                t,
-                play,
-                switch_speed,
-            );
+            let raw = &self.raw_q[joint][r.clone()];
+            // Leaving an extreme by eight times the position's noise (or 5 % of the play)
+            // is a motion, not noise.
+            let hysteresis = (8.0 * white_noise_level(raw)).max(0.05 * play);
+            let q = through_play(raw, t, play, hysteresis);
+            let q = match self.cutoff_hz {
+                Some(fc) => low_pass(&q, fc, self.rate_hz),
+                None => q,
+            };
             let dq = derivative(&q, t);
             let ddq = derivative(&dq, t);
             corrected.q[joint][r.clone()].copy_from_slice(&q);
@@ -188,6 +194,7 @@ struct Prepared {
     t_s: Vec<f64>,
     target: Vec<f64>,
     q: Vec<Vec<f64>>,
+    raw_q: Vec<Vec<f64>>,
     dq: Vec<Vec<f64>>,
     ddq: Vec<Vec<f64>>,
     rate_hz: f64,
@@ -234,6 +241,7 @@ impl Prepared {
         let noise_floor =
             white_noise_level(&target) * cutoff_hz.map_or(1.0, |fc| filter_gain(fc, rate_hz));
         target = filter(&target);
+        let raw_q = q.clone();
         q = q.iter().map(|x| filter(x)).collect();
         let dq = match dq_given {
             Some(d) => d.iter().map(|x| filter(x)).collect(),
@@ -255,6 +263,7 @@ impl Prepared {
             t_s,
             target,
             q,
+            raw_q,
             dq,
             ddq,
             rate_hz,
@@ -266,47 +275,77 @@ impl Prepared {
 }
 
 /// The joint's position from a position sensor behind a play of `play`: the sensor lags the
-/// joint by half the play towards the last motion (`q = q_m + s play / 2`, `s` the sign of
-/// the last motion faster than `switch_speed`), and stands still while the joint crosses the
-/// play after a reversal. The crossing is taken at constant acceleration, ending when the
-/// sensor moves again at the speed it then shows (20 ms later): it lasts `T = 2 play / v`
-/// (at most the whole standstill), along `q_m + s_old play (1/2 - (t - t_a)^2 / T^2)`.
-pub(crate) fn through_play(
-    q: &[f64],
-    dq: &[f64],
-    t: &[f64],
-    play: f64,
-    switch_speed: f64,
-) -> Vec<f64> {
+/// joint by half the play towards the last motion (`q = q_m + s play / 2`), and stands still
+/// while the joint crosses the play after a reversal. Runs on the raw position: the
+/// direction `s` switches when the sensor has left its last extreme by `hysteresis`. The
+/// crossing is taken at constant acceleration, ending where the sensor leaves the extreme at
+/// the speed it then shows: it lasts `T = 2 play / v` (at most the standstill), along
+/// `q_m + s_old play (1/2 - ((t - t_a) / T)^2)`.
+pub(crate) fn through_play(q: &[f64], t: &[f64], play: f64, hysteresis: f64) -> Vec<f64> {
     let n = q.len();
     let mut out = q.to_vec();
-    let mut last = 0.0;
-    let mut last_moving: Option<usize> = None;
-    let rate = if n > 1 {
-        (n - 1) as f64 / (t[n - 1] - t[0]).max(1e-12)
-    } else {
-        1.0
-    };
-    let ahead = (0.02 * rate).round() as usize;
+    if n < 2 {
+        return out;
+    }
+    let mut direction = 0.0;
+    // The extreme in the current direction (or both before the first motion): value, row.
+    let (mut low, mut high) = ((q[0], 0), (q[0], 0));
     for i in 0..n {
-        if dq[i].abs() > switch_speed {
-            let direction = dq[i].signum();
-            if let Some(i1) = last_moving
-                && last != 0.0
-                && direction != last
-            {
-                let speed = dq[(i + ahead).min(n - 1)].abs().max(dq[i].abs());
-                let crossing = (2.0 * play / speed).min(t[i] - t[i1]).max(1e-12);
-                let start = t[i] - crossing;
-                for k in i1 + 1..i {
-                    let x = ((t[k] - start) / crossing).clamp(0.0, 1.0);
-                    out[k] = q[k] + last * play * (0.5 - x * x);
+        let reversal = match direction {
+            d if d > 0.0 => {
+                if q[i] > high.0 {
+                    high = (q[i], i);
                 }
+                (high.0 - q[i] > hysteresis).then_some(high)
             }
-            last = direction;
-            last_moving = Some(i);
+            d if d < 0.0 => {
+                if q[i] < low.0 {
+                    low = (q[i], i);
+                }
+                (q[i] - low.0 > hysteresis).then_some(low)
+            }
+            _ => {
+                if q[i] > high.0 {
+                    high = (q[i], i);
+                }
+                if q[i] < low.0 {
+                    low = (q[i], i);
+                }
+                if q[i] - low.0 > hysteresis {
+                    direction = 1.0;
+                    high = (q[i], i);
+                } else if high.0 - q[i] > hysteresis {
+                    direction = -1.0;
+                    low = (q[i], i);
+                }
+                None
+            }
+        };
+        if let Some((extreme, at)) = reversal {
+            // The sensor stood at the extreme (within half the hysteresis: its noise) over
+            // the rows `from..=until` around the one that reached it; it then left at the
+            // speed `v`.
+            let near = |k: usize| (q[k] - extreme).abs() <= 0.5 * hysteresis;
+            let until = (at..=i).rev().find(|&k| near(k)).unwrap_or(at);
+            let from = (0..=at).rev().take_while(|&k| near(k)).last().unwrap_or(at);
+            let speed = ((q[i] - q[until]) / (t[i] - t[until]).max(1e-12)).abs();
+            let crossing = (2.0 * play / speed.max(1e-12))
+                .min(t[until] - t[from])
+                .max(1e-12);
+            let start = t[until] - crossing;
+            for k in from..=until {
+                let x = ((t[k] - start) / crossing).clamp(0.0, 1.0);
+                out[k] = q[k] + direction * play * (0.5 - x * x);
+            }
+            direction = -direction;
+            for k in until + 1..=i {
+                out[k] = q[k] + direction * 0.5 * play;
+            }
+            low = (q[i], i);
+            high = (q[i], i);
+            continue;
         }
-        out[i] = q[i] + last * 0.5 * play;
+        out[i] = q[i] + direction * 0.5 * play;
     }
     out
 }
@@ -516,8 +555,7 @@ mod tests {
             at = at.clamp(q - 0.5 * play, q + 0.5 * play);
             sensor.push(at);
         }
-        let dq = derivative(&sensor, &t);
-        let corrected = through_play(&sensor, &dq, &t, play, 0.01);
+        let corrected = through_play(&sensor, &t, play, 0.002);
         let worst = |a: &[f64]| {
             a.iter()
                 .zip(&truth)
