@@ -2,7 +2,7 @@
 //! nonlinear effect is tried at (a grid; the search keeps the one with the smallest fit
 //! error), and the physical meaning of the fitted coefficients.
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use crate::any_chain::AnyChain;
 use crate::zero_phase::low_pass;
@@ -32,8 +32,13 @@ pub(crate) struct Library<'a> {
     pub moving_speed: f64,
     /// RMS of the fit part's velocity: the scale of the velocity settings' grids.
     velocity_scale: f64,
-    rigid_body: Option<Vec<f64>>,
-    payload: Option<Vec<f64>>,
+    /// The chain's torque of the target joint, and that of 1 kg at the payload's position:
+    /// computed when first asked for (a pass of Newton-Euler over every row).
+    rigid_body: OnceLock<Option<Vec<f64>>>,
+    payload: OnceLock<Option<Vec<f64>>>,
+    /// The two chains' torques with their slopes in the target joint's `q`, `dq`, `ddq`,
+    /// for [`Library::corrected`].
+    chain_slopes: OnceLock<Option<[ChainSlopes; 2]>>,
     /// The wavenumbers a position ripple is tried at.
     ripple_grid: Vec<f64>,
 }
@@ -56,12 +61,6 @@ impl<'a> Library<'a> {
         let moving_speed = (0.05 * (hi - lo)).max(1e-12);
         let speeds: Vec<f64> = fit_rows().map(|r| signals.dq[joint][r]).collect();
         let velocity_scale = rms(&speeds).max(1e-12);
-        let rigid_body = chain.map(|c| chain_torque(signals, joint, &c.chain));
-        let payload = chain.and_then(|c| {
-            let loaded = chain_torque(signals, joint, c.unit_payload.as_ref()?);
-            let bare = rigid_body.as_ref()?;
-            Some(loaded.iter().zip(bare).map(|(l, b)| l - b).collect())
-        });
         let ripple_grid = ripple_grid(signals, joint, hi - lo);
         Library {
             signals,
@@ -69,10 +68,80 @@ impl<'a> Library<'a> {
             chain,
             moving_speed,
             velocity_scale,
-            rigid_body,
-            payload,
+            rigid_body: OnceLock::new(),
+            payload: OnceLock::new(),
+            chain_slopes: OnceLock::new(),
             ripple_grid,
         }
+    }
+
+    fn rigid_body_column(&self) -> Option<&Vec<f64>> {
+        self.rigid_body
+            .get_or_init(|| {
+                self.chain
+                    .map(|c| chain_torque(self.signals, self.joint, &c.chain))
+            })
+            .as_ref()
+    }
+
+    fn payload_column(&self) -> Option<&Vec<f64>> {
+        self.payload
+            .get_or_init(|| {
+                let c = self.chain?;
+                let loaded = chain_torque(self.signals, self.joint, c.unit_payload.as_ref()?);
+                let bare = self.rigid_body_column()?;
+                Some(loaded.iter().zip(bare).map(|(l, b)| l - b).collect())
+            })
+            .as_ref()
+    }
+
+    /// A library on `corrected`: these signals with the target joint's position, velocity
+    /// and acceleration changed a little (by a play's correction). The chain's columns are
+    /// this library's moved along their slopes in the target joint's motion, instead of a
+    /// new pass of Newton-Euler over every row for each play tried.
+    pub fn corrected<'b>(&self, corrected: &'b Signals) -> Library<'b>
+    where
+        'a: 'b,
+    {
+        let new = Library::new(corrected, self.joint, self.chain);
+        if let Some(Some([bare, unit])) = self.chain.map(|_| self.slopes()) {
+            let j = self.joint;
+            let moved = |c: &ChainSlopes| -> Vec<f64> {
+                (0..corrected.len())
+                    .map(|r| {
+                        c.value[r]
+                            + c.d_q[r] * (corrected.q[j][r] - self.signals.q[j][r])
+                            + c.d_dq[r] * (corrected.dq[j][r] - self.signals.dq[j][r])
+                            + c.d_ddq[r] * (corrected.ddq[j][r] - self.signals.ddq[j][r])
+                    })
+                    .collect()
+            };
+            let bare_column = moved(bare);
+            let payload = (!unit.value.is_empty()).then(|| {
+                moved(unit)
+                    .iter()
+                    .zip(&bare_column)
+                    .map(|(l, b)| l - b)
+                    .collect()
+            });
+            let _ = new.payload.set(payload);
+            let _ = new.rigid_body.set(Some(bare_column));
+        }
+        new
+    }
+
+    fn slopes(&self) -> Option<&[ChainSlopes; 2]> {
+        self.chain_slopes
+            .get_or_init(|| {
+                let c = self.chain?;
+                let bare = ChainSlopes::of(self.signals, self.joint, &c.chain);
+                let unit = c
+                    .unit_payload
+                    .as_ref()
+                    .map(|u| ChainSlopes::of(self.signals, self.joint, u));
+                Some([bare, unit.unwrap_or_default()])
+            })
+            .as_ref()
     }
 
     /// The target's joint and the rig's chain the library was built with.
@@ -228,11 +297,11 @@ impl<'a> Library<'a> {
                 }
                 vec![map(q, &f64::sin)]
             }
-            Effect::RigidBody => match &self.rigid_body {
+            Effect::RigidBody => match self.rigid_body_column() {
                 Some(column) => vec![column.clone()],
                 None => return Err("needs the rig's chain (`rig` in the spec)".into()),
             },
-            Effect::Payload => match (&self.payload, self.chain) {
+            Effect::Payload => match (self.payload_column(), self.chain) {
                 (Some(column), _) => vec![column.clone()],
                 (None, Some(_)) => {
                     return Err("needs a payload position in the rig's [model.payload]".into());
@@ -325,6 +394,91 @@ fn chain_torque(signals: &Signals, joint: usize, chain: &AnyChain) -> Vec<f64> {
             bias[joint] + inertial[joint]
         })
         .collect()
+}
+
+/// A chain's torque of one joint at every row and its slopes in that joint's position,
+/// velocity and acceleration (central differences; exact in the acceleration). An empty
+/// `value` stands for no chain.
+#[derive(Debug, Clone, Default)]
+struct ChainSlopes {
+    value: Vec<f64>,
+    d_q: Vec<f64>,
+    d_dq: Vec<f64>,
+    d_ddq: Vec<f64>,
+}
+
+impl ChainSlopes {
+    /// The torque at every row; the slopes, which vary as smoothly as the motion, at every
+    /// `signals.stride / 2`-th row and linearly between.
+    fn of(signals: &Signals, joint: usize, chain: &AnyChain) -> ChainSlopes {
+        let n = chain.len();
+        let (mut q, mut dq, mut ddq) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let (mut bias, mut inertial) = (vec![0.0; n], vec![0.0; n]);
+        let mut unit = vec![0.0; n];
+        unit[joint] = 1.0;
+        let rows = signals.len();
+        let every = (signals.stride / 2).max(1);
+        let (hq, hdq) = (1e-5, 1e-4);
+        let mut out = ChainSlopes {
+            value: chain_torque(signals, joint, chain),
+            ..ChainSlopes::default()
+        };
+        let mut at = Vec::new();
+        let (mut d_q, mut d_dq, mut d_ddq) = (Vec::new(), Vec::new(), Vec::new());
+        let mut r = 0;
+        while r < rows {
+            for j in 0..n.min(signals.q.len()) {
+                q[j] = signals.q[j][r];
+                dq[j] = signals.dq[j][r];
+                ddq[j] = signals.ddq[j][r];
+            }
+            let mut torque = |q: &[f64], dq: &[f64]| {
+                chain.bias_into(q, dq, &mut bias);
+                chain.inertial_into(q, &ddq, &mut inertial);
+                bias[joint] + inertial[joint]
+            };
+            let (q0, v0) = (q[joint], dq[joint]);
+            q[joint] = q0 + hq;
+            let plus = torque(&q, &dq);
+            q[joint] = q0 - hq;
+            let minus = torque(&q, &dq);
+            q[joint] = q0;
+            d_q.push((plus - minus) / (2.0 * hq));
+            dq[joint] = v0 + hdq;
+            let plus = torque(&q, &dq);
+            dq[joint] = v0 - hdq;
+            let minus = torque(&q, &dq);
+            dq[joint] = v0;
+            d_dq.push((plus - minus) / (2.0 * hdq));
+            chain.inertial_into(&q, &unit, &mut inertial);
+            d_ddq.push(inertial[joint]);
+            at.push(r);
+            r = if r + 1 == rows {
+                rows
+            } else {
+                (r + every).min(rows - 1)
+            };
+        }
+        let between = |samples: &[f64]| -> Vec<f64> {
+            let mut k = 0;
+            (0..rows)
+                .map(|r| {
+                    while k + 1 < at.len() && at[k + 1] <= r {
+                        k += 1;
+                    }
+                    if k + 1 == at.len() {
+                        return samples[k];
+                    }
+                    let w = (r - at[k]) as f64 / (at[k + 1] - at[k]) as f64;
+                    samples[k] + w * (samples[k + 1] - samples[k])
+                })
+                .collect()
+        };
+        out.d_q = between(&d_q);
+        out.d_dq = between(&d_dq);
+        out.d_ddq = between(&d_ddq);
+        out
+    }
 }
 
 /// The named parameters of `effect` from its fitted coefficients `c` (held ones included)

@@ -109,7 +109,7 @@ pub(crate) fn with_best_term(
                 Ok(if sse(&c) < sse(&best) { c } else { best })
             });
     };
-    best_on_grid(&setting.grid, |v| {
+    best_on_grid(&setting.grid, 10, |v| {
         try_term(library.term_at(effect, model, v)?)
     })
 }
@@ -119,6 +119,7 @@ pub(crate) fn with_best_term(
 /// (each step keeps one interior point and evaluates one new one).
 fn best_on_grid(
     grid: &[f64],
+    golden_steps: usize,
     evaluate: impl Fn(f64) -> Result<Option<(Model, Fitted)>, String>,
 ) -> Result<Option<(Model, Fitted)>, String> {
     let sse = |c: &Option<(Model, Fitted)>| c.as_ref().map_or(f64::INFINITY, |c| c.1.fit_sse());
@@ -141,7 +142,7 @@ fn best_on_grid(
     let mut b = lo + golden * (hi - lo);
     let mut ca = evaluate(a.exp())?;
     let mut cb = evaluate(b.exp())?;
-    for _ in 0..10 {
+    for _ in 0..golden_steps {
         if sse(&ca) < sse(&cb) {
             hi = b;
             b = a;
@@ -173,9 +174,9 @@ pub(crate) fn with_play(
     model: &Model,
     play: f64,
 ) -> Result<(Signals, Model), String> {
-    let (joint, chain) = library.joint_and_chain();
+    let (joint, _) = library.joint_and_chain();
     let corrected = signals.with_play(joint, play);
-    let corrected_library = Library::new(&corrected, joint, chain);
+    let corrected_library = library.corrected(&corrected);
     let mut rebuilt = Model {
         terms: Vec::with_capacity(model.terms.len() + 1),
         delay: model.delay,
@@ -204,7 +205,9 @@ fn best_play(
 ) -> Result<Option<(Model, Fitted, Signals)>, String> {
     // Only the best play's corrected signals are kept: each is a copy of the record.
     let kept = std::sync::Mutex::new(None::<(f64, f64, Signals)>);
-    let best = best_on_grid(&library.play_grid(), |play| {
+    // Each play rebuilds the whole model on corrected signals: 6 golden steps (the
+    // interval shrinks to 5 % of a factor-2 grid step) instead of 10.
+    let best = best_on_grid(&library.play_grid(), 6, |play| {
         let (s, m) = with_play(signals, library, model, play)?;
         let f = fit(&s, &m);
         if let Some(f) = &f {
