@@ -493,3 +493,34 @@ fn the_pandas_published_model_is_diagnosed_joint_by_joint() {
         assert!(d["residual"]["verdict"].is_string());
     }
 }
+
+#[test]
+fn a_table_of_twenty_postures_is_enough_for_the_misalignment() {
+    // 003 sec. 2.1 as a table: one row per posture (1 s apart), the cuff force of a 1.93 kg
+    // forearm misaligned by 0.21 rad, with a deterministic 0.1 N of noise.
+    let dir = TempDir::new("diagnose-table");
+    let data = dir.path().join("postures.csv");
+    let mut text = String::from("t,q_deg,force\n");
+    for k in 0..20 {
+        let q = (-85.94 + (39.53 + 85.94) * k as f64 / 19.0_f64).to_radians();
+        let noise = 0.1 * (k as f64 * 2.3).sin();
+        let force = 1.93 * 9.81 * (q + 0.21).cos() / 0.21f64.cos() + noise;
+        text.push_str(&format!("{k},{:.4},{force:.5}\n", q.to_degrees()));
+    }
+    std::fs::write(&data, text).unwrap();
+    let spec_path = dir.path().join("spec.toml");
+    std::fs::write(
+        &spec_path,
+        "target = \"force\"\ndeclared = [\"gravity\"]\n[channels]\nq = \"q_deg\"\n",
+    )
+    .unwrap();
+    let d = diagnose(&data, &spec_path.display().to_string(), &[]);
+    let (before, after) = (
+        d["before"]["mae"].as_f64().unwrap(),
+        d["after"]["mae"].as_f64().unwrap(),
+    );
+    println!("found {:?}; MAE {before:.3} -> {after:.3} N", found(&d));
+    assert_eq!(found(&d), ["misalignment"]);
+    assert!((found_param(&d, "phi_rad") - 0.21).abs() < 0.01);
+    assert!(before > 2.5 * after);
+}

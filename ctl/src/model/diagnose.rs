@@ -32,7 +32,7 @@ pub struct DiagnoseArgs {
     /// The measured data: CSV with a header of channel names, `t` (or `t_s`) in seconds.
     #[arg(long, value_name = "FILE.csv")]
     pub data: PathBuf,
-    /// What to explain and the declared model (TOML; see the docs of `exoctl model diagnose`).
+    /// What to explain and the declared model (TOML; docs/diagnosis.md gives the keys).
     #[arg(long, value_name = "SPEC.toml")]
     pub spec: PathBuf,
     /// A second record to hold out (default: the last 30 % in time of --data).

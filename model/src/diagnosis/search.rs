@@ -323,11 +323,12 @@ fn better_predictor(a: &Fitted, b: &Fitted) -> bool {
             }
         }
     }
-    if d.len() < 10 {
-        return false;
-    }
     let n = d.len() as f64;
-    let mean = d.iter().sum::<f64>() / n;
+    let mean = d.iter().sum::<f64>() / n.max(1.0);
+    if d.len() < 10 {
+        // Too few held-out rows for the test (a table of postures): the point estimate.
+        return mean > 0.0;
+    }
     let variance = newey_west_variance(&d, hac_bandwidth(&d));
     variance > 0.0 && mean / (variance / n).sqrt() > EQUAL_ACCURACY_Z
 }

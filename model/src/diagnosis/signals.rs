@@ -8,6 +8,13 @@ use crate::zero_phase::{derivative, edge_samples, low_pass};
 
 use super::DiagnosisError;
 
+/// Fewest samples a filtered record keeps between its edges.
+const MIN_FILTERED_SAMPLES: usize = 40;
+/// Fewest samples fitted and held out: a few postures are enough for a weight model.
+const MIN_FIT_SAMPLES: usize = 8;
+/// See [`MIN_FIT_SAMPLES`].
+const MIN_HOLDOUT_SAMPLES: usize = 4;
+
 /// One recorded run, SI units: every channel has one value per entry of `t_s`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Record {
@@ -131,10 +138,10 @@ impl Signals {
         let holdout = (holdout_from..signals.len())
             .filter(|&r| signals.is_kept(r))
             .count();
-        if fit < 20 || holdout < 20 {
+        if fit < MIN_FIT_SAMPLES || holdout < MIN_HOLDOUT_SAMPLES {
             return Err(DiagnosisError::Data(format!(
                 "too few samples to fit and to check: {fit} fit, {holdout} held out \
-                 (at least 20 each)"
+                 (at least {MIN_FIT_SAMPLES} and {MIN_HOLDOUT_SAMPLES})"
             )));
         }
         Ok(signals)
@@ -219,9 +226,13 @@ impl Prepared {
             .as_ref()
             .map(|d| d.iter().map(|x| resample(x)).collect());
         let differentiates = dq_given.is_none() || ddq_given.is_none();
+        let n = t_s.len();
+        // A record too short for the default filter's edges (a table of static postures,
+        // one row each) is differentiated as it is; a cutoff the spec asks for is kept.
+        let default_fits = |fc: f64| n > 2 * edge_samples(fc, rate_hz) + MIN_FILTERED_SAMPLES;
         let cutoff_hz = match (preparation.cutoff_hz, differentiates) {
             (Some(fc), _) => Some(fc),
-            (None, true) => Some(20.0_f64.min(0.25 * rate_hz)),
+            (None, true) => Some(20.0_f64.min(0.25 * rate_hz)).filter(|fc| default_fits(*fc)),
             (None, false) => None,
         };
         if let Some(fc) = cutoff_hz
@@ -252,8 +263,7 @@ impl Prepared {
             None => dq.iter().map(|x| derivative(x, &t_s)).collect(),
         };
         let edge = cutoff_hz.map_or(0, |fc| edge_samples(fc, rate_hz));
-        let n = t_s.len();
-        if n <= 2 * edge + 40 {
+        if cutoff_hz.is_some() && n <= 2 * edge + MIN_FILTERED_SAMPLES {
             return Err(DiagnosisError::Data(format!(
                 "{}: {n} samples; the filter's edges take {edge} at each end",
                 record.name
