@@ -171,10 +171,8 @@ mod tests {
 
     /// A deterministic pseudo-white series, uniform on [-1, 1).
     fn white(n: usize, seed: u64) -> Vec<f64> {
-        let mut s = seed;
-        (0..n)
-            .map(|_| 2.0 * crate::torque_net::next_uniform(&mut s) - 1.0)
-            .collect()
+        let mut rng = crate::split_mix::SplitMix64::new(seed);
+        (0..n).map(|_| rng.uniform(-1.0, 1.0)).collect()
     }
 
     #[test]

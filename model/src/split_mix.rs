@@ -1,6 +1,7 @@
 //! SplitMix64 (Steele, Lea and Flood, OOPSLA 2014): the small seeded generator behind the
-//! random states of the base-parameter search and the restarts of the excitation design, so
-//! that both are reproducible from a seed without a `rand` dependency.
+//! random states of the base-parameter search, the restarts of the excitation design and of
+//! the torque network's training, so that each is reproducible from a seed without a `rand`
+//! dependency.
 
 /// A seeded stream of pseudo-random numbers.
 #[derive(Debug, Clone)]

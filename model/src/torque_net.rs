@@ -13,6 +13,7 @@ use exo_rig::TorqueNetWeights;
 use nalgebra::DMatrix;
 
 use crate::lm::{LeastSquares, LmError, LmSettings, levenberg_marquardt};
+use crate::split_mix::SplitMix64;
 
 fn logsig(z: f64) -> f64 {
     1.0 / (1.0 + (-z).exp())
@@ -181,16 +182,6 @@ impl LeastSquares for Standardised {
     }
 }
 
-/// splitmix64: a small, good, seedable generator for the random starts, in [0, 1).
-pub(crate) fn next_uniform(state: &mut u64) -> f64 {
-    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^= z >> 31;
-    (z >> 11) as f64 / (1u64 << 53) as f64
-}
-
 /// Trains a network on `examples` (Levenberg-Marquardt on the mean squared error, from
 /// `settings.restarts` random starts).
 ///
@@ -234,14 +225,14 @@ pub fn train(
             .collect(),
     };
 
-    let mut rng = settings.seed;
+    let mut rng = SplitMix64::new(settings.seed);
     let mut best: Option<(f64, Vec<f64>, usize)> = None;
     for _ in 0..settings.restarts.max(1) {
         // Nguyen-Widrow-like start on standardised inputs: hidden units spread over the
         // data, small output weights.
         let mut start = vec![0.0; PARAMETERS];
         for (i, p) in start.iter_mut().enumerate() {
-            let u = 2.0 * next_uniform(&mut rng) - 1.0;
+            let u = rng.uniform(-1.0, 1.0);
             *p = match i {
                 0..12 => 1.5 * u,
                 12..16 => 1.0 * u,

@@ -276,3 +276,24 @@ fn a_play_before_the_position_sensor_is_found_with_its_size() {
     );
     assert!(d.after.rmse < 0.5 * d.before.rmse);
 }
+
+#[test]
+fn a_declared_delay_is_fitted_and_leaves_nothing_to_find() {
+    let record = record(10, &|_, q, dq, ddq, i| {
+        let j = i.saturating_sub(25);
+        let model = |k: usize| 0.12 * ddq[k] + 4.0 * q[k].cos() + 0.8 * dq[k];
+        model(j) - model(i)
+    });
+    let mut declared = DECLARED.to_vec();
+    declared.push(Effect::TimeDelay);
+    let d = diagnose(&spec(&declared), &record, None).unwrap();
+    let delay = d
+        .before_params
+        .iter()
+        .find(|(e, _)| *e == Effect::TimeDelay)
+        .and_then(|(_, p)| p.iter().find(|(k, _)| k == "delay_samples"))
+        .map(|(_, v)| *v);
+    assert_eq!(delay, Some(25.0));
+    assert!(d.found.is_empty(), "{:?}", d.found);
+    assert!(d.before.rmse < 1.5 * NOISE_NM);
+}

@@ -209,7 +209,6 @@ fn to_json(args: &DiagnoseArgs, spec: &Spec, d: &Diagnosis) -> Value {
 fn outcome(o: &Outcome) -> (&'static str, Option<&str>) {
     match o {
         Outcome::Accepted => ("accepted", None),
-        Outcome::Qualified => ("qualified", None),
         Outcome::Rejected(why) => ("rejected", Some(why)),
         Outcome::NotIdentifiable(why) => ("not_identifiable", Some(why)),
     }

@@ -195,25 +195,6 @@ impl<'a> Library<'a> {
         }
     }
 
-    /// The term of `effect` at each point of its setting's grid (one term for an effect
-    /// without a setting), for adding to `model`; `Err` with the reason when the effect
-    /// cannot be built on these data or this model. [`Effect::TimeDelay`] has no columns:
-    /// the search moves the model instead.
-    pub fn variants(&self, effect: Effect, model: &Model) -> Result<Vec<Term>, String> {
-        match self.setting(effect) {
-            Some(setting) if setting.grid.is_empty() => {
-                Err("the positions span too little for two periods of any ripple".into())
-            }
-            Some(setting) => setting
-                .grid
-                .iter()
-                .map(|v| self.term_at(effect, model, *v))
-                .collect(),
-            None if effect == Effect::TimeDelay => Ok(Vec::new()),
-            None => Ok(vec![self.term_at(effect, model, f64::NAN)?]),
-        }
-    }
-
     /// The term of `effect` with its setting at `value` (ignored without a setting).
     ///
     /// When the record was filtered, every column goes through the same zero-phase filter

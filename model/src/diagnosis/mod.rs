@@ -112,8 +112,6 @@ pub struct Found {
 pub enum Outcome {
     /// In the model.
     Accepted,
-    /// Met every test in a round in which another was accepted (internal).
-    Qualified,
     /// Tried and not accepted, with the reason.
     Rejected(String),
     /// Cannot be told apart in these data, with the reason.
@@ -377,15 +375,14 @@ fn declared_model(
     let mut model = Model::default();
     let mut kept = Vec::new();
     let mut dropped = Vec::new();
-    let moves = library.moving_fraction() >= search::MIN_MOVING_FRACTION;
     let mut delay = false;
     for &effect in &spec.declared {
         if effect == Effect::TimeDelay {
             delay = true;
             continue;
         }
-        if effect.needs_motion() && !moves {
-            dropped.push((effect, "the joint barely moves in the fit part".to_string()));
+        if let Some(why) = search::data_cannot_show(effect, library) {
+            dropped.push((effect, why));
             continue;
         }
         let held = spec
@@ -408,13 +405,7 @@ fn declared_model(
             dropped.push((effect, "too few samples".into()));
             continue;
         };
-        let offsets = m.coefficient_offsets();
-        let last = m.terms.len() - 1;
-        let worst = offsets[last].map_or(1.0, |o| {
-            f.tolerance[o..o + m.terms[last].columns.len()]
-                .iter()
-                .fold(1.0_f64, |a, v| a.min(*v))
-        });
+        let worst = search::worst_tolerance(&f, &search::last_term_coefficients(&m));
         if worst < search::MIN_TOLERANCE {
             dropped.push((
                 effect,
@@ -430,16 +421,12 @@ fn declared_model(
     }
     if delay {
         let max_delay = (spec.search.max_delay_s * signals.rate_hz).round() as usize;
-        let best = (1..=max_delay)
-            .filter_map(|d| {
-                let mut m = model.clone();
-                m.delay = d;
-                fit(signals, &m).map(|f| (d, f.fit_sse()))
-            })
-            .min_by(|a, b| a.1.total_cmp(&b.1));
-        if let Some((d, _)) = best {
-            model.delay = d;
-            kept.push(Effect::TimeDelay);
+        match search::best_delay(signals, &model, max_delay) {
+            Some((m, _)) => {
+                model = m;
+                kept.push(Effect::TimeDelay);
+            }
+            None => dropped.push((Effect::TimeDelay, "no delay up to max_delay_s fits".into())),
         }
     }
     Ok((model, kept, dropped))

@@ -98,17 +98,12 @@ pub(crate) fn with_best_term(
         m.terms.push(term);
         Ok(fit(signals, &m).map(|f| (m, f)))
     };
-    let sse = |c: &Option<(Model, Fitted)>| c.as_ref().map_or(f64::INFINITY, |c| c.1.fit_sse());
     let Some(setting) = library.setting(effect) else {
-        return library
-            .variants(effect, model)?
-            .into_iter()
-            .map(try_term)
-            .try_fold(None, |best, c| {
-                let c = c?;
-                Ok(if sse(&c) < sse(&best) { c } else { best })
-            });
+        return try_term(library.term_at(effect, model, f64::NAN)?);
     };
+    if setting.grid.is_empty() {
+        return Err("the positions span too little for two periods of any ripple".into());
+    }
     best_on_grid(&setting.grid, 10, |v| {
         try_term(library.term_at(effect, model, v)?)
     })
@@ -231,8 +226,38 @@ fn best_play(
     Ok(Some((m, f, signals)))
 }
 
+/// Why these data cannot show `effect`, if they cannot: the motion effects need the joint
+/// to move, a backlash needs it to rest (it differs from Coulomb friction only at rest).
+pub(crate) fn data_cannot_show(effect: Effect, library: &Library) -> Option<String> {
+    let moving = library.moving_fraction();
+    if effect.needs_motion() && moving < MIN_MOVING_FRACTION {
+        return Some(format!(
+            "the joint moves faster than {:.3e}/s in only {:.1} % of the fit samples",
+            library.moving_speed,
+            100.0 * moving
+        ));
+    }
+    if effect == Effect::Backlash && 1.0 - moving < MIN_RESTING_FRACTION {
+        return Some(format!(
+            "the joint rests (slower than {:.3e}/s) in only {:.1} % of the fit samples: a \
+             backlash differs from Coulomb friction only at rest",
+            library.moving_speed,
+            100.0 * (1.0 - moving)
+        ));
+    }
+    None
+}
+
+/// The smallest `1 - R^2` of the free coefficients `tested` on the others (1 for none).
+pub(crate) fn worst_tolerance(fitted: &Fitted, tested: &[usize]) -> f64 {
+    tested
+        .iter()
+        .map(|&k| fitted.tolerance[k])
+        .fold(1.0_f64, f64::min)
+}
+
 /// The free coefficients of the last term of `model`.
-fn last_term_coefficients(model: &Model) -> Vec<usize> {
+pub(crate) fn last_term_coefficients(model: &Model) -> Vec<usize> {
     let offsets = model.coefficient_offsets();
     let last = model.terms.len() - 1;
     offsets[last].map_or(Vec::new(), |o| {
@@ -242,7 +267,11 @@ fn last_term_coefficients(model: &Model) -> Vec<usize> {
 
 /// The best delay of the target behind `model`, by fit error: a coarse geometric grid up
 /// to `max_delay`, then single steps from the best until neither neighbour is better.
-fn best_delay(signals: &Signals, model: &Model, max_delay: usize) -> Option<(Model, Fitted)> {
+pub(crate) fn best_delay(
+    signals: &Signals,
+    model: &Model,
+    max_delay: usize,
+) -> Option<(Model, Fitted)> {
     let at = |d: usize| {
         let mut m = model.clone();
         m.delay = d;
@@ -470,7 +499,6 @@ struct Round<'a> {
     signals: &'a Signals,
     library: &'a Library<'a>,
     model: &'a Model,
-    moves: bool,
     max_delay: usize,
     current_rmse: f64,
 }
@@ -480,27 +508,8 @@ impl Round<'_> {
     /// tried; `Err` with the reason when it is not identifiable in these data.
     fn evaluate(&self, effect: Effect) -> (usize, Result<Evaluation, String>) {
         let library = self.library;
-        if effect.needs_motion() && !self.moves {
-            return (
-                0,
-                Err(format!(
-                    "the joint moves faster than {:.3e}/s in only {:.1} % of the fit samples",
-                    library.moving_speed,
-                    100.0 * library.moving_fraction()
-                )),
-            );
-        }
-        let resting = 1.0 - library.moving_fraction();
-        if effect == Effect::Backlash && resting < MIN_RESTING_FRACTION {
-            return (
-                0,
-                Err(format!(
-                    "the joint rests (slower than {:.3e}/s) in only {:.1} % of the fit \
-                     samples: a backlash differs from Coulomb friction only at rest",
-                    library.moving_speed,
-                    100.0 * resting
-                )),
-            );
+        if let Some(why) = data_cannot_show(effect, library) {
+            return (0, Err(why));
         }
         let mut corrected = None;
         let (tried, candidate) = if effect == Effect::TimeDelay {
@@ -534,10 +543,7 @@ impl Round<'_> {
         let Some((model, fitted, tested)) = candidate else {
             return (tried, Err("too few samples".into()));
         };
-        let worst = tested
-            .iter()
-            .map(|&k| fitted.tolerance[k])
-            .fold(1.0_f64, f64::min);
+        let worst = worst_tolerance(&fitted, &tested);
         if worst < MIN_CANDIDATE_TOLERANCE {
             return (
                 tried,
@@ -602,7 +608,6 @@ pub(crate) fn search(
 ) -> SearchResult {
     let mut found = Vec::new();
     let mut considered: BTreeMap<Effect, Considered> = BTreeMap::new();
-    let moves = library.moving_fraction() >= MIN_MOVING_FRACTION;
     let max_delay = (settings.max_delay_s * signals.rate_hz).round() as usize;
     let original = (signals, library);
     // Once a play before the sensor is accepted, the rounds go on with the signals it
@@ -629,7 +634,6 @@ pub(crate) fn search(
             signals,
             library,
             model: &model,
-            moves,
             max_delay,
             current_rmse,
         };
@@ -661,10 +665,13 @@ pub(crate) fn search(
                 e.effect,
                 Considered {
                     effect: e.effect,
-                    outcome: match &reason {
-                        Some(r) => Outcome::Rejected(r.clone()),
-                        None => Outcome::Qualified,
-                    },
+                    // One that qualifies and is not chosen is this, unless a later round
+                    // says otherwise.
+                    outcome: Outcome::Rejected(
+                        reason.clone().unwrap_or_else(|| {
+                            "another effect explained the same part first".into()
+                        }),
+                    ),
                     holdout_gain: e.gain,
                     t_stat: t,
                 },
@@ -705,11 +712,6 @@ pub(crate) fn search(
         }
         if found.len() >= Effect::ALL.len() {
             break;
-        }
-    }
-    for c in considered.values_mut() {
-        if c.outcome == Outcome::Qualified {
-            c.outcome = Outcome::Rejected("another effect explained the same part first".into());
         }
     }
     SearchResult {
