@@ -22,7 +22,7 @@ use exo_daemon::summary::{Summary, stop_state_name};
 use exo_daemon::{MonotonicClock, plan, signals};
 use exo_drivers::{Bus, VirtualBus};
 use exo_ipc::{StateSample, StopCause, StopState};
-use exo_rig::{Actuator, BusConfig, Rig};
+use exo_rig::{Actuator, BusConfig, EtherCatBus, Rig};
 
 /// Exit code for a refused configuration or command line.
 const EXIT_CONFIG: u8 = 2;
@@ -100,7 +100,7 @@ fn run(cli: &Cli, rig: &Rig) -> anyhow::Result<ExitCode> {
         BusConfig::Virtual => Box::new(
             VirtualBus::new(rig).with_context(|| format!("{}: [sim]", rig.source.display()))?,
         ),
-        BusConfig::EtherCat { interface } | BusConfig::SocketCan { interface } => {
+        BusConfig::EtherCat(EtherCatBus { interface, .. }) | BusConfig::SocketCan { interface } => {
             anyhow::bail!(
                 "{}: bus on '{interface}': this build drives the virtual bus only",
                 rig.source.display()

@@ -14,10 +14,12 @@
 
 mod duration;
 mod errors;
+mod ethercat;
 mod parse;
 mod types;
 
 pub use duration::parse_duration_ns;
 pub use errors::{ConfigIssue, Origin, RigErrors};
+pub use ethercat::*;
 pub use parse::{load_model_file, parse_model_str};
 pub use types::*;

@@ -5,6 +5,7 @@
 //! a [`reader::Table`], which converts units and records every problem it meets. Nothing
 //! stops at the first problem: the caller gets all of them, sorted in file order.
 
+mod ethercat;
 mod impedance;
 mod model;
 mod model_file;
@@ -106,9 +107,7 @@ fn read_rig(root: &Node, source: &Path, issues: &mut Issues) -> Option<Rig> {
     let period_us: Option<u64> =
         top.req_int(issues, "period_us", IntRange::new(100, 100_000), "us");
     let rt = top.req_table(issues, "rt").and_then(|t| read_rt(issues, t));
-    let bus = top
-        .req_table(issues, "bus")
-        .and_then(|t| read_bus(issues, t));
+    let bus_table = top.req_table(issues, "bus");
     // Whether a law may be selected at start depends on `[model]` being there at all; a
     // `[model]` with problems of its own is reported there.
     let model_given = top.has("model");
@@ -125,6 +124,8 @@ fn read_rig(root: &Node, source: &Path, issues: &mut Issues) -> Option<Rig> {
         .req_table_array(issues, "joints")
         .map(|array| read_joints(issues, array))
         .unwrap_or_default();
+    let period_ns = period_us.map(|us| us * 1000);
+    let bus = bus_table.and_then(|t| read_bus(issues, t, period_ns, &joints));
     let supervisor = supervisor::read_supervisor_if_any(issues, &mut top, &joints);
     let model = model::read_model_if_any(issues, &mut top, &joints);
     let sim = sim::read_sim_if_any(
@@ -202,14 +203,21 @@ fn read_rt(issues: &mut Issues, mut t: Table) -> Option<RtSettings> {
     })
 }
 
-fn read_bus(issues: &mut Issues, mut t: Table) -> Option<BusConfig> {
+fn read_bus(
+    issues: &mut Issues,
+    mut t: Table,
+    period_ns: Option<u64>,
+    joints: &[JointParts],
+) -> Option<BusConfig> {
     let kind = t.req_choice(issues, "kind", &["virtual", "ethercat", "socketcan"]);
     // `interface` is only asked for by the kinds that have one, so that it is an unknown key
     // of a virtual bus.
     let bus = match kind {
         Some("virtual") => Some(BusConfig::Virtual),
         Some("ethercat") => {
-            read_interface(issues, &mut t).map(|interface| BusConfig::EtherCat { interface })
+            let interface = read_interface(issues, &mut t);
+            ethercat::read_ethercat_bus(issues, &mut t, interface, period_ns, joints)
+                .map(BusConfig::EtherCat)
         }
         Some("socketcan") => {
             read_interface(issues, &mut t).map(|interface| BusConfig::SocketCan { interface })

@@ -94,11 +94,9 @@ pub struct RtSettings {
 pub enum BusConfig {
     /// Loopback into the simulator (`kind = "virtual"`).
     Virtual,
-    /// EtherCAT on a network interface (`kind = "ethercat"`, `interface = "eth0"`).
-    EtherCat {
-        /// Network interface name.
-        interface: String,
-    },
+    /// EtherCAT on a network interface (`kind = "ethercat"`, `interface = "eth0"`, the
+    /// segment in `[[bus.subdevices]]`).
+    EtherCat(crate::EtherCatBus),
     /// CAN through SocketCAN (`kind = "socketcan"`, `interface = "can0"`).
     SocketCan {
         /// CAN interface name.

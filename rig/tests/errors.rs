@@ -294,11 +294,14 @@ fn virtual_bus_refuses_an_interface_and_needs_a_sim() {
 }
 
 #[test]
-fn ethercat_bus_needs_an_interface() {
+fn ethercat_bus_needs_an_interface_and_its_subdevices() {
     let text = elbow_with(&[("kind = \"virtual\"", "kind = \"ethercat\"")]);
     assert_eq!(
         issues(&text, &[]),
-        [at(&text, "[bus]", "bus.interface: missing required key")]
+        [
+            at(&text, "[bus]", "bus.interface: missing required key"),
+            at(&text, "[bus]", "bus.subdevices: missing required key"),
+        ]
     );
 }
 

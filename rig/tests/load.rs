@@ -229,11 +229,11 @@ fn integers_are_accepted_where_numbers_are_expected() {
 }
 
 #[test]
-fn torque_drive_actuator_and_ethercat_bus_load() {
+fn torque_drive_actuator_and_socketcan_bus_load() {
     let text = elbow_with(&[
         (
             "kind = \"virtual\"",
-            "kind = \"ethercat\"\ninterface = \"eth0\"",
+            "kind = \"socketcan\"\ninterface = \"can0\"",
         ),
         (
             "kind = \"pam_valve\"\npressure_max_mpa = 0.6              # VPPM-6L range\n\
@@ -256,8 +256,8 @@ fn torque_drive_actuator_and_ethercat_bus_load() {
     );
     assert_eq!(
         rig.bus,
-        BusConfig::EtherCat {
-            interface: "eth0".into()
+        BusConfig::SocketCan {
+            interface: "can0".into()
         }
     );
     assert_eq!(

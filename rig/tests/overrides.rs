@@ -57,11 +57,11 @@ fn joint_name_selects_the_array_entry() {
 
 #[test]
 fn bare_word_is_a_string_and_overrides_may_add_keys() {
-    let rig = parse_ok(&elbow(), &["bus.kind=ethercat", "bus.interface=eth0"]);
+    let rig = parse_ok(&elbow(), &["bus.kind=socketcan", "bus.interface=can0"]);
     assert_eq!(
         rig.bus,
-        BusConfig::EtherCat {
-            interface: "eth0".into()
+        BusConfig::SocketCan {
+            interface: "can0".into()
         }
     );
     let vent = elbow_with(&[

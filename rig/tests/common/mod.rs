@@ -19,6 +19,12 @@ pub const THREE_DOF: &str = concat!(
     "/../config/rigs/upper-limb-pam-3dof.toml"
 );
 
+/// The shipped three-joint rig on an EtherCAT segment.
+pub const THREE_DOF_ETHERCAT: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../config/rigs/upper-limb-pam-3dof-ethercat.toml"
+);
+
 /// The path given to the parser in tests, as it appears in messages.
 pub const SHOWN_PATH: &str = "config/rigs/virtual-elbow.toml";
 
