@@ -11,9 +11,11 @@ use exo_control::{
     ControlLaw, JointReport, JointState, LawInput, LawOutput, ReferenceTable, TrackingMetrics,
     Trajectory, VelocityFilter, build_law,
 };
-use exo_drivers::{Bus, Devices, InputImage, JointMeasurement, OutputImage};
-use exo_ipc::{JointSample, LAYOUT_VERSION, LoopStats, StateSample, StopCause, StopState};
-use exo_rig::{Actuator, LawKind, MAX_JOINTS, Rig};
+use exo_drivers::{Bus, BusError, Devices, InputImage, JointMeasurement, OutputImage};
+use exo_ipc::{
+    BusFault, JointSample, LAYOUT_VERSION, LoopStats, StateSample, StopCause, StopState,
+};
+use exo_rig::{Actuator, BusConfig, LawKind, MAX_JOINTS, Rig};
 
 use crate::clock::Clock;
 use crate::histogram::Histogram;
@@ -26,8 +28,24 @@ const _: () = assert!(exo_ipc::MAX_JOINTS == MAX_JOINTS);
 /// rehabilitation and the rig's ~2 Hz mechanics, well below the 1 kHz quantisation noise.
 const VELOCITY_CUTOFF_HZ: f64 = 20.0;
 
-/// Consecutive cycles without a fresh process image that latch a `BusStale` stop.
+/// Consecutive cycles without a fresh process image that latch a `BusStale` stop, on a bus
+/// whose rig file does not set its own limit (EtherCAT's `max_bad_cycles`).
 const BUS_STALE_LIMIT: u32 = 3;
+
+/// The stop a bus error latches once it has lasted the stale limit.
+fn bus_fault_cause(error: BusError) -> StopCause {
+    let (fault, position) = match error {
+        BusError::WorkingCounter { .. } => (BusFault::WorkingCounter, u8::MAX),
+        BusError::NotOperational { position, .. } => (
+            BusFault::NotOperational,
+            u8::try_from(position).unwrap_or(u8::MAX),
+        ),
+        BusError::LinkDown => (BusFault::LinkDown, u8::MAX),
+        BusError::EStopOpen => return StopCause::EStop,
+        _ => (BusFault::FrameLost, u8::MAX),
+    };
+    StopCause::BusFault { fault, position }
+}
 
 /// Tracking error statistics of one joint while enabled and following a trajectory: the
 /// [`TrackingMetrics`] of its reference and measured angle, in rad and s, with the `t` of
@@ -129,6 +147,10 @@ pub struct Cycle {
     sequence: u64,
     last_frame: Option<u32>,
     stale_cycles: u32,
+    /// Stale cycles in a row that stop the rig.
+    stale_limit: u32,
+    /// The bus's error in the latest stale cycle, if it gave one.
+    last_bus_error: Option<BusError>,
     bus_errors: u64,
     sample_overflows: u64,
     next_deadline_ns: Option<u64>,
@@ -218,6 +240,11 @@ impl Cycle {
             sequence: 0,
             last_frame: None,
             stale_cycles: 0,
+            stale_limit: match &rig.bus {
+                BusConfig::EtherCat(segment) => segment.max_bad_cycles,
+                _ => BUS_STALE_LIMIT,
+            },
+            last_bus_error: None,
             bus_errors: 0,
             sample_overflows: 0,
             next_deadline_ns: None,
@@ -275,16 +302,26 @@ impl Cycle {
                     .last_frame
                     .is_none_or(|last| self.input.frame == last.wrapping_add(1));
                 self.last_frame = Some(self.input.frame);
+                self.last_bus_error = None;
                 fresh
             }
-            Err(_) => {
+            Err(BusError::EStopOpen) => {
                 self.bus_errors += 1;
+                self.interlock.trip(StopCause::EStop, &self.effort);
+                false
+            }
+            Err(error) => {
+                self.bus_errors += 1;
+                self.last_bus_error = Some(error);
                 false
             }
         };
         self.stale_cycles = if fresh { 0 } else { self.stale_cycles + 1 };
-        if self.stale_cycles >= BUS_STALE_LIMIT {
-            self.interlock.trip(StopCause::BusStale, &self.effort);
+        if self.stale_cycles >= self.stale_limit {
+            let cause = self
+                .last_bus_error
+                .map_or(StopCause::BusStale, bus_fault_cause);
+            self.interlock.trip(cause, &self.effort);
         }
 
         // 3. devices -> SI joint state, validated.
@@ -413,7 +450,11 @@ impl Cycle {
             .encode(&self.effort[..n], &self.nominal_pa[..n], &mut self.output);
         if self.bus.send(&self.output).is_err() {
             self.bus_errors += 1;
-            self.interlock.trip(StopCause::BusFault, &self.effort);
+            let cause = StopCause::BusFault {
+                fault: BusFault::SendFailed,
+                position: u8::MAX,
+            };
+            self.interlock.trip(cause, &self.effort);
         }
 
         // 9. state sample.
@@ -703,6 +744,11 @@ impl Cycle {
     /// Failed bus receives and sends.
     pub fn bus_errors(&self) -> u64 {
         self.bus_errors
+    }
+
+    /// The bus's cycle statistics, for buses that keep them.
+    pub fn bus_stats(&self) -> Option<&exo_drivers::BusStats> {
+        self.bus.stats()
     }
 
     /// The interlock (stop state, cause, the effort the stop started from).

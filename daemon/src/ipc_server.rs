@@ -425,9 +425,22 @@ impl IpcServer {
                 cause.detected_by()
             );
         }
-        let mut text = match cause.supervisor_check() {
-            Some(check) => format!("supervisor: {}", check.name()),
-            None => cause.name().to_string(),
+        let mut text = match (cause.supervisor_check(), cause.bus_fault()) {
+            (Some(check), _) => format!("supervisor: {}", check.name()),
+            (None, Some((fault, position))) => {
+                let device = position.map_or_else(String::new, |p| {
+                    let name = match &self.rig.bus {
+                        exo_rig::BusConfig::EtherCat(segment) => segment
+                            .subdevices
+                            .get(usize::from(p))
+                            .map_or("?", |s| s.name.as_str()),
+                        _ => "?",
+                    };
+                    format!(" at SubDevice {p} ('{name}')")
+                });
+                format!("bus_fault: {}{device}", fault.name())
+            }
+            (None, None) => cause.name().to_string(),
         };
         if let Some(joint) = cause.joint().and_then(|j| self.rig.joints.get(j)) {
             text.push_str(&format!(" on {}", joint.name));

@@ -20,9 +20,9 @@ use exo_daemon::link::{Command, RtLink};
 use exo_daemon::rt::{self, RtStatus};
 use exo_daemon::summary::{Summary, stop_state_name};
 use exo_daemon::{MonotonicClock, plan, signals};
-use exo_drivers::{Bus, VirtualBus};
+use exo_drivers::{Bus, EtherCatBus, VirtualBus};
 use exo_ipc::{StateSample, StopCause, StopState};
-use exo_rig::{Actuator, BusConfig, EtherCatBus, Rig};
+use exo_rig::{Actuator, BusConfig, Rig};
 
 /// Exit code for a refused configuration or command line.
 const EXIT_CONFIG: u8 = 2;
@@ -100,9 +100,13 @@ fn run(cli: &Cli, rig: &Rig) -> anyhow::Result<ExitCode> {
         BusConfig::Virtual => Box::new(
             VirtualBus::new(rig).with_context(|| format!("{}: [sim]", rig.source.display()))?,
         ),
-        BusConfig::EtherCat(EtherCatBus { interface, .. }) | BusConfig::SocketCan { interface } => {
+        BusConfig::EtherCat(segment) => Box::new(
+            EtherCatBus::start(segment)
+                .with_context(|| format!("{}: [bus]", rig.source.display()))?,
+        ),
+        BusConfig::SocketCan { interface } => {
             anyhow::bail!(
-                "{}: bus on '{interface}': this build drives the virtual bus only",
+                "{}: bus on '{interface}': this build drives the virtual and EtherCAT buses only",
                 rig.source.display()
             )
         }

@@ -1,6 +1,7 @@
 //! The summary a run leaves behind (`--summary-json`): counts, timing distributions in us,
 //! the stop, and per-joint tracking in degrees (human units: this is a report).
 
+use exo_drivers::BusStats;
 use exo_ipc::StopState;
 use exo_rig::{LawKind, Rig, StopBehaviour};
 use serde::Serialize;
@@ -34,6 +35,38 @@ impl Quantiles {
     }
 }
 
+/// A fieldbus's cycles: round trips and what went wrong.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct BusSummary {
+    /// Frames exchanged.
+    pub cycles: u64,
+    /// Round trip of the cycle's frame, send to reply, us.
+    pub round_trip_us: Quantiles,
+    /// Frames that did not come back in time.
+    pub frames_lost: u64,
+    /// Cycles with a working counter other than expected.
+    pub wkc_errors: u64,
+    /// Cycles in which a device was not in its operational state.
+    pub not_op_cycles: u64,
+}
+
+impl BusSummary {
+    fn of(stats: &BusStats) -> BusSummary {
+        let us = |ns: u64| ns as f64 / 1_000.0;
+        BusSummary {
+            cycles: stats.cycles,
+            round_trip_us: Quantiles {
+                p50: us(stats.round_trip_quantile_ns(0.50)),
+                p99: us(stats.round_trip_quantile_ns(0.99)),
+                max: us(stats.round_trip_max_ns()),
+            },
+            frames_lost: stats.frames_lost,
+            wkc_errors: stats.wkc_errors,
+            not_op_cycles: stats.not_op_cycles,
+        }
+    }
+}
+
 /// What the real-time set-up achieved.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RtSummary {
@@ -58,6 +91,11 @@ pub struct StopSummary {
     pub joint: Option<String>,
     /// The control law that faulted (`law_fault` only; its command was not sent).
     pub law: Option<&'static str>,
+    /// What the bus reported (`bus_fault` only: `frame_lost`, `working_counter`,
+    /// `not_operational`, `link_down`, `send_failed`).
+    pub bus_fault: Option<&'static str>,
+    /// Position in the segment of the device at fault (`bus_fault` only, when one device's).
+    pub bus_position: Option<u16>,
     /// Configured stop behaviour.
     pub behaviour: &'static str,
     /// Cycles the stop behaviour ran from the trip to `stopped`.
@@ -123,6 +161,8 @@ pub struct Summary {
     pub sample_overflows: u64,
     /// Failed bus transfers.
     pub bus_errors: u64,
+    /// The bus's cycle statistics (EtherCAT; `null` on the virtual bus).
+    pub bus: Option<BusSummary>,
     /// Wake-up lateness after the deadline, us.
     pub wake_latency_us: Quantiles,
     /// Work per cycle from wake-up to the end of the cycle, us.
@@ -181,6 +221,7 @@ impl Summary {
             missed_deadlines: cycle.accounting().missed_deadlines,
             sample_overflows: cycle.sample_overflows(),
             bus_errors: cycle.bus_errors(),
+            bus: cycle.bus_stats().map(BusSummary::of),
             wake_latency_us: Quantiles::of(&cycle.accounting().wake_latency),
             compute_us: Quantiles::of(&cycle.accounting().compute),
             stop: StopSummary {
@@ -194,6 +235,8 @@ impl Summary {
                     .law()
                     .and_then(|law| LawKind::ALL.get(law))
                     .map(|law| law.name()),
+                bus_fault: cause.bus_fault().map(|(fault, _)| fault.name()),
+                bus_position: cause.bus_fault().and_then(|(_, position)| position),
                 behaviour: match rig.stop {
                     StopBehaviour::Vent => "vent",
                     StopBehaviour::Hold => "hold",

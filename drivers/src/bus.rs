@@ -46,6 +46,20 @@ pub enum BusError {
     /// No frame came back in time.
     #[error("bus timeout")]
     Timeout,
+    /// A device on the bus is not in its operational state.
+    #[error("SubDevice at position {position} is not in OP (AL state {al_state:#04x})")]
+    NotOperational {
+        /// Position of the first such device in the segment.
+        position: u16,
+        /// The state it reported (EtherCAT AL state code).
+        al_state: u8,
+    },
+    /// The network link is down.
+    #[error("the bus's link is down")]
+    LinkDown,
+    /// The hardware E-stop chain is open.
+    #[error("the hardware E-stop chain is open")]
+    EStopOpen,
 }
 
 /// A fieldbus as the control loop sees it: one receive and one send per cycle.
@@ -63,6 +77,11 @@ pub trait Bus: Send {
     /// # Errors
     /// [`BusError`] when the image could not be delivered.
     fn send(&mut self, output: &OutputImage) -> Result<(), BusError>;
+
+    /// The bus's cycle statistics, for buses that keep them.
+    fn stats(&self) -> Option<&crate::BusStats> {
+        None
+    }
 
     /// Simulated buses only: an external torque on `joint` (a person pushing, a disturbance)
     /// for the next `injection.cycles` cycles. Real buses refuse.

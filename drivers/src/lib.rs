@@ -7,11 +7,13 @@
 
 mod bus;
 mod devices;
+pub mod ethercat;
 mod profiles;
 mod virtual_bus;
 
 pub use bus::{Bus, BusError, Injection, InputImage, NotSimulated, OutputImage};
 pub use devices::{DeviceFault, DeviceFaultKind, Devices, JointMeasurement};
+pub use ethercat::{BusStats, EtherCatBus};
 pub use profiles::{
     CuffSensorProfile, EncoderProfile, LoadCellProfile, PressureFeedbackProfile, SetpointProfile,
     TorqueSensorProfile,

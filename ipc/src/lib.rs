@@ -16,7 +16,7 @@ pub use command::{CommandKind, CommandReply, CommandRequest};
 pub use heartbeat::Heartbeat;
 pub use sample::{JointSample, LoopStats, StateSample};
 pub use services::IpcError;
-pub use stop::{StopCause, StopState, SupervisorCheck};
+pub use stop::{BusFault, StopCause, StopState, SupervisorCheck};
 pub use text::{TEXT_CAPACITY, Text};
 
 /// Most joints a sample carries. Equal to `exo_rig::MAX_JOINTS` (checked where both meet).

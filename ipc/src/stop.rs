@@ -55,8 +55,15 @@ pub enum StopCause {
     Overrun,
     /// The bus delivered no fresh process image for too many cycles.
     BusStale,
-    /// The bus reported an error.
-    BusFault,
+    /// The bus reported errors for the configured number of cycles in a row.
+    BusFault {
+        /// What the last of them was.
+        fault: BusFault,
+        /// Position in the segment of the device at fault, or `u8::MAX` when not one device's.
+        position: u8,
+    },
+    /// The hardware E-stop chain opened.
+    EStop,
     /// The supervisor found a violation and commanded the stop.
     Supervisor {
         /// Which of its checks failed.
@@ -74,6 +81,36 @@ pub enum StopCause {
         /// The first joint whose channel faulted, or `u8::MAX` when the law cannot tell.
         joint: u8,
     },
+}
+
+/// What a bus reported when it latched a [`StopCause::BusFault`].
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+pub enum BusFault {
+    /// The image could not be sent.
+    #[default]
+    SendFailed = 0,
+    /// Frames did not come back in time.
+    FrameLost = 1,
+    /// The working counter was not the expected one: a device did not take part.
+    WorkingCounter = 2,
+    /// A device left its operational state (EtherCAT: not in OP).
+    NotOperational = 3,
+    /// The network link is down.
+    LinkDown = 4,
+}
+
+impl BusFault {
+    /// A short stable name for logs, JSON and the CLI.
+    pub fn name(self) -> &'static str {
+        match self {
+            BusFault::SendFailed => "send_failed",
+            BusFault::FrameLost => "frame_lost",
+            BusFault::WorkingCounter => "working_counter",
+            BusFault::NotOperational => "not_operational",
+            BusFault::LinkDown => "link_down",
+        }
+    }
 }
 
 /// The checks the supervisor makes on every state sample.
@@ -122,7 +159,8 @@ impl StopCause {
             StopCause::SensorInvalid { .. } => "sensor_invalid",
             StopCause::Overrun => "overrun",
             StopCause::BusStale => "bus_stale",
-            StopCause::BusFault => "bus_fault",
+            StopCause::BusFault { .. } => "bus_fault",
+            StopCause::EStop => "estop",
             StopCause::Supervisor { .. } => "supervisor",
             StopCause::SupervisorTimeout => "supervisor_timeout",
             StopCause::LawFault { .. } => "law_fault",
@@ -156,6 +194,16 @@ impl StopCause {
                 if joint != u8::MAX =>
             {
                 Some(joint as usize)
+            }
+            _ => None,
+        }
+    }
+
+    /// What the bus reported, and the position of the device at fault, for a bus fault.
+    pub fn bus_fault(self) -> Option<(BusFault, Option<u16>)> {
+        match self {
+            StopCause::BusFault { fault, position } => {
+                Some((fault, (position != u8::MAX).then_some(u16::from(position))))
             }
             _ => None,
         }

@@ -16,7 +16,7 @@ pub const MAX_ENCODER_CHANNELS: usize = 4;
 
 /// The EtherCAT bus (`[bus] kind = "ethercat"`).
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct EtherCatBus {
+pub struct EtherCatSegment {
     /// Network interface the segment hangs on (`interface`).
     pub interface: String,
     /// Use the SubDevices' distributed clocks (`distributed_clocks`, default false).

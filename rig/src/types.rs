@@ -96,7 +96,7 @@ pub enum BusConfig {
     Virtual,
     /// EtherCAT on a network interface (`kind = "ethercat"`, `interface = "eth0"`, the
     /// segment in `[[bus.subdevices]]`).
-    EtherCat(crate::EtherCatBus),
+    EtherCat(crate::EtherCatSegment),
     /// CAN through SocketCAN (`kind = "socketcan"`, `interface = "can0"`).
     SocketCan {
         /// CAN interface name.

@@ -4,9 +4,9 @@
 mod common;
 
 use common::{THREE_DOF_ETHERCAT, edit, issues, line_of, parse_ok, text_of};
-use exo_rig::{AnalogInputSignal, BusConfig, EtherCatBus, SubDeviceIdentity, Terminal};
+use exo_rig::{AnalogInputSignal, BusConfig, EtherCatSegment, SubDeviceIdentity, Terminal};
 
-fn segment(text: &str, overrides: &[&str]) -> EtherCatBus {
+fn segment(text: &str, overrides: &[&str]) -> EtherCatSegment {
     match parse_ok(text, overrides).bus {
         BusConfig::EtherCat(bus) => bus,
         other => panic!("not an EtherCAT bus: {other:?}"),

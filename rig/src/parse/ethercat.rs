@@ -5,7 +5,7 @@ use super::reader::{IntRange, Issues, Table};
 use super::{ActuatorKind, JointParts};
 use crate::errors::ConfigIssue;
 use crate::ethercat::{
-    AnalogInputSignal, EtherCatBus, MAX_ANALOG_CHANNELS, MAX_ENCODER_CHANNELS, MAX_SUBDEVICES,
+    AnalogInputSignal, EtherCatSegment, MAX_ANALOG_CHANNELS, MAX_ENCODER_CHANNELS, MAX_SUBDEVICES,
     SubDeviceConfig, SubDeviceIdentity, Terminal,
 };
 
@@ -25,7 +25,7 @@ pub(super) fn read_ethercat_bus(
     interface: Option<String>,
     period_ns: Option<u64>,
     joints: &[JointParts],
-) -> Option<EtherCatBus> {
+) -> Option<EtherCatSegment> {
     let distributed_clocks = t.opt_bool(issues, "distributed_clocks", false);
     let period_us = period_ns.map_or(100_000, |ns| ns / 1000) as i64;
     let reply_timeout_us: Option<i64> = t.opt_int(
@@ -63,7 +63,7 @@ pub(super) fn read_ethercat_bus(
         read.into_iter().collect::<Option<Vec<_>>>()
     });
     let subdevices = subdevices.and_then(|s| check_coverage(issues, t, s, joints));
-    Some(EtherCatBus {
+    Some(EtherCatSegment {
         interface: interface?,
         distributed_clocks: distributed_clocks?,
         reply_timeout_ns: reply_timeout_us? as u64 * 1000,

@@ -1,0 +1,13 @@
+//! EtherCAT with ethercrab (docs/ethercat.md): the segment of the rig file brought to OP and
+//! exchanged once per cycle without allocating.
+
+mod bus;
+mod frame_io;
+mod process_image;
+mod raw_socket;
+mod stats;
+
+pub use bus::{EtherCatBus, StartError};
+pub use process_image::{CounterExtender, ProcessImageMap, SafetyInputs};
+pub use raw_socket::{ETHERCAT_ETHERTYPE, RawSocket};
+pub use stats::BusStats;
