@@ -147,6 +147,8 @@ pub struct Cycle {
     sequence: u64,
     last_frame: Option<u32>,
     stale_cycles: u32,
+    /// The cycle (sequence number) in which the latest stop tripped.
+    stop_cycle: Option<u64>,
     /// Stale cycles in a row that stop the rig.
     stale_limit: u32,
     /// The bus's error in the latest stale cycle, if it gave one.
@@ -245,6 +247,7 @@ impl Cycle {
                 _ => BUS_STALE_LIMIT,
             },
             last_bus_error: None,
+            stop_cycle: None,
             bus_errors: 0,
             sample_overflows: 0,
             next_deadline_ns: None,
@@ -289,6 +292,7 @@ impl Cycle {
 
     fn step(&mut self, deadline_ns: u64, woke_ns: u64) {
         let n = self.joint_count;
+        let stopped_before = self.interlock.is_stopped();
         // A wake-up this late means this thread did not run (a starved CPU, a paused VM): it
         // could not have received heartbeats either, so the supervisor gets a full timeout
         // from now before its silence counts.
@@ -455,6 +459,10 @@ impl Cycle {
                 position: u8::MAX,
             };
             self.interlock.trip(cause, &self.effort);
+        }
+
+        if !stopped_before && self.interlock.is_stopped() {
+            self.stop_cycle = Some(self.sequence);
         }
 
         // 9. state sample.
@@ -744,6 +752,11 @@ impl Cycle {
     /// Failed bus receives and sends.
     pub fn bus_errors(&self) -> u64 {
         self.bus_errors
+    }
+
+    /// The cycle (0-based sequence number) in which the latest stop tripped.
+    pub fn stop_cycle(&self) -> Option<u64> {
+        self.stop_cycle
     }
 
     /// The bus's cycle statistics, for buses that keep them.

@@ -5,7 +5,7 @@
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use exo_drivers::VirtualBus;
+use exo_drivers::{Bus, VirtualBus};
 use exo_rig::{LawKind, Rig};
 use exo_sim::SimError;
 
@@ -53,6 +53,22 @@ impl Offline {
         run_length: RunLength,
         trajectories: &[&str],
     ) -> Result<Offline, OfflineError> {
+        let bus = Box::new(VirtualBus::new(rig)?);
+        Offline::on_bus(rig, bus, law, run_length, trajectories)
+    }
+
+    /// As [`Offline::new`], on `bus` instead of the rig's simulator (e.g. an EtherCAT bus
+    /// on an emulated segment).
+    ///
+    /// # Errors
+    /// A law the rig cannot run, a refused trajectory.
+    pub fn on_bus(
+        rig: &Rig,
+        bus: Box<dyn Bus>,
+        law: LawKind,
+        run_length: RunLength,
+        trajectories: &[&str],
+    ) -> Result<Offline, OfflineError> {
         let law = plan::runnable(law, rig)?;
         let link = Arc::new(RtLink::new());
         for text in trajectories {
@@ -63,7 +79,6 @@ impl Offline {
             link.push(0, Command::Enable)
                 .map_err(|_| OfflineError::QueueFull)?;
         }
-        let bus = Box::new(VirtualBus::new(rig)?);
         Ok(Offline {
             cycle: Cycle::new(rig, bus, law, Arc::clone(&link), run_length),
             link,

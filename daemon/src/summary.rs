@@ -100,6 +100,8 @@ pub struct StopSummary {
     pub behaviour: &'static str,
     /// Cycles the stop behaviour ran from the trip to `stopped`.
     pub stopping_cycles: u64,
+    /// The cycle (0-based) in which the stop tripped; `null` when the rig never stopped.
+    pub tripped_at_cycle: Option<u64>,
 }
 
 /// One joint at the end of the run.
@@ -243,6 +245,7 @@ impl Summary {
                     StopBehaviour::Ramp { .. } => "ramp",
                 },
                 stopping_cycles: cycle.interlock().stopping_cycles(),
+                tripped_at_cycle: cycle.stop_cycle(),
             },
             joints,
         }

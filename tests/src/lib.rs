@@ -3,6 +3,7 @@
 //! allocation-free tests.
 
 pub mod alloc;
+pub mod ethercat;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

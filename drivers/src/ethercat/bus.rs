@@ -288,9 +288,10 @@ impl EtherCatBus {
             }
             Some(Err(_)) | None => {
                 self.stats.frames_lost += 1;
-                match io.take_socket_error() {
-                    Some(std::io::ErrorKind::NetworkDown) => Err(BusError::LinkDown),
-                    _ => Err(BusError::Timeout),
+                if io.link_down() {
+                    Err(BusError::LinkDown)
+                } else {
+                    Err(BusError::Timeout)
                 }
             }
         };

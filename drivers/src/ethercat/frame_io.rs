@@ -80,6 +80,12 @@ impl FrameIo {
         self.socket_error.take()
     }
 
+    /// Whether the link is down: the socket said so, or the interface has no carrier.
+    pub fn link_down(&mut self) -> bool {
+        let refused = self.take_socket_error() == Some(io::ErrorKind::NetworkDown);
+        refused || self.socket.has_carrier() == Some(false)
+    }
+
     fn send_queued(&mut self) {
         while let Some(frame) = self.tx.next_sendable_frame() {
             let socket = &self.socket;

@@ -3,8 +3,10 @@
 //! [`RawSocket::open`].
 
 use std::ffi::CString;
+use std::fs::File;
 use std::io;
 use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
+use std::os::unix::fs::FileExt;
 use std::time::Duration;
 
 /// The EtherType of EtherCAT frames (ETG.1000.4 sec. 5.1).
@@ -14,6 +16,9 @@ pub const ETHERCAT_ETHERTYPE: u16 = 0x88A4;
 #[derive(Debug)]
 pub struct RawSocket {
     fd: OwnedFd,
+    /// `/sys/class/net/IF/carrier`, opened once: read again at offset 0 it tells the link's
+    /// state now, without allocating.
+    carrier: Option<File>,
 }
 
 impl RawSocket {
@@ -60,7 +65,19 @@ impl RawSocket {
         if bound < 0 {
             return Err(io::Error::last_os_error());
         }
-        Ok(RawSocket { fd })
+        let carrier = File::open(format!("/sys/class/net/{interface}/carrier")).ok();
+        Ok(RawSocket { fd, carrier })
+    }
+
+    /// Whether the link has a carrier (`None` when the system does not say).
+    pub fn has_carrier(&self) -> Option<bool> {
+        let mut byte = [0u8; 1];
+        // A down interface refuses the read (EINVAL): no carrier either.
+        match self.carrier.as_ref()?.read_at(&mut byte, 0) {
+            Ok(1) => Some(byte[0] == b'1'),
+            Ok(_) => None,
+            Err(_) => Some(false),
+        }
     }
 
     /// Sends one whole Ethernet frame; the bytes sent.
