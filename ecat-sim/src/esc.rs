@@ -356,10 +356,11 @@ impl Esc {
         if !allowed {
             return refuse(self, al_status_code::INVALID_STATE_CHANGE);
         }
-        if current == PreOp && target == SafeOp {
-            if let Some(code) = self.check_process_data_sms() {
-                return refuse(self, code);
-            }
+        if current == PreOp
+            && target == SafeOp
+            && let Some(code) = self.check_process_data_sms()
+        {
+            return refuse(self, code);
         }
         self.set_u16(register::AL_STATUS, target as u16);
         self.set_u16(register::AL_STATUS_CODE, al_status_code::NO_ERROR);

@@ -1,3 +1,152 @@
-//! exo-ecat-sim: the emulated EtherCAT segment on a network interface.
+//! `exo-ecat-sim`: answers EtherCAT frames on a network interface as the segment of a rig
+//! file's `[[bus.subdevices]]`, with the rig's `[sim]` plant behind the terminals.
+//!
+//! ```text
+//! exo-ecat-sim --iface IF --rig RIG.toml [--set KEY=VALUE]... [--fault FAULT]...
+//! ```
+//!
+//! Prints `exo-ecat-sim: ready on IF (N SubDevices)` on stdout once it answers, and a
+//! summary on stderr when SIGTERM or SIGINT ends it.
 
-fn main() {}
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use clap::Parser;
+use exo_ecat_sim::socket::RawSocket;
+use exo_ecat_sim::{Answer, Fault, Segment};
+use exo_rig::{BusConfig, Rig};
+
+/// Command line.
+#[derive(Debug, Parser)]
+#[command(
+    name = "exo-ecat-sim",
+    about = "Emulate a rig's EtherCAT segment on a network interface, its [sim] plant behind it"
+)]
+struct Args {
+    /// Network interface to answer on (e.g. one end of a veth pair).
+    #[arg(long = "iface", value_name = "IF")]
+    interface: String,
+    /// Rig file: its [[bus.subdevices]] are the segment, its [sim] the plant.
+    #[arg(long, value_name = "RIG.toml")]
+    rig: PathBuf,
+    /// Override a rig key, as exod's --set (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    overrides: Vec<String>,
+    /// Inject a fault (repeatable): drop@N:M, wkc@N:M, leave-op@N:POS, link-down@N, estop@N,
+    /// identity:POS:vendor|product|revision=VALUE.
+    #[arg(long = "fault", value_name = "FAULT")]
+    faults: Vec<String>,
+}
+
+static STOP: AtomicBool = AtomicBool::new(false);
+
+extern "C" fn on_signal(_: libc::c_int) {
+    STOP.store(true, Ordering::Relaxed);
+}
+
+fn install_signal_handlers() -> std::io::Result<()> {
+    for signal in [libc::SIGTERM, libc::SIGINT] {
+        // SAFETY: sigaction is plain old data; all-zero is a valid (empty) value.
+        let mut action: libc::sigaction = unsafe { std::mem::zeroed() };
+        action.sa_sigaction = on_signal as *const () as libc::sighandler_t;
+        // No SA_RESTART: poll returns EINTR and the loop sees STOP at once.
+        action.sa_flags = 0;
+        // SAFETY: `action` is initialised, its handler only stores to an atomic
+        // (async-signal-safe), and no old action is asked for.
+        let result = unsafe { libc::sigaction(signal, &raw const action, std::ptr::null_mut()) };
+        if result != 0 {
+            return Err(std::io::Error::last_os_error());
+        }
+    }
+    Ok(())
+}
+
+fn set_link_down(interface: &str) {
+    match std::process::Command::new("ip")
+        .args(["link", "set", "dev", interface, "down"])
+        .status()
+    {
+        Ok(status) if status.success() => {}
+        Ok(status) => eprintln!("exo-ecat-sim: ip link set dev {interface} down: {status}"),
+        Err(error) => eprintln!("exo-ecat-sim: running ip link set dev {interface} down: {error}"),
+    }
+}
+
+fn run(args: Args) -> Result<(), String> {
+    let rig = Rig::load(&args.rig, &args.overrides)
+        .map_err(|errors| format!("{}: {errors}", args.rig.display()))?;
+    let BusConfig::EtherCat(bus) = &rig.bus else {
+        return Err(format!(
+            "{}: [bus] kind is not \"ethercat\": exo-ecat-sim emulates EtherCAT segments only",
+            args.rig.display()
+        ));
+    };
+    let count = bus.subdevices.len();
+    let faults = args
+        .faults
+        .iter()
+        .map(|f| Fault::parse(f, count))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| e.to_string())?;
+    let mut segment = Segment::new(&rig, &faults).map_err(|e| e.to_string())?;
+    let socket = RawSocket::open(&args.interface).map_err(|e| e.to_string())?;
+    install_signal_handlers().map_err(|e| format!("installing signal handlers: {e}"))?;
+
+    println!(
+        "exo-ecat-sim: ready on {} ({count} SubDevices)",
+        args.interface
+    );
+    std::io::stdout()
+        .flush()
+        .map_err(|e| format!("stdout: {e}"))?;
+
+    let mut buf = vec![0u8; 9018];
+    let mut silent = false;
+    while !STOP.load(Ordering::Relaxed) {
+        if silent {
+            // The link is down (injected): answer nothing, read nothing, wait for the signal.
+            std::thread::sleep(Duration::from_millis(100));
+            continue;
+        }
+        let Some(len) = socket
+            .recv(&mut buf, Duration::from_millis(100))
+            .map_err(|e| e.to_string())?
+        else {
+            continue;
+        };
+        let frame = &mut buf[..len];
+        match segment.answer(frame) {
+            Ok(Answer::Reply) => socket.send(frame).map_err(|e| e.to_string())?,
+            Ok(Answer::Lost | Answer::Silent) => {}
+            Ok(Answer::LinkDown) => {
+                silent = true;
+                set_link_down(&args.interface);
+            }
+            // Not an EtherCAT frame of datagrams: a real segment would not answer it either.
+            Err(_) => {}
+        }
+    }
+    let stats = segment.stats();
+    eprintln!(
+        "exo-ecat-sim: {} frames answered ({} cyclic received, {} lost, {} with a low working counter), {} faults injected",
+        stats.frames_answered,
+        stats.cyclic_frames,
+        stats.frames_lost,
+        stats.frames_low_wkc,
+        stats.faults_injected
+    );
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    match run(Args::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("exo-ecat-sim: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -424,3 +424,126 @@ impl Segment {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::*;
+    use crate::esc::register;
+
+    fn segment(faults: &[Fault]) -> Segment {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../config/rigs/upper-limb-pam-3dof-ethercat.toml");
+        let rig = Rig::load(&path, &[]).unwrap();
+        Segment::new(&rig, faults).unwrap()
+    }
+
+    /// Sends one datagram through the segment, returns (data, working counter, ADP).
+    fn one(
+        segment: &mut Segment,
+        command: Command,
+        address: [u8; 4],
+        data: &[u8],
+    ) -> (Vec<u8>, u16, u16) {
+        let mut frame = frame::build(&[(command, 0, address, data)]);
+        assert_eq!(segment.answer(&mut frame), Ok(Answer::Reply));
+        let datagram = frame::parse(&frame).unwrap()[0];
+        let data = frame[datagram.data_offset()..datagram.wkc_offset()].to_vec();
+        (data, frame::wkc(&frame, &datagram), datagram.adp())
+    }
+
+    fn physical(adp: u16, ado: u16) -> [u8; 4] {
+        let [a, b] = adp.to_le_bytes();
+        let [c, d] = ado.to_le_bytes();
+        [a, b, c, d]
+    }
+
+    #[test]
+    fn broadcasts_count_every_subdevice_and_or_their_data() {
+        let mut segment = segment(&[]);
+        let (data, wkc, adp) = one(
+            &mut segment,
+            Command::Brd,
+            physical(0, register::TYPE),
+            &[0],
+        );
+        assert_eq!((data[0], wkc, adp), (0x11, 6, 6));
+        let (_, wkc, _) = one(&mut segment, Command::Bwr, physical(0, 0x0600), &[0; 16]);
+        assert_eq!(wkc, 6);
+        let (_, wkc, _) = one(&mut segment, Command::Bwr, physical(0, 0x0910), &[0; 8]);
+        assert_eq!(wkc, 0, "no DC unit: DC registers do not count");
+    }
+
+    #[test]
+    fn auto_increment_addresses_by_position_and_configured_by_station_address() {
+        let mut segment = segment(&[]);
+        // Position 2 is addressed by ADP = -2; each SubDevice increments it on the way.
+        let (_, wkc, adp) = one(
+            &mut segment,
+            Command::Apwr,
+            physical(2u16.wrapping_neg(), register::STATION_ADDRESS),
+            &0x1002u16.to_le_bytes(),
+        );
+        assert_eq!((wkc, adp), (1, 4));
+        assert_eq!(segment.subdevices()[2].esc.station_address(), 0x1002);
+        let (data, wkc, _) = one(
+            &mut segment,
+            Command::Fprd,
+            physical(0x1002, register::AL_STATUS),
+            &[0, 0],
+        );
+        assert_eq!((data, wkc), (vec![0x01, 0x00], 1));
+        let (_, wkc, _) = one(
+            &mut segment,
+            Command::Fprd,
+            physical(0x1009, register::AL_STATUS),
+            &[0, 0],
+        );
+        assert_eq!(wkc, 0, "no such station");
+        // Read-write: +1 read, +2 write.
+        let (data, wkc, _) = one(
+            &mut segment,
+            Command::Fprw,
+            physical(0x1002, register::STATION_ADDRESS),
+            &0x1002u16.to_le_bytes(),
+        );
+        assert_eq!((data, wkc), (0x1002u16.to_le_bytes().to_vec(), 3));
+        // ARMW: the addressed one reads (+1), the 5 others write (+1 each).
+        let (data, wkc, _) = one(
+            &mut segment,
+            Command::Armw,
+            physical(2u16.wrapping_neg(), register::STATION_ADDRESS),
+            &[0, 0],
+        );
+        assert_eq!((data, wkc), (0x1002u16.to_le_bytes().to_vec(), 6));
+    }
+
+    #[test]
+    fn logical_datagrams_count_nothing_before_safe_op() {
+        let mut segment = segment(&[]);
+        let (_, wkc, _) = one(&mut segment, Command::Lrw, [0; 4], &[0; 16]);
+        assert_eq!(wkc, 0);
+        assert_eq!(segment.stats().cyclic_frames, 1);
+        assert_eq!(segment.expected_lrw_wkc(), 6);
+    }
+
+    #[test]
+    fn a_dropped_cycle_is_not_answered() {
+        let mut segment = segment(&[Fault::Drop {
+            at_cycle: 1,
+            frames: 1,
+        }]);
+        for (cycle, expected) in [Answer::Reply, Answer::Lost, Answer::Reply]
+            .into_iter()
+            .enumerate()
+        {
+            let mut frame = frame::build(&[(Command::Lrw, cycle as u8, [0; 4], &[0; 4])]);
+            assert_eq!(segment.answer(&mut frame), Ok(expected), "cycle {cycle}");
+        }
+        // Acyclic frames do not count as cycles.
+        let mut frame = frame::build(&[(Command::Brd, 9, [0; 4], &[0])]);
+        assert_eq!(segment.answer(&mut frame), Ok(Answer::Reply));
+        assert_eq!(segment.stats().cyclic_frames, 3);
+    }
+}
