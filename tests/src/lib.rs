@@ -44,6 +44,8 @@ pub fn binary(name: &str) -> PathBuf {
             "exoctl",
             "--bin",
             "exo-supervisor",
+            "--bin",
+            "exo-ecat-sim",
         ]);
         if release {
             build.arg("--release");
