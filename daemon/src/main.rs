@@ -112,6 +112,11 @@ fn run(cli: &Cli, rig: &Rig) -> anyhow::Result<ExitCode> {
         }
     };
 
+    // The RT thread logs nothing: ethercrab reports a late reply with an error line through
+    // `log`, from inside the cycle. Its start-up is logged above; from here the cycle
+    // counts what went wrong (the summary's `bus`) instead. exod's own events are `tracing`.
+    log::set_max_level(log::LevelFilter::Off);
+
     signals::install().context("installing SIGTERM/SIGINT handlers")?;
 
     let link = Arc::new(RtLink::new());

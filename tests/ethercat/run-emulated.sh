@@ -79,8 +79,12 @@ if [[ -n ${EXO_ECAT_PCAP:-} ]]; then
     done
 fi
 
+# A real segment answers in microseconds whatever the PC does: the emulator runs at a
+# real-time priority (below exod's) so that the rest of the machine does not delay it.
+PRIORITY=()
+command -v chrt >/dev/null && PRIORITY=(chrt -f 70)
 # shellcheck disable=SC2086 # EXO_ECAT_SIM_ARGS is a list of words
-"$BIN/exo-ecat-sim" --iface "$SIM_IF" --rig "$RIG" --set "bus.interface=$MAIN_IF" \
+"${PRIORITY[@]}" "$BIN/exo-ecat-sim" --iface "$SIM_IF" --rig "$RIG" --set "bus.interface=$MAIN_IF" \
     ${EXO_ECAT_SIM_ARGS:-} >"$WORK/sim.out" 2>"$WORK/sim.log" &
 SIM_PID=$!
 for _ in $(seq 200); do

@@ -41,7 +41,7 @@ fn run_emulated(
         .arg(&summary)
         .args(["--set", &format!("name={}", unique_rig_name(tag))])
         // Other tests load both cores meanwhile: timing is not what these tests check.
-        .args(["--set", "overrun.max_consecutive=100000"])
+        .args(["--set", "overrun.max_consecutive=10000"])
         .args(exod_args)
         .env("EXO_BIN_DIR", bin_dir)
         .env("EXO_ECAT_SIM_ARGS", emulator_args);
@@ -92,7 +92,7 @@ fn the_emulated_segment_tracks_as_the_virtual_bus() {
             "--set",
             &format!("name={}", unique_rig_name("ecat-virtual")),
         ])
-        .args(["--set", "overrun.max_consecutive=100000"]);
+        .args(["--set", "overrun.max_consecutive=10000"]);
     for joint in ["shoulder_abduction", "shoulder_flexion", "elbow"] {
         exod.args([
             "--traj",
