@@ -12,7 +12,7 @@
 
 use std::f64::consts::PI;
 
-/// One second-order section in transposed direct form II.
+/// One second-order section, run in direct form I.
 #[derive(Debug, Clone, Copy)]
 struct Biquad {
     b: [f64; 3],
@@ -31,19 +31,31 @@ impl Biquad {
         }
     }
 
-    /// Filters `x` in place, starting in the steady state of its first value.
-    fn run(&self, x: &mut [f64]) {
-        let Some(&first) = x.first() else { return };
-        // The steady state of a constant input (unit DC gain: output = input).
-        let mut s1 = (1.0 - self.b[0]) * first;
-        let mut s2 = (self.b[2] - self.a[1]) * first;
-        for v in x.iter_mut() {
-            let input = *v;
-            let y = self.b[0] * input + s1;
-            s1 = self.b[1] * input - self.a[0] * y + s2;
-            s2 = self.b[2] * input - self.a[1] * y;
-            *v = y;
-        }
+    /// One sample through the section, with the last two inputs and outputs in `s`
+    /// (`[x1, x2, y1, y2]`). Only the last step depends on the previous output: one
+    /// multiply-add on the recursion's path.
+    #[inline(always)]
+    fn step(&self, input: f64, s: &mut [f64; 4]) -> f64 {
+        let [x1, x2, y1, y2] = *s;
+        let partial = self.b[0] * input + self.b[1] * x1 + self.b[2] * x2 - self.a[1] * y2;
+        let y = partial - self.a[0] * y1;
+        *s = [input, x1, y, y1];
+        y
+    }
+}
+
+/// The samples `x` yields, in place, through both sections in cascade, each section
+/// starting at rest at its first input (unit DC gain: inputs and outputs equal). One loop
+/// for both sections: the second section's work on a sample overlaps the first's on the
+/// next.
+fn cascade<'a>(sections: &[Biquad; 2], x: impl Iterator<Item = &'a mut f64>) {
+    let mut x = x;
+    let Some(first) = x.next() else { return };
+    let mut s0 = [*first; 4];
+    let mut s1 = [*first; 4];
+    for v in std::iter::once(first).chain(x) {
+        let y = sections[0].step(*v, &mut s0);
+        *v = sections[1].step(y, &mut s1);
     }
 }
 
@@ -81,15 +93,12 @@ pub fn low_pass(x: &[f64], cutoff_hz: f64, rate_hz: f64) -> Vec<f64> {
     padded.extend_from_slice(x);
     padded.extend((1..=pad).map(|k| 2.0 * x[n - 1] - x[n - 1 - k]));
     let sections = butterworth4(cutoff_hz, rate_hz);
-    for section in &sections {
-        section.run(&mut padded);
-    }
-    padded.reverse();
-    for section in &sections {
-        section.run(&mut padded);
-    }
-    padded.reverse();
-    padded[pad..pad + n].to_vec()
+    // Forwards, then backwards over the forward pass's output.
+    cascade(&sections, padded.iter_mut());
+    cascade(&sections, padded.iter_mut().rev());
+    padded.copy_within(pad..pad + n, 0);
+    padded.truncate(n);
+    padded
 }
 
 /// The derivative of `x` sampled at times `t_s`: central differences inside, one-sided at

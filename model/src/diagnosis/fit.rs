@@ -38,13 +38,16 @@ impl Model {
 
     /// The sum of the held terms over every row (not delayed).
     pub fn fixed_prediction(&self, rows: usize) -> Vec<f64> {
-        let mut out = vec![0.0; rows];
+        (0..rows).map(|r| self.fixed_at(r)).collect()
+    }
+
+    /// The sum of the held terms at `row` (not delayed).
+    fn fixed_at(&self, row: usize) -> f64 {
+        let mut out = 0.0;
         for t in &self.terms {
             if let Some(c) = &t.fixed {
                 for (column, coef) in t.columns.iter().zip(c) {
-                    for (o, v) in out.iter_mut().zip(column) {
-                        *o += coef * v;
-                    }
+                    out += coef * column[row];
                 }
             }
         }
@@ -90,8 +93,6 @@ pub(crate) struct Fitted {
     /// `target - prediction` on those rows.
     pub fit_residual: Vec<f64>,
     pub holdout_residual: Vec<f64>,
-    /// Prediction on every row (NaN where the delay leaves no input).
-    pub prediction: Vec<f64>,
     /// `(X'X)^-1`, unscaled.
     gram_inverse: DMatrix<f64>,
     /// The fit part's design, row-major by row.
@@ -113,11 +114,9 @@ fn rows(signals: &Signals, delay: usize, holdout: bool) -> Vec<usize> {
 }
 
 /// Fits `model` on the fit rows of `signals`; `None` when no column is free or too few rows
-/// remain.
+/// remain. Only the rows fitted and scored are computed; [`predict`] gives every row.
 pub(crate) fn fit(signals: &Signals, model: &Model) -> Option<Fitted> {
-    let n_all = signals.len();
     let d = model.delay;
-    let fixed = model.fixed_prediction(n_all);
     let columns: Vec<&Vec<f64>> = model.free_columns().collect();
     let p = columns.len();
     let fit_rows = rows(signals, d, false);
@@ -128,7 +127,9 @@ pub(crate) fn fit(signals: &Signals, model: &Model) -> Option<Fitted> {
     let design = DMatrix::from_fn(fit_rows.len(), p, |i, j| columns[j][fit_rows[i] - d]);
     let y = DVector::from_iterator(
         fit_rows.len(),
-        fit_rows.iter().map(|&r| signals.target[r] - fixed[r - d]),
+        fit_rows
+            .iter()
+            .map(|&r| signals.target[r] - model.fixed_at(r - d)),
     );
     let (coefficients, tolerance, gram_inverse) = if p == 0 {
         (Vec::new(), Vec::new(), DMatrix::zeros(0, 0))
@@ -159,17 +160,9 @@ pub(crate) fn fit(signals: &Signals, model: &Model) -> Option<Fitted> {
         let gram_inverse = DMatrix::from_fn(p, p, |i, j| inverse[(i, j)] * scale[i] * scale[j]);
         (coefficients, tolerance, gram_inverse)
     };
-    let mut prediction = vec![f64::NAN; n_all];
-    for (r, out) in prediction.iter_mut().enumerate().skip(d) {
-        let mut v = fixed[r - d];
-        for (c, b) in columns.iter().zip(&coefficients) {
-            v += b * c[r - d];
-        }
-        *out = v;
-    }
     let residual = |rows: &[usize]| -> Vec<f64> {
         rows.iter()
-            .map(|&r| signals.target[r] - prediction[r])
+            .map(|&r| signals.target[r] - predict_at(model, &columns, &coefficients, r))
             .collect()
     };
     Some(Fitted {
@@ -179,10 +172,34 @@ pub(crate) fn fit(signals: &Signals, model: &Model) -> Option<Fitted> {
         tolerance,
         fit_rows,
         holdout_rows,
-        prediction,
         gram_inverse,
         design,
     })
+}
+
+/// The prediction of `model`, fitted as `fitted`, at row `r` (`r >= model.delay`).
+fn predict_at(model: &Model, columns: &[&Vec<f64>], coefficients: &[f64], r: usize) -> f64 {
+    let d = model.delay;
+    let mut v = model.fixed_at(r - d);
+    for (c, b) in columns.iter().zip(coefficients) {
+        v += b * c[r - d];
+    }
+    v
+}
+
+/// The prediction of `model`, fitted as `fitted`, on every row of `signals` (NaN where the
+/// delay leaves no input).
+pub(crate) fn predict(signals: &Signals, model: &Model, fitted: &Fitted) -> Vec<f64> {
+    let columns: Vec<&Vec<f64>> = model.free_columns().collect();
+    (0..signals.len())
+        .map(|r| {
+            if r < model.delay {
+                f64::NAN
+            } else {
+                predict_at(model, &columns, &fitted.coefficients, r)
+            }
+        })
+        .collect()
 }
 
 /// The inverse of a symmetric positive semi-definite matrix through its eigenvalues, with

@@ -22,6 +22,9 @@ pub struct ChainModel {
     pub unit_payload: Option<AnyChain>,
 }
 
+/// A term's columns, shared between the models it is in.
+type Columns = Arc<Vec<Vec<f64>>>;
+
 /// Column factory on one prepared data set.
 pub(crate) struct Library<'a> {
     signals: &'a Signals,
@@ -41,6 +44,9 @@ pub(crate) struct Library<'a> {
     chain_slopes: OnceLock<Option<[ChainSlopes; 2]>>,
     /// The wavenumbers a position ripple is tried at.
     ripple_grid: Vec<f64>,
+    /// The filtered columns of the effects without a setting, by [`Effect::preference`]:
+    /// the same for every model they are added to, so filtered once.
+    filtered: [OnceLock<Result<Columns, String>>; Effect::ALL.len()],
 }
 
 /// The setting a nonlinear effect's columns are built at, and the grid it is searched on
@@ -72,6 +78,7 @@ impl<'a> Library<'a> {
             payload: OnceLock::new(),
             chain_slopes: OnceLock::new(),
             ripple_grid,
+            filtered: Default::default(),
         }
     }
 
@@ -203,6 +210,30 @@ impl<'a> Library<'a> {
     /// target is a smoothed step and not a switch of the filtered velocity. A gain's column
     /// is made of filtered columns already.
     pub fn term_at(&self, effect: Effect, model: &Model, value: f64) -> Result<Term, String> {
+        let columns = if self.setting(effect).is_some() || effect == Effect::Gain {
+            Arc::new(self.built(effect, model, value)?)
+        } else {
+            if effect == Effect::Misalignment && !model.has(Effect::Gravity) {
+                return Err("needs gravity in the model: it tilts the gravity term".into());
+            }
+            self.filtered[effect.preference()]
+                .get_or_init(|| self.built(effect, model, value).map(Arc::new))
+                .clone()?
+        };
+        let settings = match self.setting(effect) {
+            Some(s) => vec![(s.name, value)],
+            None => Vec::new(),
+        };
+        Ok(Term {
+            effect,
+            columns,
+            settings,
+            fixed: None,
+        })
+    }
+
+    /// The columns of `effect` at `value`, through the filter, a ripple's about its mean.
+    fn built(&self, effect: Effect, model: &Model, value: f64) -> Result<Vec<Vec<f64>>, String> {
         let mut columns = self.columns(effect, model, value)?;
         if let Some(fc) = self.signals.cutoff_hz
             && effect != Effect::Gain
@@ -221,20 +252,16 @@ impl<'a> Library<'a> {
                 c.iter_mut().for_each(|v| *v -= mean);
             }
         }
-        let settings = match self.setting(effect) {
-            Some(s) => vec![(s.name, value)],
-            None => Vec::new(),
-        };
-        Ok(Term {
-            effect,
-            columns: Arc::new(columns),
-            settings,
-            fixed: None,
-        })
+        Ok(columns)
     }
 
     /// `x` through the records' zero-phase filter, record by record.
     fn filtered(&self, x: &[f64], cutoff_hz: f64) -> Vec<f64> {
+        if let [only] = self.signals.segments.as_slice()
+            && only.len() == x.len()
+        {
+            return low_pass(x, cutoff_hz, self.signals.rate_hz);
+        }
         let mut out = Vec::with_capacity(x.len());
         for segment in &self.signals.segments {
             out.extend(low_pass(
@@ -251,16 +278,17 @@ impl<'a> Library<'a> {
         let q = &s.q[self.joint];
         let dq = &s.dq[self.joint];
         let ddq = &s.ddq[self.joint];
-        let map =
-            |x: &[f64], f: &dyn Fn(f64) -> f64| -> Vec<f64> { x.iter().map(|v| f(*v)).collect() };
+        fn map(x: &[f64], f: impl Fn(f64) -> f64) -> Vec<f64> {
+            x.iter().map(|v| f(*v)).collect()
+        }
         Ok(match effect {
-            Effect::Inertia => vec![ddq.clone()],
-            Effect::Gravity => vec![map(q, &f64::cos)],
-            Effect::ViscousFriction => vec![dq.clone()],
+            Effect::Inertia => vec![ddq.to_vec()],
+            Effect::Gravity => vec![map(q, f64::cos)],
+            Effect::ViscousFriction => vec![dq.to_vec()],
             Effect::Offset => vec![vec![1.0; s.len()]],
             Effect::Spring => vec![q.to_vec()],
             Effect::Backlash => vec![self.last_direction(value)],
-            Effect::CoulombFriction => vec![map(dq, &|v| (v / value).tanh())],
+            Effect::CoulombFriction => vec![map(dq, |v| saturating_tanh(v / value))],
             Effect::Stribeck => {
                 let eps = model
                     .terms
@@ -268,15 +296,21 @@ impl<'a> Library<'a> {
                     .find(|t| t.effect == Effect::CoulombFriction)
                     .and_then(|t| t.settings.first().map(|s| s.1))
                     .unwrap_or(self.velocity_scale / 64.0);
-                vec![map(dq, &|v| {
-                    (-(v / value).powi(2)).exp() * (v / eps).tanh()
+                vec![map(dq, |v| {
+                    let x = v / value;
+                    // exp(-x^2) is 0 in f64 beyond |x| = 27.3.
+                    if x.abs() > 28.0 {
+                        0.0
+                    } else {
+                        (-x.powi(2)).exp() * saturating_tanh(v / eps)
+                    }
                 })]
             }
             Effect::Misalignment => {
                 if !model.has(Effect::Gravity) {
                     return Err("needs gravity in the model: it tilts the gravity term".into());
                 }
-                vec![map(q, &f64::sin)]
+                vec![map(q, f64::sin)]
             }
             Effect::RigidBody => match self.rigid_body_column() {
                 Some(column) => vec![column.clone()],
@@ -299,8 +333,7 @@ impl<'a> Library<'a> {
                 vec![fixed]
             }
             Effect::PositionRipple => {
-                let (sin, cos): (Vec<f64>, Vec<f64>) =
-                    q.iter().map(|v| (value * v).sin_cos()).unzip();
+                let (sin, cos) = sin_cos_along(q, value);
                 vec![sin, cos]
             }
             Effect::TimeDelay => Vec::new(),
@@ -323,6 +356,41 @@ impl<'a> Library<'a> {
         }
         direction
     }
+}
+
+/// `tanh x`, which is +-1 in f64 beyond |x| = 19.1: a Coulomb switch saturates on most rows.
+fn saturating_tanh(x: f64) -> f64 {
+    if x.abs() > 20.0 { x.signum() } else { x.tanh() }
+}
+
+/// `sin(k q)` and `cos(k q)` along a smooth `q`: each row's phasor is the previous one
+/// turned by `k (q_i - q_{i-1})`, an angle small enough on most rows for a series to the
+/// 9th power (error below 1e-15 under 0.2 rad); set afresh every 64 rows and wherever the
+/// step is larger, so rounding cannot pile up.
+fn sin_cos_along(q: &[f64], k: f64) -> (Vec<f64>, Vec<f64>) {
+    let (mut sin, mut cos) = (Vec::with_capacity(q.len()), Vec::with_capacity(q.len()));
+    let (mut s, mut c) = (0.0, 1.0);
+    for (i, v) in q.iter().enumerate() {
+        let turn = if i > 0 {
+            k * (v - q[i - 1])
+        } else {
+            f64::INFINITY
+        };
+        if i % 64 == 0 || turn.abs() > 0.2 {
+            (s, c) = (k * v).sin_cos();
+        } else {
+            let t2 = turn * turn;
+            let ds =
+                turn * (1.0 - t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0 * (1.0 - t2 / 72.0))));
+            let dc = 1.0
+                - t2 / 2.0
+                    * (1.0 - t2 / 12.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0 * (1.0 - t2 / 90.0))));
+            (s, c) = (s * dc + c * ds, c * dc - s * ds);
+        }
+        sin.push(s);
+        cos.push(c);
+    }
+    (sin, cos)
 }
 
 /// Ripple wavenumbers `k` (per unit of position): from two periods over the fit part's

@@ -31,7 +31,7 @@ pub use library::ChainModel;
 pub use signals::{Preparation, Record};
 pub use structure::{EXPLAINED, ResidualTests, Variable};
 
-use fit::{Fitted, Model, Term, fit, mean_abs, rms};
+use fit::{Fitted, Model, Term, fit, mean_abs, predict, rms};
 use library::{Library, parameters};
 use search::{gravity_coefficient, search, term_coefficients};
 use signals::Signals;
@@ -356,9 +356,37 @@ pub fn diagnose(
         series: kept_series(
             &signals,
             joint,
-            before_fit.prediction,
-            result.fitted.prediction,
+            predict(&signals, &model, &before_fit),
+            predict(after_signals, &result.model, &result.fitted),
         ),
+    })
+}
+
+/// One joint of a several-joint run to diagnose: its fit record (whose target is that
+/// joint's torque) and, optionally, its validation record.
+#[derive(Debug, Clone, Copy)]
+pub struct JointRun<'a> {
+    /// Which of the records' position channels is the target's joint.
+    pub joint: usize,
+    /// The record fitted (its held-out end too, without `validate`).
+    pub fit: &'a Record,
+    /// The held-out record, when there is one.
+    pub validate: Option<&'a Record>,
+}
+
+/// Diagnoses several joints of one run (a 7-joint record has 7 torques to explain), each as
+/// [`diagnose`] would with `spec.joint` set to its joint, in parallel on the machine's
+/// cores; the results in the order of `runs`.
+pub fn diagnose_joints(
+    spec: &DiagnosisSpec,
+    runs: &[JointRun<'_>],
+) -> Vec<Result<Diagnosis, DiagnosisError>> {
+    search::in_parallel(runs, |run| {
+        let spec = DiagnosisSpec {
+            joint: run.joint,
+            ..spec.clone()
+        };
+        diagnose(&spec, run.fit, run.validate)
     })
 }
 
@@ -463,6 +491,7 @@ struct HeldOutRows {
     dq: Vec<f64>,
     ddq: Vec<f64>,
     moving_speed: f64,
+    cutoff_hz: Option<f64>,
 }
 
 impl HeldOutRows {
@@ -474,6 +503,7 @@ impl HeldOutRows {
             dq: &self.dq,
             ddq: &self.ddq,
             moving_speed: self.moving_speed,
+            cutoff_hz: self.cutoff_hz,
         }
     }
 }
@@ -493,6 +523,7 @@ fn held_out(
         dq: pick(&signals.dq[joint]),
         ddq: pick(&signals.ddq[joint]),
         moving_speed,
+        cutoff_hz: signals.cutoff_hz,
     }
 }
 

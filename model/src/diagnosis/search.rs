@@ -27,7 +27,7 @@ use crate::residual::{chi_square_survival, newey_west_variance};
 use crate::zero_phase::derivative;
 
 use super::effect::Effect;
-use super::fit::{Fitted, Model, Term, fit, hac_bandwidth};
+use super::fit::{Fitted, Model, Term, fit, hac_bandwidth, predict};
 use super::library::{Library, parameters, unphysical};
 use super::signals::Signals;
 use super::{Considered, Found, Outcome, SearchSettings};
@@ -310,8 +310,7 @@ pub(crate) fn best_delay(
 /// model's own rate `y'` in the undelayed model is `-d dt`. Returns its robust `t` and
 /// whether the sign says the target lags.
 fn delay_t(signals: &Signals, model: &Model, current: &Fitted) -> (f64, bool) {
-    let prediction: Vec<f64> = current
-        .prediction
+    let prediction: Vec<f64> = predict(signals, model, current)
         .iter()
         .map(|v| if v.is_finite() { *v } else { 0.0 })
         .collect();
@@ -569,28 +568,34 @@ impl Round<'_> {
 }
 
 /// `f` of every item, on as many threads as the machine has cores (offline: a round's
-/// candidates are independent), in the items' order. Items are dealt out in turn, so the
-/// costly ones (the gridded effects sit at the end of [`Effect::ALL`]) spread over the
-/// threads.
-fn in_parallel<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
+/// candidates are independent), in the items' order. Each thread takes the next item not
+/// yet taken, from the last: the costly ones (the gridded effects sit at the end of
+/// [`Effect::ALL`]) start first, and the cheap ones fill in around them.
+pub(crate) fn in_parallel<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
     let threads = std::thread::available_parallelism()
         .map_or(1, |n| n.get())
         .clamp(1, items.len().max(1));
+    let taken = std::sync::atomic::AtomicUsize::new(0);
     let mut results: Vec<(usize, R)> = std::thread::scope(|scope| {
         let handles: Vec<_> = (0..threads)
-            .map(|k| {
-                let f = &f;
+            .map(|_| {
+                let (f, taken) = (&f, &taken);
                 scope.spawn(move || {
-                    (k..items.len())
-                        .step_by(threads)
-                        .map(|i| (i, f(&items[i])))
-                        .collect::<Vec<_>>()
+                    let mut out = Vec::new();
+                    loop {
+                        let k = taken.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        if k >= items.len() {
+                            return out;
+                        }
+                        let i = items.len() - 1 - k;
+                        out.push((i, f(&items[i])));
+                    }
                 })
             })
             .collect();
         handles
             .into_iter()
-            .flat_map(|h| h.join().expect("a candidate's evaluation panicked"))
+            .flat_map(|h| h.join().expect("a parallel evaluation panicked"))
             .collect()
     });
     results.sort_by_key(|(i, _)| *i);

@@ -3,6 +3,7 @@
 //! dropped, the fit and held-out parts.
 
 use std::ops::Range;
+use std::sync::Arc;
 
 use crate::zero_phase::{derivative, edge_samples, low_pass};
 
@@ -33,16 +34,17 @@ pub struct Record {
 }
 
 /// The rows every effect is computed on: the fit record's kept samples, then the held-out
-/// ones (the last part of the same record, or the validation record).
+/// ones (the last part of the same record, or the validation record). The series are
+/// shared: a copy with one joint's motion corrected (for a play) copies only that joint's.
 #[derive(Debug, Clone)]
 pub(crate) struct Signals {
-    pub t_s: Vec<f64>,
-    pub target: Vec<f64>,
-    pub q: Vec<Vec<f64>>,
-    pub dq: Vec<Vec<f64>>,
-    pub ddq: Vec<Vec<f64>>,
+    pub t_s: Arc<Vec<f64>>,
+    pub target: Arc<Vec<f64>>,
+    pub q: Vec<Arc<Vec<f64>>>,
+    pub dq: Vec<Arc<Vec<f64>>>,
+    pub ddq: Vec<Arc<Vec<f64>>>,
     /// The positions before the filter (uniform in time), for a play's correction.
-    pub raw_q: Vec<Vec<f64>>,
+    pub raw_q: Vec<Arc<Vec<f64>>>,
     /// Rows `..holdout_from` are the fit part.
     pub holdout_from: usize,
     /// Contiguous runs of rows from one record: a delay never reaches across two.
@@ -105,35 +107,43 @@ impl Signals {
             }
         };
         let joints = parts[0].q.len();
-        let mut signals = Signals {
-            t_s: Vec::new(),
-            target: Vec::new(),
-            q: vec![Vec::new(); joints],
-            raw_q: vec![Vec::new(); joints],
-            dq: vec![Vec::new(); joints],
-            ddq: vec![Vec::new(); joints],
-            holdout_from,
-            segments: Vec::new(),
-            rate_hz: parts[0].rate_hz,
-            cutoff_hz: parts[0].cutoff_hz,
-            edge_dropped: parts[0].edge,
-            noise_floor: parts[0].noise_floor,
-            stride: parts[0].cutoff_hz.map_or(1, |fc| {
-                ((parts[0].rate_hz / (4.0 * fc)).floor() as usize).max(1)
-            }),
-        };
+        let (mut t_s, mut target) = (Vec::new(), Vec::new());
+        let (mut q, mut raw_q) = (vec![Vec::new(); joints], vec![Vec::new(); joints]);
+        let (mut dq, mut ddq) = (vec![Vec::new(); joints], vec![Vec::new(); joints]);
+        let mut segments = Vec::new();
+        let rate_hz = parts[0].rate_hz;
+        let cutoff_hz = parts[0].cutoff_hz;
+        let edge_dropped = parts[0].edge;
+        let noise_floor = parts[0].noise_floor;
         for p in parts {
-            let start = signals.t_s.len();
-            signals.t_s.extend(p.t_s);
-            signals.target.extend(p.target);
+            let start = t_s.len();
+            t_s.extend(p.t_s);
+            target.extend(p.target);
             for j in 0..joints {
-                signals.q[j].extend_from_slice(&p.q[j]);
-                signals.raw_q[j].extend_from_slice(&p.raw_q[j]);
-                signals.dq[j].extend_from_slice(&p.dq[j]);
-                signals.ddq[j].extend_from_slice(&p.ddq[j]);
+                q[j].extend_from_slice(&p.q[j]);
+                raw_q[j].extend_from_slice(&p.raw_q[j]);
+                dq[j].extend_from_slice(&p.dq[j]);
+                ddq[j].extend_from_slice(&p.ddq[j]);
             }
-            signals.segments.push(start..signals.t_s.len());
+            segments.push(start..t_s.len());
         }
+        let shared =
+            |x: Vec<Vec<f64>>| -> Vec<Arc<Vec<f64>>> { x.into_iter().map(Arc::new).collect() };
+        let signals = Signals {
+            t_s: Arc::new(t_s),
+            target: Arc::new(target),
+            q: shared(q),
+            raw_q: shared(raw_q),
+            dq: shared(dq),
+            ddq: shared(ddq),
+            holdout_from,
+            segments,
+            rate_hz,
+            cutoff_hz,
+            edge_dropped,
+            noise_floor,
+            stride: cutoff_hz.map_or(1, |fc| ((rate_hz / (4.0 * fc)).floor() as usize).max(1)),
+        };
         let fit = (0..holdout_from).filter(|&r| signals.is_kept(r)).count();
         let holdout = (holdout_from..signals.len())
             .filter(|&r| signals.is_kept(r))
@@ -180,9 +190,9 @@ impl Signals {
             };
             let dq = derivative(&q, t);
             let ddq = derivative(&dq, t);
-            corrected.q[joint][r.clone()].copy_from_slice(&q);
-            corrected.dq[joint][r.clone()].copy_from_slice(&dq);
-            corrected.ddq[joint][r].copy_from_slice(&ddq);
+            Arc::make_mut(&mut corrected.q[joint])[r.clone()].copy_from_slice(&q);
+            Arc::make_mut(&mut corrected.dq[joint])[r.clone()].copy_from_slice(&dq);
+            Arc::make_mut(&mut corrected.ddq[joint])[r].copy_from_slice(&ddq);
         }
         corrected
     }

@@ -78,6 +78,8 @@ pub(crate) struct HeldOut<'a> {
     pub dq: &'a [f64],
     pub ddq: &'a [f64],
     pub moving_speed: f64,
+    /// The zero-phase filter's cutoff, when the record was filtered.
+    pub cutoff_hz: Option<f64>,
 }
 
 /// The thinning step for `rate_hz`, the filter's cutoff and the signal's bandwidth, at most
@@ -205,6 +207,8 @@ impl Explainer for Bins<'_> {
 /// periodogram over the fit rows.
 struct Periodic<'a> {
     t_s: &'a [f64],
+    /// The filter's cutoff (infinite for an unfiltered record), Hz.
+    cutoff_hz: f64,
 }
 
 impl Explainer for Periodic<'_> {
@@ -218,7 +222,8 @@ impl Explainer for Periodic<'_> {
             return prediction;
         }
         let rate = (fit.len() - 1) as f64 / span;
-        let f_max = (0.5 * rate).min(50.0);
+        // Nothing passed the filter above its cutoff.
+        let f_max = (0.5 * rate).min(50.0).min(self.cutoff_hz);
         let df = 0.25 / span;
         for _ in 0..3 {
             let mut best = (0.0, 0.0, 0.0, 0.0);
@@ -358,7 +363,10 @@ pub(crate) fn dependence(held: &HeldOut) -> Vec<(Variable, f64)> {
         dq: &dq,
         moving_speed: held.moving_speed,
     };
-    let time = Periodic { t_s: &t_s };
+    let time = Periodic {
+        t_s: &t_s,
+        cutoff_hz: held.cutoff_hz.unwrap_or(f64::INFINITY),
+    };
     let physical: [(Variable, &dyn Explainer); 4] = [
         (Variable::Position, &position),
         (Variable::Velocity, &velocity),
@@ -433,6 +441,7 @@ mod tests {
             dq,
             ddq: dq,
             moving_speed: 0.05,
+            cutoff_hz: None,
         }
     }
 
