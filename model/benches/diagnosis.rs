@@ -1,8 +1,9 @@
 //! Timing of the residual diagnosis (`exo_model::diagnosis::diagnose`) on 10^5 samples at
 //! 1 kHz: one joint with a declared inertia, gravity and viscous model and an undeclared
-//! Coulomb friction; and joint 4 of a 7-joint record of the Franka Emika Panda's chain
+//! Coulomb friction; joint 4 of a 7-joint record of the Franka Emika Panda's chain
 //! (`config/models/franka-panda.toml`) against the held chain, with the same undeclared
-//! friction: `cargo bench -p exo-model --bench diagnosis`.
+//! friction; and all 7 joints of that record (`diagnose_joints`), each joint's torque with
+//! its own undeclared friction: `cargo bench -p exo-model --bench diagnosis`.
 
 use std::f64::consts::TAU;
 use std::hint::black_box;
@@ -11,7 +12,8 @@ use std::path::Path;
 use criterion::{Criterion, criterion_group, criterion_main};
 use exo_model::any_chain::declared_chains;
 use exo_model::diagnosis::{
-    ChainModel, DiagnosisSpec, Effect, Preparation, Record, SearchSettings, diagnose,
+    ChainModel, DiagnosisSpec, Effect, JointRun, Preparation, Record, SearchSettings, diagnose,
+    diagnose_joints,
 };
 
 const SAMPLES: usize = 100_000;
@@ -75,11 +77,17 @@ fn one_joint() -> Record {
     }
 }
 
-fn panda() -> (Record, ChainModel) {
+/// The Panda's 7 joints moving at once, and one record per joint whose target is that
+/// joint's torque: the chain's, a viscous friction of 0.2 N m s/rad and an undeclared
+/// Coulomb friction of 0.6 N m, with noise. Joint 4's record is the single-joint case.
+fn panda() -> (Vec<Record>, ChainModel) {
     let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/models/franka-panda.toml");
     let model = exo_rig::load_model_file(&file).expect("the Panda's model file");
     let (chain, unit_payload) = declared_chains(&model).expect("a chain");
-    let mut noise = Noise(2);
+    // Joint 4 keeps the noise it had when it was the only joint benchmarked.
+    let mut noise: Vec<Noise> = (0..7)
+        .map(|j| Noise(if j == 3 { 2 } else { 100 + j as u64 }))
+        .collect();
     let t_s: Vec<f64> = (0..SAMPLES).map(|i| i as f64 * 0.001).collect();
     let q: Vec<Vec<f64>> = (0..7)
         .map(|j| t_s.iter().map(|t| position(j, *t)).collect())
@@ -87,31 +95,41 @@ fn panda() -> (Record, ChainModel) {
     let h = 1e-4;
     let mut bias = [0.0; 7];
     let mut inertial = [0.0; 7];
-    let target = t_s
-        .iter()
-        .map(|&t| {
-            let qv: Vec<f64> = (0..7).map(|j| position(j, t)).collect();
-            let dq: Vec<f64> = (0..7)
-                .map(|j| (position(j, t + h) - position(j, t - h)) / (2.0 * h))
-                .collect();
-            let ddq: Vec<f64> = (0..7)
-                .map(|j| (position(j, t + h) - 2.0 * qv[j] + position(j, t - h)) / (h * h))
-                .collect();
-            chain.bias_into(&qv, &dq, &mut bias);
-            chain.inertial_into(&qv, &ddq, &mut inertial);
-            bias[3] + inertial[3] + 0.2 * dq[3] + 0.6 * (dq[3] / 0.01).tanh() + 0.05 * noise.next()
+    let mut targets: Vec<Vec<f64>> = (0..7).map(|_| Vec::with_capacity(SAMPLES)).collect();
+    for &t in &t_s {
+        let qv: Vec<f64> = (0..7).map(|j| position(j, t)).collect();
+        let dq: Vec<f64> = (0..7)
+            .map(|j| (position(j, t + h) - position(j, t - h)) / (2.0 * h))
+            .collect();
+        let ddq: Vec<f64> = (0..7)
+            .map(|j| (position(j, t + h) - 2.0 * qv[j] + position(j, t - h)) / (h * h))
+            .collect();
+        chain.bias_into(&qv, &dq, &mut bias);
+        chain.inertial_into(&qv, &ddq, &mut inertial);
+        for j in 0..7 {
+            targets[j].push(
+                bias[j]
+                    + inertial[j]
+                    + 0.2 * dq[j]
+                    + 0.6 * (dq[j] / 0.01).tanh()
+                    + 0.05 * noise[j].next(),
+            );
+        }
+    }
+    let records = targets
+        .into_iter()
+        .enumerate()
+        .map(|(j, target)| Record {
+            name: format!("panda joint {}", j + 1),
+            t_s: t_s.clone(),
+            target,
+            q: q.clone(),
+            dq: None,
+            ddq: None,
         })
         .collect();
-    let record = Record {
-        name: "panda".into(),
-        t_s,
-        target,
-        q,
-        dq: None,
-        ddq: None,
-    };
     (
-        record,
+        records,
         ChainModel {
             chain,
             unit_payload,
@@ -131,14 +149,30 @@ fn bench(c: &mut Criterion) {
     group.bench_function("one_joint_1e5_samples", |b| {
         b.iter(|| black_box(diagnose(&single, &record, None).unwrap()))
     });
-    let (record, chain) = panda();
+    let (records, chain) = panda();
     let seven = spec(
         &[Effect::RigidBody, Effect::ViscousFriction],
         Some(chain),
         3,
     );
     group.bench_function("panda_joint4_of_7_1e5_samples", |b| {
-        b.iter(|| black_box(diagnose(&seven, &record, None).unwrap()))
+        b.iter(|| black_box(diagnose(&seven, &records[3], None).unwrap()))
+    });
+    let runs: Vec<JointRun> = records
+        .iter()
+        .enumerate()
+        .map(|(joint, fit)| JointRun {
+            joint,
+            fit,
+            validate: None,
+        })
+        .collect();
+    group.bench_function("panda_all_7_joints_1e5_samples", |b| {
+        b.iter(|| {
+            for d in diagnose_joints(&seven, &runs) {
+                black_box(d.unwrap());
+            }
+        })
     });
     group.finish();
 }
