@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Compare exod's wake latency with cyclictest's, in the same job on the same machine.
+# Compare exod's wake latency with cyclictest's, in the same job on the same machine; and the
+# EtherCAT cycle's round trip over a veth pair to an emulated segment (tests/ethercat).
 #
 #   sudo scripts/latency-bench.sh                   # 60 s cyclictest, then 60 s exod
 #   sudo BENCH_SECONDS=5 scripts/latency-bench.sh   # quick try
@@ -15,6 +16,7 @@
 #   EXOD_BIN       daemon binary (default target/release/exod)
 #   BENCH_DIR      where to keep the histogram, JSON and logs (default: a new temp dir)
 #   HIST_US        cyclictest histogram range in us (default 20000; beyond = overflow)
+#   BENCH_ETHERCAT 0 skips the EtherCAT run (default 1; needs ip and exo-ecat-sim)
 set -euo pipefail
 
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
@@ -90,7 +92,7 @@ have cyclictest || die "cyclictest not found (Debian: apt-get install rt-tests)"
 [[ -f $RIG ]] || die "rig file $RIG not found"
 if ! $ONLY_CYCLICTEST; then
     [[ -x $EXOD_BIN ]] || die "exod binary '$EXOD_BIN' not found or not executable;" \
-        "build it with 'cargo build --release --bin exod', set EXOD_BIN, or use --cyclictest-only"
+        "build it with 'cargo build --release --bin exod --bin exoctl --bin exo-ecat-sim', set EXOD_BIN, or use --cyclictest-only"
     have jq || have python3 || die "need jq or python3 to read exod's summary JSON"
 fi
 
@@ -108,14 +110,14 @@ LAT_CMD=("$EXOCTL_BIN" --rig "$BENCH_RIG" latency --for "${IPC_SECONDS}s" --requ
 STATUS_RUNS=50
 
 # ---------------------------------------------------------------- cyclictest
-echo "latency-bench: [1/3] ${CYC_CMD[*]}  (${SECONDS_RUN} s)" >&2
+echo "latency-bench: [1/4] ${CYC_CMD[*]}  (${SECONDS_RUN} s)" >&2
 "${CYC_CMD[@]}" >"$DIR/cyclictest.log" 2>&1 || { cat "$DIR/cyclictest.log" >&2; die "cyclictest failed"; }
 read -r C50 C99 CMAX CN COVF < <(hist_stats "$DIR/cyclictest.hist")
 
 # ---------------------------------------------------------------- exod
 E50="not run" E99="not run" EMAX="not run" ERT="not run" ECYC="not run"; ECELL="not run"
 if ! $ONLY_CYCLICTEST; then
-    echo "latency-bench: [2/3] ${EXOD_CMD[*]}  (${SECONDS_RUN} s)" >&2
+    echo "latency-bench: [2/4] ${EXOD_CMD[*]}  (${SECONDS_RUN} s)" >&2
     # Guard against a hang: SIGTERM (exod's clean stop) 30 s after --for should have ended it.
     if ! timeout --kill-after=5 $((SECONDS_RUN + 30)) "${EXOD_CMD[@]}" >"$DIR/exod.log" 2>&1; then
         tail -n 30 "$DIR/exod.log" >&2
@@ -137,7 +139,7 @@ fi
 IPC_CMD=("$EXOD_BIN" --rig "$RIG" --law pid --traj "$TRAJ" --set "name=$BENCH_RIG"
     --for "$((IPC_SECONDS + 8))s" --summary-json "$DIR/exod-ipc-summary.json")
 if ! $ONLY_CYCLICTEST && [[ -x $EXOCTL_BIN ]]; then
-    echo "latency-bench: [3/3] ${IPC_CMD[*]} with ${LAT_CMD[*]}" >&2
+    echo "latency-bench: [3/4] ${IPC_CMD[*]} with ${LAT_CMD[*]}" >&2
     "${IPC_CMD[@]}" >"$DIR/exod-ipc.log" 2>&1 &
     exod_pid=$!
     sleep 2
@@ -149,6 +151,24 @@ if ! $ONLY_CYCLICTEST && [[ -x $EXOCTL_BIN ]]; then
         echo $((($(date +%s%N) - start) / 1000)) >>"$DIR/status-ms.txt"
     done
     wait "$exod_pid" || echo "latency-bench: WARNING: the IPC run of exod failed ($DIR/exod-ipc.log)" >&2
+fi
+
+# ---------------------------------------------------------------- EtherCAT
+# A fourth run: the 3-DOF rig on an emulated EtherCAT segment; its frames' round trip.
+ECAT_RIG=config/rigs/upper-limb-pam-3dof-ethercat.toml
+ECAT_CMD=(tests/ethercat/run-emulated.sh "$ECAT_RIG" pid "$SECONDS_RUN" "$DIR/exod-ethercat-summary.json"
+    --set "name=latency-bench-ecat-$$")
+R50="not run" R99="not run" RMAX="not run" W50="not run" W99="not run" WMAX="not run" RLOST="not run"
+if ! $ONLY_CYCLICTEST && [[ ${BENCH_ETHERCAT:-1} != 0 ]]; then
+    echo "latency-bench: [4/4] ${ECAT_CMD[*]}" >&2
+    if EXO_BIN_DIR=$(dirname "$EXOD_BIN") "${ECAT_CMD[@]}" >"$DIR/exod-ethercat.log" 2>&1; then
+        ecat() { json_get "$DIR/exod-ethercat-summary.json" "$1"; }
+        R50=$(ecat bus.round_trip_us.p50) R99=$(ecat bus.round_trip_us.p99) RMAX=$(ecat bus.round_trip_us.max)
+        W50=$(ecat wake_latency_us.p50) W99=$(ecat wake_latency_us.p99) WMAX=$(ecat wake_latency_us.max)
+        RLOST="$(ecat bus.frames_lost) of $(ecat bus.cycles) frames lost"
+    else
+        echo "latency-bench: WARNING: the EtherCAT run failed ($DIR/exod-ethercat.log)" >&2
+    fi
 fi
 
 # IPC figures, if exoctl ran.
@@ -173,6 +193,13 @@ Kernel $(uname -r) ($(uname -v | grep -oE 'PREEMPT[_A-Z]*' | head -n 1 || true))
 
 cyclictest percentiles are computed here from its 1 us histogram; exod's are its own (summary JSON).
 
+EtherCAT, measured in a fourth run (the 3-DOF rig on exo-ecat-sim across a veth pair, ${SECONDS_RUN} s):
+
+| | p50 (us) | p99 (us) | max (us) | |
+|---|---:|---:|---:|---|
+| LRW frame round trip, send to reply | $R50 | $R99 | $RMAX | $RLOST |
+| exod wake latency in that run | $W50 | $W99 | $WMAX | |
+
 IPC, measured in a third run of exod (${IPC_SECONDS} s of subscriber, then the status runs):
 
 | | p50 (us) | p99 (us) | max (us) |
@@ -187,6 +214,7 @@ Commands:
     ${EXOD_CMD[*]}
     ${IPC_CMD[*]}
     ${LAT_CMD[*]}
+    ${ECAT_CMD[*]}
     ${EXOCTL_BIN} --rig ${BENCH_RIG} status    (x ${STATUS_RUNS}, wall time each)
 
 Raw data: $DIR

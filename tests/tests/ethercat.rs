@@ -6,6 +6,7 @@
 
 use std::path::Path;
 use std::process::{Command, Output};
+use std::sync::Mutex;
 
 use exo_tests::ethercat::unavailable;
 use exo_tests::{TempDir, binary, read_json, rig_file, unique_rig_name, workspace_root};
@@ -21,6 +22,10 @@ const SHIPPED_WKC: u64 = 6;
 /// The rig's `max_bad_cycles`.
 const MAX_BAD_CYCLES: u64 = 3;
 
+/// One emulated run at a time: each is an exod and an emulator at real-time priorities, and
+/// four of them on two cores would delay each other's frames past the reply timeout.
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
 /// `run-emulated.sh RIG LAW SECONDS SUMMARY` with `emulator_args` for exo-ecat-sim and
 /// `exod_args` for exod; the script's output and the summary (when written).
 fn run_emulated(
@@ -30,6 +35,9 @@ fn run_emulated(
     pcap: Option<&Path>,
     exod_args: &[&str],
 ) -> (Output, Option<Value>) {
+    let _turn = ONE_AT_A_TIME
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
     let dir = TempDir::new(tag);
     let summary = dir.path().join("out.json");
     binary("exo-ecat-sim"); // builds exod and exo-ecat-sim of this profile
@@ -152,45 +160,60 @@ fn stop_after(fault: &str, tag: &str) -> Value {
     stop
 }
 
+/// An injected fault and the stop it must latch.
+struct FaultCase {
+    /// exo-ecat-sim's `--fault`.
+    fault: &'static str,
+    /// The summary's `stop.cause`.
+    cause: &'static str,
+    /// Its `stop.bus_fault`.
+    bus_fault: Option<&'static str>,
+    /// Its `stop.bus_position`.
+    position: Option<u64>,
+    /// Cycles the rig may take to trip after the fault's frame.
+    within: u64,
+}
+
+impl FaultCase {
+    /// A bus fault, latched after the rig file's `max_bad_cycles`.
+    fn bus(fault: &'static str, bus_fault: &'static str, position: Option<u64>) -> FaultCase {
+        FaultCase {
+            fault,
+            cause: "bus_fault",
+            bus_fault: Some(bus_fault),
+            position,
+            within: MAX_BAD_CYCLES,
+        }
+    }
+}
+
 #[test]
 fn each_injected_fault_stops_the_rig_with_its_cause() {
     if skipped("each_injected_fault_stops_the_rig_with_its_cause") {
         return;
     }
     let at = 1000u64;
-    // (fault, cause, bus fault, position, cycles the rig may take to trip after `at`)
-    let cases: [(&str, &str, Option<&str>, Option<u64>, u64); 5] = [
-        (
-            "drop@1000:20",
-            "bus_fault",
-            Some("frame_lost"),
-            None,
-            MAX_BAD_CYCLES,
-        ),
-        (
-            "wkc@1000:20",
-            "bus_fault",
-            Some("working_counter"),
-            None,
-            MAX_BAD_CYCLES,
-        ),
-        (
-            "leave-op@1000:3",
-            "bus_fault",
-            Some("not_operational"),
-            Some(3),
-            MAX_BAD_CYCLES,
-        ),
-        (
-            "link-down@1000",
-            "bus_fault",
-            Some("link_down"),
-            None,
-            MAX_BAD_CYCLES,
-        ),
-        ("estop@1000", "estop", None, None, 1),
+    let cases = [
+        FaultCase::bus("drop@1000:20", "frame_lost", None),
+        FaultCase::bus("wkc@1000:20", "working_counter", None),
+        FaultCase::bus("leave-op@1000:3", "not_operational", Some(3)),
+        FaultCase::bus("link-down@1000", "link_down", None),
+        FaultCase {
+            fault: "estop@1000",
+            cause: "estop",
+            bus_fault: None,
+            position: None,
+            within: 1,
+        },
     ];
-    for (i, (fault, cause, bus_fault, position, within)) in cases.into_iter().enumerate() {
+    for (i, case) in cases.into_iter().enumerate() {
+        let FaultCase {
+            fault,
+            cause,
+            bus_fault,
+            position,
+            within,
+        } = case;
         let stop = stop_after(fault, &format!("ecat-fault{i}"));
         assert_eq!(stop["cause"], cause, "{fault}: {stop}");
         assert_eq!(stop["bus_fault"].as_str(), bus_fault, "{fault}: {stop}");
