@@ -3,7 +3,7 @@
 //! EtherCAT frames in place, with the simulated plant of the rig's `[sim]` behind the
 //! terminals. It lets a real MainDevice (ethercrab) run its start-up and cyclic exchange
 //! without hardware: in-process through [`Segment::answer`], or over a network interface
-//! (a veth pair) with the `exo-ecat-sim` binary and [`socket::RawSocket`].
+//! (a veth pair) with the `exo-ecat-sim` binary on `exo_drivers::ethercat::RawSocket`.
 //!
 //! What is emulated and what is not: `ecat-sim/README.md`.
 
@@ -12,7 +12,6 @@ pub mod faults;
 pub mod frame;
 pub mod segment;
 pub mod sii;
-pub mod socket;
 pub mod terminals;
 
 pub use faults::{Fault, FaultError, FaultReason, IdentityField};

@@ -15,7 +15,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use clap::Parser;
-use exo_ecat_sim::socket::RawSocket;
+use exo_drivers::ethercat::RawSocket;
 use exo_ecat_sim::{Answer, Fault, Segment};
 use exo_rig::{BusConfig, Rig};
 
@@ -92,7 +92,8 @@ fn run(args: Args) -> Result<(), String> {
         .collect::<Result<Vec<_>, _>>()
         .map_err(|e| e.to_string())?;
     let mut segment = Segment::new(&rig, &faults).map_err(|e| e.to_string())?;
-    let socket = RawSocket::open(&args.interface).map_err(|e| e.to_string())?;
+    let socket = RawSocket::open(&args.interface)
+        .map_err(|e| format!("opening a raw socket on {}: {e}", args.interface))?;
     install_signal_handlers().map_err(|e| format!("installing signal handlers: {e}"))?;
 
     println!(
@@ -111,15 +112,26 @@ fn run(args: Args) -> Result<(), String> {
             std::thread::sleep(Duration::from_millis(100));
             continue;
         }
-        let Some(len) = socket
-            .recv(&mut buf, Duration::from_millis(100))
-            .map_err(|e| e.to_string())?
-        else {
+        let readable = socket
+            .wait_readable(Duration::from_millis(100))
+            .map_err(|e| format!("receiving: {e}"))?;
+        let Some(len) = (if readable {
+            socket
+                .receive(&mut buf)
+                .map_err(|e| format!("receiving: {e}"))?
+        } else {
+            None
+        }) else {
             continue;
         };
         let frame = &mut buf[..len];
         match segment.answer(frame) {
-            Ok(Answer::Reply) => socket.send(frame).map_err(|e| e.to_string())?,
+            Ok(Answer::Reply) => {
+                let sent = socket.send(frame).map_err(|e| format!("sending: {e}"))?;
+                if sent != frame.len() {
+                    return Err(format!("sending: {sent} of {} bytes sent", frame.len()));
+                }
+            }
             Ok(Answer::Lost | Answer::Silent) => {}
             Ok(Answer::LinkDown) => {
                 silent = true;

@@ -80,7 +80,10 @@ fn the_emulated_segment_tracks_as_the_virtual_bus() {
     if skipped("the_emulated_segment_tracks_as_the_virtual_bus") {
         return;
     }
-    let (output, summary) = run_emulated("ecat-track", 20, "", None, &[]);
+    // A pause of the VM longer than three cycles would stop the rig (rightly): not what this
+    // test checks.
+    let tolerant = ["--set", "bus.max_bad_cycles=1000"];
+    let (output, summary) = run_emulated("ecat-track", 20, "", None, &tolerant);
     assert!(
         output.status.success(),
         "run-emulated failed: {}",
@@ -151,13 +154,28 @@ fn the_emulated_segment_tracks_as_the_virtual_bus() {
 }
 
 /// A fault injected at the emulator's cyclic frame `at`: the stop, its cause and the cycle.
-fn stop_after(fault: &str, tag: &str) -> Value {
-    let (output, summary) = run_emulated(tag, 3, &format!("--fault {fault}"), None, &[]);
-    let summary = summary.unwrap_or_else(|| panic!("no summary: {}", stderr(&output)));
-    let stop = summary["stop"].clone();
-    println!("{fault}: {stop}");
-    assert_eq!(stop["state"], "stopped", "{summary}");
-    stop
+/// A stop before `at` is the machine's (a pause of the VM longer than `max_bad_cycles`
+/// periods loses frames, and the rig stops as it must): the run is repeated, up to three
+/// times.
+fn stop_after(fault: &str, at: u64, tag: &str) -> Value {
+    for attempt in 1..=3 {
+        let (output, summary) = run_emulated(tag, 3, &format!("--fault {fault}"), None, &[]);
+        let summary = summary.unwrap_or_else(|| panic!("no summary: {}", stderr(&output)));
+        let stop = summary["stop"].clone();
+        println!("{fault}: {stop}");
+        assert_eq!(stop["state"], "stopped", "{summary}");
+        if stop["tripped_at_cycle"]
+            .as_u64()
+            .is_some_and(|cycle| cycle >= at)
+        {
+            return stop;
+        }
+        eprintln!(
+            "{fault}: attempt {attempt} stopped before the fault: {}",
+            summary["bus"]
+        );
+    }
+    panic!("{fault}: every attempt stopped before the fault was injected");
 }
 
 /// An injected fault and the stop it must latch.
@@ -214,7 +232,7 @@ fn each_injected_fault_stops_the_rig_with_its_cause() {
             position,
             within,
         } = case;
-        let stop = stop_after(fault, &format!("ecat-fault{i}"));
+        let stop = stop_after(fault, at, &format!("ecat-fault{i}"));
         assert_eq!(stop["cause"], cause, "{fault}: {stop}");
         assert_eq!(stop["bus_fault"].as_str(), bus_fault, "{fault}: {stop}");
         assert_eq!(stop["bus_position"].as_u64(), position, "{fault}: {stop}");

@@ -95,28 +95,39 @@ impl RawSocket {
         }
     }
 
-    /// Receives one frame into `buffer` if one is waiting; `None` when none is.
+    /// Receives one frame from the wire into `buffer` if one is waiting; `None` when none
+    /// is. Frames this host sent are looped back to packet sockets (packet(7),
+    /// `PACKET_OUTGOING`): they are skipped, so a peer never reads its own frames.
     ///
     /// # Errors
     /// The system call's error.
     pub fn receive(&self, buffer: &mut [u8]) -> io::Result<Option<usize>> {
-        // SAFETY: the pointer and length describe `buffer`, writable and alive for the call.
-        let received = unsafe {
-            libc::recv(
-                self.fd.as_raw_fd(),
-                buffer.as_mut_ptr().cast(),
-                buffer.len(),
-                0,
-            )
-        };
-        if received >= 0 {
-            return Ok(Some(received as usize));
-        }
-        let error = io::Error::last_os_error();
-        if error.kind() == io::ErrorKind::WouldBlock {
-            Ok(None)
-        } else {
-            Err(error)
+        loop {
+            // SAFETY: `sockaddr_ll` is plain data for which all zero bytes is a valid value.
+            let mut from: libc::sockaddr_ll = unsafe { std::mem::zeroed() };
+            let mut from_len = std::mem::size_of::<libc::sockaddr_ll>() as libc::socklen_t;
+            // SAFETY: the pointer and length describe `buffer`, writable for the call;
+            // `from` and `from_len` describe a writable `sockaddr_ll`.
+            let received = unsafe {
+                libc::recvfrom(
+                    self.fd.as_raw_fd(),
+                    buffer.as_mut_ptr().cast(),
+                    buffer.len(),
+                    libc::MSG_DONTWAIT,
+                    (&raw mut from).cast::<libc::sockaddr>(),
+                    &raw mut from_len,
+                )
+            };
+            if received < 0 {
+                let error = io::Error::last_os_error();
+                return match error.kind() {
+                    io::ErrorKind::WouldBlock | io::ErrorKind::Interrupted => Ok(None),
+                    _ => Err(error),
+                };
+            }
+            if from.sll_pkttype != libc::PACKET_OUTGOING {
+                return Ok(Some(received as usize));
+            }
         }
     }
 

@@ -363,38 +363,42 @@ fn check_coverage(
     needed.is_empty().then_some(subdevices)
 }
 
+/// How many analog input channels of the segment carry `signal`.
 fn count(subdevices: &[SubDeviceConfig], signal: AnalogInputSignal) -> usize {
     subdevices
         .iter()
         .map(|s| match &s.terminal {
-            Terminal::AnalogInput { channels } => {
-                channels.iter().filter(|c| **c == Some(signal)).count()
-            }
+            Terminal::AnalogInput { channels } => occurrences(channels, signal),
             _ => 0,
         })
         .sum()
 }
 
+/// How many encoder channels of the segment count joint `joint`.
 fn count_encoder(subdevices: &[SubDeviceConfig], joint: usize) -> usize {
     subdevices
         .iter()
         .map(|s| match &s.terminal {
-            Terminal::Encoder { channels } => {
-                channels.iter().filter(|c| **c == Some(joint)).count()
-            }
+            Terminal::Encoder { channels } => occurrences(channels, joint),
             _ => 0,
         })
         .sum()
 }
 
+/// How many analog output channels of the segment carry joint `joint`'s valve setpoint.
 fn count_valve(subdevices: &[SubDeviceConfig], joint: usize) -> usize {
     subdevices
         .iter()
         .map(|s| match &s.terminal {
-            Terminal::AnalogOutput { channels } => {
-                channels.iter().filter(|c| **c == Some(joint)).count()
-            }
+            Terminal::AnalogOutput { channels } => occurrences(channels, joint),
             _ => 0,
         })
         .sum()
+}
+
+fn occurrences<T: PartialEq>(channels: &[Option<T>], wanted: T) -> usize {
+    channels
+        .iter()
+        .filter(|c| c.as_ref() == Some(&wanted))
+        .count()
 }
