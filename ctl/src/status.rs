@@ -42,6 +42,10 @@ pub struct StatusReport {
     pub supervisor_check: Option<&'static str>,
     /// The control law that faulted, for a `law_fault` stop (`LawKind::name`).
     pub stop_law: Option<String>,
+    /// What the bus reported, for a `bus_fault` stop (`frame_lost`, `working_counter`, ...).
+    pub stop_bus_fault: Option<&'static str>,
+    /// The segment position of the device at fault, for a `bus_fault` stop about one device.
+    pub stop_bus_position: Option<u16>,
     /// Supervisor liveness as exod sees it.
     pub supervisor: SupervisorReport,
     /// Loop timing of the sampled cycle.
@@ -73,6 +77,10 @@ pub struct LoopReport {
     pub missed_deadlines: u64,
     /// Samples exod dropped so far before IPC.
     pub sample_overflows: u64,
+    /// Cycles so far in which the bus delivered no valid image.
+    pub bus_errors: u64,
+    /// Round trip of the bus's latest exchange, µs; `None` on a bus that does not measure it.
+    pub bus_round_trip_us: Option<f64>,
 }
 
 /// One entry of `joints` in [`StatusReport`].
@@ -182,6 +190,8 @@ impl StatusReport {
             stop_joint: cause.joint().map(|i| describe.joint_name(i)),
             supervisor_check: cause.supervisor_check().map(|c| c.name()),
             stop_law: cause.law().map(|law| mode_name(law as u8)),
+            stop_bus_fault: cause.bus_fault().map(|(fault, _)| fault.name()),
+            stop_bus_position: cause.bus_fault().and_then(|(_, position)| position),
             supervisor: SupervisorReport {
                 required: describe.supervisor_required,
                 heartbeat_age_ms: (sample.supervisor_heartbeat_ns != 0)
@@ -193,6 +203,9 @@ impl StatusReport {
                 overruns: stats.overruns,
                 missed_deadlines: stats.missed_deadlines,
                 sample_overflows: stats.sample_overflows,
+                bus_errors: stats.bus_errors,
+                bus_round_trip_us: (stats.bus_round_trip_ns != 0)
+                    .then(|| stats.bus_round_trip_ns as f64 / 1e3),
             },
             joints,
         })
@@ -212,6 +225,12 @@ impl StatusReport {
         }
         if let Some(joint) = &self.stop_joint {
             let _ = write!(text, ", joint {joint}");
+        }
+        if let Some(fault) = self.stop_bus_fault {
+            let _ = write!(text, ", bus {fault}");
+        }
+        if let Some(position) = self.stop_bus_position {
+            let _ = write!(text, " at SubDevice {position}");
         }
         text.push(')');
         if self.stop_law.is_some() {
@@ -239,6 +258,10 @@ impl StatusReport {
              sample overflows {}",
             l.wake_latency_us, l.compute_us, l.overruns, l.missed_deadlines, l.sample_overflows
         );
+        let round_trip = l
+            .bus_round_trip_us
+            .map_or_else(String::new, |us| format!("  round trip {us:.1} us"));
+        let _ = writeln!(out, "bus         errors {}{round_trip}", l.bus_errors);
         let required = if self.supervisor.required {
             "required"
         } else {
@@ -528,6 +551,27 @@ mod tests {
     }
 
     #[test]
+    fn a_bus_fault_names_the_fault_and_the_subdevice() {
+        let mut s = sample();
+        s.stop_cause = StopCause::BusFault {
+            fault: exo_ipc::BusFault::NotOperational,
+            position: 3,
+        };
+        s.stats.bus_errors = 3;
+        s.stats.bus_round_trip_ns = 86_500;
+        let r = StatusReport::new("r", &elbow_and_wrist(), &s, 9_000_000_000).unwrap();
+        assert_eq!(r.stop_cause, "bus_fault");
+        assert_eq!(r.stop_bus_fault, Some("not_operational"));
+        assert_eq!(r.stop_bus_position, Some(3));
+        let text = r.render(None);
+        assert!(
+            text.contains("bus_fault (detected by exod, bus not_operational at SubDevice 3)"),
+            "{text}"
+        );
+        assert!(text.contains("bus         errors 3  round trip 86.5 us"), "{text}");
+    }
+
+    #[test]
     fn law_fault_names_the_law_and_the_joint() {
         let mut s = sample();
         // ann-ukf, on the elbow.
@@ -581,6 +625,8 @@ mod tests {
             "stop_joint",
             "supervisor_check",
             "stop_law",
+            "stop_bus_fault",
+            "stop_bus_position",
             "supervisor",
             "loop",
             "joints",
@@ -595,8 +641,9 @@ mod tests {
         assert_eq!(v["joints"][1]["actuator"], "torque_drive");
         assert_eq!(
             v["loop"].as_object().unwrap().len(),
-            5,
-            "wake_latency_us, compute_us, overruns, missed_deadlines, sample_overflows"
+            7,
+            "wake_latency_us, compute_us, overruns, missed_deadlines, sample_overflows, \
+             bus_errors, bus_round_trip_us"
         );
     }
 

@@ -691,6 +691,11 @@ impl Cycle {
             overruns: self.accounting.overruns,
             missed_deadlines: self.accounting.missed_deadlines,
             sample_overflows: self.sample_overflows,
+            bus_errors: self.bus_errors,
+            bus_round_trip_ns: self
+                .bus
+                .stats()
+                .map_or(0, |stats| stats.last_round_trip_ns()),
         };
         if self.link.samples.push(self.sample).is_err() {
             self.sample_overflows += 1;

@@ -54,12 +54,17 @@ pub struct LoopStats {
     pub missed_deadlines: u64,
     /// Samples dropped so far because the ring to the IPC thread was full.
     pub sample_overflows: u64,
+    /// Cycles so far in which the bus delivered no valid image.
+    pub bus_errors: u64,
+    /// Round trip of the bus's latest completed exchange, ns (0 on a bus that does not
+    /// measure it, such as the virtual bus).
+    pub bus_round_trip_ns: u64,
 }
 
 /// Everything one cycle saw and did. Published on `exo/<rig>/state` every cycle.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("exo.StateSample.v4")]
+#[type_name("exo.StateSample.v5")]
 pub struct StateSample {
     /// [`LAYOUT_VERSION`] of the writer.
     pub layout_version: u32,
@@ -114,9 +119,10 @@ mod tests {
 
     #[test]
     fn layout_is_the_one_of_this_version() {
-        // v4: thirteen f64 per joint, no padding; a change here is a change of
-        // LAYOUT_VERSION.
-        assert_eq!(LAYOUT_VERSION, 4);
+        // v5 (v4's joints, seven u64 of loop statistics): thirteen f64 per joint, no
+        // padding; a change here is a change of LAYOUT_VERSION.
+        assert_eq!(LAYOUT_VERSION, 5);
+        assert_eq!(size_of::<LoopStats>(), 7 * 8);
         assert_eq!(size_of::<JointSample>(), 13 * 8);
         assert_eq!(align_of::<JointSample>(), 8);
         assert_eq!(core::mem::offset_of!(JointSample, interaction_nm), 7 * 8);

@@ -32,7 +32,10 @@ type OpGroup = SubDeviceGroup<MAX_SUBDEVICES, MAX_PDI_BYTES, DefaultLock, Op>;
 #[derive(Debug, thiserror::Error)]
 pub enum StartError {
     /// The interface could not be opened.
-    #[error("cannot open a raw socket on '{interface}': {source}")]
+    #[error(
+        "cannot open a raw socket on '{interface}': {source}{}",
+        permission_hint(source)
+    )]
     Socket {
         /// The interface of the rig file.
         interface: String,
@@ -113,6 +116,15 @@ pub enum StartError {
     /// The rig file asks for something this driver does not do yet.
     #[error("{0}")]
     Unsupported(&'static str),
+}
+
+/// What to do about a refused raw socket.
+fn permission_hint(error: &std::io::Error) -> &'static str {
+    if error.kind() == std::io::ErrorKind::PermissionDenied {
+        " (raw sockets need CAP_NET_RAW: run as root, or as the exod@ unit, which grants it)"
+    } else {
+        ""
+    }
 }
 
 /// The rig's EtherCAT segment, in OP.

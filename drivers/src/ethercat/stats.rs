@@ -18,6 +18,7 @@ pub struct BusStats {
     pub not_op_cycles: u64,
     round_trip_sum_ns: u64,
     round_trip_max_ns: u64,
+    round_trip_last_ns: u64,
     round_trips: u64,
     histogram: Box<[u32; BUCKETS]>,
 }
@@ -44,6 +45,7 @@ impl Default for BusStats {
             not_op_cycles: 0,
             round_trip_sum_ns: 0,
             round_trip_max_ns: 0,
+            round_trip_last_ns: 0,
             round_trips: 0,
             histogram: Box::new([0; BUCKETS]),
         }
@@ -58,6 +60,12 @@ impl BusStats {
         self.round_trips += 1;
         self.round_trip_sum_ns = self.round_trip_sum_ns.saturating_add(ns);
         self.round_trip_max_ns = self.round_trip_max_ns.max(ns);
+        self.round_trip_last_ns = ns;
+    }
+
+    /// The latest completed round trip, ns (0 before the first).
+    pub fn last_round_trip_ns(&self) -> u64 {
+        self.round_trip_last_ns
     }
 
     /// Completed round trips recorded.
