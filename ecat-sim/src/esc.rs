@@ -7,7 +7,7 @@
 //!
 //! | address | register | here |
 //! |---|---|---|
-//! | 0x0000-0x0009 | type, revision, build, FMMU/SM count, RAM size, ports, features | read-only; no DC |
+//! | 0x0000-0x0009 | type, revision, build, FMMU/SM count, RAM size, ports, features | read-only; DC with 64-bit time and SYNC |
 //! | 0x0010 | configured station address | read-write |
 //! | 0x0012 | configured station alias | read-only, from SII word 4 |
 //! | 0x0110 | DL status | read-only: port 0 open, port 1 open unless last |
@@ -16,7 +16,7 @@
 //! | 0x0500-0x050F | SII EEPROM interface | owner, control/status, address, 8-byte data |
 //! | 0x0600-0x06FF | 16 FMMUs | byte-granular logical mapping |
 //! | 0x0800-0x087F | 16 sync managers | a process-data SM gates its FMMU's access |
-//! | 0x0900-0x09FF | distributed clocks | absent: access does not count in the WKC |
+//! | 0x0900-0x09FF | distributed clocks | [`crate::dc`]: local clock, time control loop, SYNC0 registers |
 //!
 //! The AL state machine (ETG.1000.6 Figure 10), without Bootstrap:
 //!
@@ -32,6 +32,7 @@
 //! in 0x0134 (ETG.1000.6 Table 11); the error stays until a request with the acknowledge bit
 //! (AL control bit 4).
 
+use crate::dc::{self, DcUnit, LocalClock, Passage};
 use crate::sii::{SiiImage, SyncManagerLayout, SyncManagerType};
 
 /// Bytes of ESC memory: registers and process RAM.
@@ -79,7 +80,15 @@ pub mod register {
     pub const DC_FIRST: u16 = 0x0900;
     /// Last distributed-clock register.
     pub const DC_LAST: u16 = 0x09FF;
+    /// DC system time (8 bytes).
+    pub const DC_SYSTEM_TIME: u16 = 0x0910;
+    /// DC system time difference (4 bytes, sign and magnitude).
+    pub const DC_SYSTEM_TIME_DIFFERENCE: u16 = 0x092C;
 }
+
+/// ESC features (0x0008, ETG.1000.4 Table 31): distributed clocks (bit 2) with 64-bit
+/// system time (bit 3) and the enhanced DC SYNC activation 0x0981-0x0984 (bit 8).
+const FEATURES_DC: u16 = (1 << 2) | (1 << 3) | (1 << 8);
 
 /// Number of FMMUs and of sync managers.
 pub const FMMUS: usize = 16;
@@ -152,17 +161,27 @@ pub struct Esc {
     memory: Vec<u8>,
     sii: SiiImage,
     process_sms: Vec<SyncManagerLayout>,
+    dc: DcUnit,
+    /// When the frame being processed passes this SubDevice.
+    passage: Passage,
 }
 
 impl Esc {
     /// A SubDevice in INIT whose EEPROM holds `sii` and whose process data uses the sync
     /// managers `process_sms` (the same the SII declares). `last` closes its port 1 (the end
-    /// of the line).
-    pub fn new(sii: SiiImage, process_sms: Vec<SyncManagerLayout>, last: bool) -> Esc {
+    /// of the line). Its DC unit's local clock is `clock`.
+    pub fn new(
+        sii: SiiImage,
+        process_sms: Vec<SyncManagerLayout>,
+        last: bool,
+        clock: LocalClock,
+    ) -> Esc {
         let mut esc = Esc {
             memory: vec![0; MEMORY_BYTES],
             sii,
             process_sms,
+            dc: DcUnit::new(clock),
+            passage: Passage::default(),
         };
         esc.memory[usize::from(register::TYPE)] = 0x11; // as an ET1100
         esc.memory[usize::from(register::FMMU_COUNT)] = FMMUS as u8;
@@ -170,9 +189,9 @@ impl Esc {
         esc.memory[usize::from(register::RAM_SIZE)] = ((MEMORY_BYTES - 0x1000) / 1024) as u8;
         // Ports 0 and 1 E-bus, 2 and 3 not implemented.
         esc.memory[usize::from(register::PORT_DESCRIPTOR)] = 0b0000_1010;
-        // Features 0x0008: all zero. FMMUs are byte-oriented and there is no DC unit, so
-        // ethercrab skips distributed-clock set-up.
-        esc.set_u16(register::FEATURES, 0x0000);
+        // Features 0x0008: FMMUs are byte-oriented; a DC unit with 64-bit time and SYNC.
+        esc.set_u16(register::FEATURES, FEATURES_DC);
+        DcUnit::reset(esc.dc_block_mut());
         esc.set_u16(register::STATION_ALIAS, esc.sii.word(4));
         // DL status: PDI operational, PDI watchdog reloaded, link and communication on port 0;
         // port 1 the same unless last, then closed (loop-back); ports 2 and 3 closed.
@@ -219,6 +238,40 @@ impl Esc {
         &self.sii
     }
 
+    /// Sets when the frame being processed passes this SubDevice: the DC unit's latches, time
+    /// reads and control loop take their time from it.
+    pub fn set_passage(&mut self, passage: Passage) {
+        self.passage = passage;
+    }
+
+    /// The DC unit's local clock.
+    pub fn local_clock(&self) -> LocalClock {
+        self.dc.clock()
+    }
+
+    /// The DC system time difference (0x092C) the control loop last recorded, ns (positive:
+    /// the local copy of the system time was ahead).
+    pub fn dc_system_time_difference(&self) -> i64 {
+        let a = usize::from(register::DC_SYSTEM_TIME_DIFFERENCE);
+        let raw = u32::from_le_bytes(self.memory[a..a + 4].try_into().expect("4 bytes"));
+        dc::decode_difference(raw)
+    }
+
+    /// The local copy of the DC system time at host time `host_ns`.
+    pub fn dc_system_time(&self, host_ns: u64) -> u64 {
+        self.dc.system_time(self.dc_block(), host_ns)
+    }
+
+    fn dc_block(&self) -> &[u8] {
+        let start = usize::from(register::DC_FIRST);
+        &self.memory[start..start + dc::BLOCK_BYTES]
+    }
+
+    fn dc_block_mut(&mut self) -> &mut [u8] {
+        let start = usize::from(register::DC_FIRST);
+        &mut self.memory[start..start + dc::BLOCK_BYTES]
+    }
+
     /// Whether the SubDevice's process data takes part in logical datagrams: in SAFE-OP or
     /// OP without a pending error (its application has enabled the process-data SMs).
     pub fn exchanges_process_data(&self) -> bool {
@@ -235,14 +288,16 @@ impl Esc {
         self.set_u16(register::AL_STATUS_CODE, code);
     }
 
-    /// Whether `[address, address + len)` lies in memory the ESC implements. The DC
-    /// registers are absent: a datagram touching them is not counted (ethercrab expects a
-    /// working counter equal to the number of DC-capable SubDevices there).
+    /// Whether `[address, address + len)` lies in memory the ESC implements.
     fn implemented(address: u16, len: usize) -> bool {
-        let start = usize::from(address);
-        let end = start + len;
-        let dc = usize::from(register::DC_FIRST)..=usize::from(register::DC_LAST);
-        end <= MEMORY_BYTES && (end <= *dc.start() || start > *dc.end())
+        usize::from(address) + len <= MEMORY_BYTES
+    }
+
+    /// The part of `[start, end)` in the DC block, as block offsets, if any.
+    fn dc_part(start: usize, end: usize) -> Option<(usize, usize)> {
+        let first = usize::from(register::DC_FIRST);
+        let (from, to) = (start.max(first), end.min(first + dc::BLOCK_BYTES));
+        (from < to).then(|| (from - first, to - first))
     }
 
     /// Physical read of `buf.len()` bytes from `address`. `false` (nothing read, no working
@@ -253,6 +308,12 @@ impl Esc {
         }
         let a = usize::from(address);
         buf.copy_from_slice(&self.memory[a..a + buf.len()]);
+        if let Some((from, to)) = Esc::dc_part(a, a + buf.len()) {
+            let in_buf = from + usize::from(register::DC_FIRST) - a;
+            let part = &mut buf[in_buf..in_buf + (to - from)];
+            self.dc
+                .overlay_read(self.dc_block(), from, part, self.passage);
+        }
         true
     }
 
@@ -284,12 +345,23 @@ impl Esc {
             let request = self.u16_at(register::AL_CONTROL);
             self.request_state(request);
         }
+        if let Some((from, to)) = Esc::dc_part(start, end) {
+            let in_data = from + usize::from(register::DC_FIRST) - start;
+            let part = &data[in_data..in_data + (to - from)];
+            let block = usize::from(register::DC_FIRST);
+            let regs = &mut self.memory[block..block + dc::BLOCK_BYTES];
+            self.dc.after_write(regs, from, part, self.passage);
+        }
         true
     }
 
     /// Bytes the MainDevice may not change: the ESC information, alias, DL status, AL status
     /// and code, the PDI side of the SII configuration.
     fn writable(address: usize) -> bool {
+        let dc = usize::from(register::DC_FIRST)..usize::from(register::DC_FIRST) + dc::BLOCK_BYTES;
+        if dc.contains(&address) {
+            return DcUnit::writable(address - dc.start);
+        }
         !matches!(address, 0x0000..=0x000F | 0x0012..=0x0013 | 0x0110..=0x0111
             | 0x0130..=0x0135 | 0x0501)
     }
@@ -517,6 +589,7 @@ mod tests {
             SiiImage::new(&config, config.identity),
             sii::sync_managers(&config.terminal),
             true,
+            LocalClock::of_position(0),
         )
     }
 
@@ -586,15 +659,38 @@ mod tests {
     }
 
     #[test]
-    fn read_only_registers_keep_their_value_and_dc_registers_are_absent() {
+    fn read_only_registers_keep_their_value_and_dc_registers_exist() {
         let mut esc = encoder();
         assert!(esc.write(register::AL_STATUS, &[0x08, 0x00]));
         assert_eq!(esc.al_state(), (Some(AlState::Init), false));
         assert!(esc.write(register::STATION_ADDRESS, &[0x03, 0x10]));
         assert_eq!(esc.station_address(), 0x1003);
-        assert!(!esc.write(0x0910, &[0; 8]));
-        assert!(!esc.read(0x0900, &mut [0; 16]));
-        assert!(!esc.write(0x08F8, &[0; 16]), "straddling the DC block");
+        let mut features = [0u8; 2];
+        esc.read(register::FEATURES, &mut features);
+        assert_eq!(
+            u16::from_le_bytes(features),
+            0x010C,
+            "DC, 64 bit, enhanced SYNC"
+        );
+        esc.set_passage(Passage {
+            port0_ns: 1_000,
+            port1_ns: Some(3_000),
+        });
+        assert!(
+            esc.write(0x08F8, &[0; 16]),
+            "straddling the DC block: latches"
+        );
+        let mut times = [0u8; 16];
+        assert!(esc.read(0x0900, &mut times));
+        let clock = esc.local_clock();
+        assert_eq!(&times[..4], &(clock.at(1_000) as u32).to_le_bytes());
+        assert_eq!(&times[4..8], &(clock.at(3_000) as u32).to_le_bytes());
+        let mut system_time = [0u8; 8];
+        assert!(esc.read(register::DC_SYSTEM_TIME, &mut system_time));
+        assert_eq!(u64::from_le_bytes(system_time), clock.at(1_000));
+        assert!(esc.write(0x0920, &1_000i64.to_le_bytes()), "the offset");
+        assert!(esc.read(register::DC_SYSTEM_TIME, &mut system_time));
+        assert_eq!(u64::from_le_bytes(system_time), clock.at(1_000) + 1_000);
         let mut dl = [0u8; 2];
         esc.read(register::DL_STATUS, &mut dl);
         assert_eq!(dl[0] & 0x30, 0x10, "last: only port 0 has a link");

@@ -7,6 +7,7 @@
 //!
 //! What is emulated and what is not: `ecat-sim/README.md`.
 
+pub mod dc;
 pub mod esc;
 pub mod faults;
 pub mod frame;

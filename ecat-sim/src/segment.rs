@@ -16,16 +16,25 @@
 //! safe state), steps the plant one period ([`Bus::send`]), reads its sensors
 //! ([`Bus::receive`]), encodes the [`InputImage`] into the SubDevices' inputs and puts those
 //! into the frame. The plant steps once per cyclic frame, on its first LRW.
+//!
+//! Time: a frame reaches the segment at the host's `CLOCK_MONOTONIC` when [`Segment::answer`]
+//! is called, then takes [`HOP_NS`] through each SubDevice and its cable, out along the line
+//! and back. The DC units ([`crate::dc`]) see the frame at those instants; every datagram of
+//! a frame passes a SubDevice at the same instant.
 
 use exo_drivers::{Bus, InputImage, OutputImage, VirtualBus};
 use exo_rig::{BusConfig, Rig, SubDeviceConfig};
 use exo_sim::SimError;
 
+use crate::dc::{self, LocalClock, Passage};
 use crate::esc::{AlState, Esc, al_status_code};
 use crate::faults::{Fault, IdentityField};
 use crate::frame::{self, Command, Datagram, FrameError};
 use crate::sii::{self, SiiImage};
 use crate::terminals;
+
+/// A frame's delay through one SubDevice and the cable to the next, each way, ns.
+pub const HOP_NS: u64 = 500;
 
 /// Why a segment cannot be built from a rig.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -133,6 +142,7 @@ impl Segment {
                     SiiImage::new(config, identity),
                     sii::sync_managers(&config.terminal),
                     index + 1 == count,
+                    LocalClock::of_position(config.position),
                 );
                 SubDevice {
                     config: config.clone(),
@@ -200,6 +210,15 @@ impl Segment {
     /// [`FrameError`] when the frame is not an EtherCAT frame of datagrams; it is left as it
     /// was and should be dropped.
     pub fn answer(&mut self, frame: &mut [u8]) -> Result<Answer, FrameError> {
+        self.answer_at(frame, dc::monotonic_ns())
+    }
+
+    /// [`Segment::answer`] for a frame reaching the segment at host time `host_ns`
+    /// (`CLOCK_MONOTONIC`, ns).
+    ///
+    /// # Errors
+    /// As [`Segment::answer`].
+    pub fn answer_at(&mut self, frame: &mut [u8], host_ns: u64) -> Result<Answer, FrameError> {
         if self.link_down {
             self.stats.frames_lost += 1;
             return Ok(Answer::Silent);
@@ -218,6 +237,7 @@ impl Segment {
                 None => low_wkc = self.low_wkc_at(cycle),
             }
         }
+        self.set_passages(host_ns);
         let mut stepped = false;
         for datagram in &datagrams {
             let mut wkc = match datagram.command {
@@ -242,6 +262,19 @@ impl Segment {
         frame::mark_returned(frame);
         self.stats.frames_answered += 1;
         Ok(Answer::Reply)
+    }
+
+    /// When the frame reaching the line at `host_ns` passes each SubDevice: position `i` at
+    /// `i` hops on the way out, back into its port 1 at `2 (n - 1) - i` hops (n SubDevices).
+    fn set_passages(&mut self, host_ns: u64) {
+        let last = self.subdevices.len() as u64 - 1;
+        for (i, sd) in self.subdevices.iter_mut().enumerate() {
+            let i = i as u64;
+            sd.esc.set_passage(Passage {
+                port0_ns: host_ns + i * HOP_NS,
+                port1_ns: (i < last).then(|| host_ns + (2 * last - i) * HOP_NS),
+            });
+        }
     }
 
     /// Faults taking effect at `cycle`; `Some` when the frame is not to be answered.
@@ -472,7 +505,7 @@ mod tests {
         let (_, wkc, _) = one(&mut segment, Command::Bwr, physical(0, 0x0600), &[0; 16]);
         assert_eq!(wkc, 6);
         let (_, wkc, _) = one(&mut segment, Command::Bwr, physical(0, 0x0910), &[0; 8]);
-        assert_eq!(wkc, 0, "no DC unit: DC registers do not count");
+        assert_eq!(wkc, 6, "every SubDevice has a DC unit");
     }
 
     #[test]

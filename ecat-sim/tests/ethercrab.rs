@@ -10,10 +10,12 @@ use std::thread::JoinHandle;
 use std::time::Duration;
 
 use ethercrab::error::Error;
+use ethercrab::subdevice_group::DcConfiguration;
 use ethercrab::{
-    AlStatusCode, MainDevice, MainDeviceConfig, PduStorage, SubDeviceGroup, SubDeviceState,
-    Timeouts, subdevice_group,
+    AlStatusCode, DcSync, MainDevice, MainDeviceConfig, PduStorage, RegisterAddress,
+    SubDeviceGroup, SubDeviceState, Timeouts, subdevice_group,
 };
+use exo_ecat_sim::dc;
 use exo_ecat_sim::esc::AlState;
 use exo_ecat_sim::{Answer, Fault, Segment};
 use exo_rig::{BusConfig, Rig};
@@ -47,7 +49,16 @@ fn rig() -> Rig {
     Rig::load(&path, &[]).expect("the example EtherCAT rig is valid")
 }
 
+/// Static drift compensation frames at start-up in the tests that are not about DC.
+const FEW_SYNC_ITERATIONS: u32 = 10;
+
 fn wire(faults: &[&str]) -> Wire {
+    wire_with(faults, FEW_SYNC_ITERATIONS)
+}
+
+/// The wire, ethercrab sending `dc_static_sync_iterations` static drift compensation frames
+/// at start-up.
+fn wire_with(faults: &[&str], dc_static_sync_iterations: u32) -> Wire {
     let rig = rig();
     let faults: Vec<Fault> = faults
         .iter()
@@ -89,9 +100,15 @@ fn wire(faults: &[&str]) -> Wire {
         pdu_loop,
         Timeouts {
             pdu: Duration::from_millis(30),
+            // Ten tests' wire threads share the machine: ethercrab's 10 ms EEPROM wait is
+            // too short when they all read SIIs at once.
+            eeprom: Duration::from_millis(200),
             ..Timeouts::default()
         },
-        MainDeviceConfig::default(),
+        MainDeviceConfig {
+            dc_static_sync_iterations,
+            ..MainDeviceConfig::default()
+        },
     );
     Wire {
         segment,
@@ -346,4 +363,129 @@ fn after_link_down_nothing_answers() {
     // Acyclic traffic is not answered either.
     let status = block_on(group.subdevice(md, 0).unwrap().status());
     assert!(matches!(status, Err(Error::Timeout(_))), "{status:?}");
+}
+
+/// Bound on every SubDevice's system time difference (0x092C) once synchronised, ns.
+const DC_BOUND_NS: i64 = 1_000;
+
+/// The SYNC0 period of the DC test, ns.
+const SYNC0_PERIOD_NS: u64 = 1_000_000;
+
+#[test]
+fn distributed_clocks_synchronise_and_sync0_runs() {
+    let wire = wire_with(&[], 2_000);
+    let md = &wire.maindevice;
+    // Start-up includes ethercrab's DC set-up and 2000 FRMWs of static drift compensation.
+    let mut group = init(&wire);
+    {
+        let segment = wire.segment.lock().unwrap();
+        let subdevices = segment.subdevices();
+        let now = dc::monotonic_ns();
+        let reference = subdevices[0].esc.dc_system_time(now);
+        for sd in &subdevices[1..] {
+            let difference = sd.esc.dc_system_time_difference();
+            println!("{}: system time difference {difference} ns", sd.config.name);
+            assert!(
+                difference.abs() < DC_BOUND_NS,
+                "{}: {difference} ns",
+                sd.config.name
+            );
+            // Local clocks seconds apart, system times together.
+            let local_apart = sd
+                .esc
+                .local_clock()
+                .at(now)
+                .abs_diff(subdevices[0].esc.local_clock().at(now));
+            assert!(local_apart > 1_000_000_000, "{local_apart}");
+            let apart = sd.esc.dc_system_time(now).abs_diff(reference);
+            assert!(
+                apart < DC_BOUND_NS as u64,
+                "{}: {apart} ns from the reference",
+                sd.config.name
+            );
+        }
+    }
+    // SYNC0 for the SubDevices with process data; the coupler only has the clock.
+    let rig = rig();
+    let BusConfig::EtherCat(bus) = &rig.bus else {
+        panic!("an EtherCAT rig")
+    };
+    let has_process_data: Vec<bool> = bus
+        .subdevices
+        .iter()
+        .map(|s| s.terminal.input_bytes() + s.terminal.output_bytes() > 0)
+        .collect();
+    for (mut subdevice, sync) in group.iter_mut(md).zip(&has_process_data) {
+        if *sync {
+            subdevice.set_dc_sync(DcSync::Sync0);
+        }
+    }
+    let group = block_on(group.into_pre_op_pdi(md)).expect("PRE-OP with PDI");
+    let group = block_on(group.configure_dc_sync(
+        md,
+        DcConfiguration {
+            start_delay: Duration::from_millis(10),
+            sync0_period: Duration::from_nanos(SYNC0_PERIOD_NS),
+            sync0_shift: Duration::ZERO,
+        },
+    ))
+    .expect("DC SYNC0 configured");
+    let group = block_on(group.into_safe_op(md)).expect("SAFE-OP");
+    let group = block_on(group.request_into_op(md)).expect("OP requested");
+    let mut all_op = false;
+    for _ in 0..100 {
+        if block_on(group.tx_rx_dc(md)).expect("tx_rx_dc").all_op() {
+            all_op = true;
+            break;
+        }
+    }
+    assert!(all_op, "every SubDevice reaches OP");
+    let mut last_time = 0;
+    for cycle in 0..300 {
+        let response = block_on(group.tx_rx_dc(md)).expect("tx_rx_dc");
+        // The working counter is the LRW's alone; the FRMW's is not returned.
+        assert_eq!(response.working_counter, EXPECTED_WKC, "cycle {cycle}");
+        let info = response.extra;
+        assert!(
+            info.dc_system_time > last_time,
+            "cycle {cycle}: the DC time advances"
+        );
+        assert!(info.cycle_start_offset < Duration::from_nanos(SYNC0_PERIOD_NS));
+        last_time = info.dc_system_time;
+    }
+    for (subdevice, sync) in group.iter(md).zip(&has_process_data) {
+        let raw = block_on(subdevice.register_read::<u32>(RegisterAddress::DcSystemTimeDifference))
+            .expect("0x092C");
+        let difference = dc::decode_difference(raw);
+        assert!(
+            difference.abs() < DC_BOUND_NS,
+            "{}: {difference} ns",
+            subdevice.name()
+        );
+        let active =
+            block_on(subdevice.register_read::<u8>(RegisterAddress::DcSyncActive)).expect("0x0981");
+        if !*sync {
+            assert_eq!(active, 0, "{}: no SYNC0", subdevice.name());
+            continue;
+        }
+        assert_eq!(
+            active,
+            0b11,
+            "{}: cyclic operation and SYNC0 on",
+            subdevice.name()
+        );
+        let next_pulse = block_on(subdevice.register_read::<u64>(RegisterAddress::DcSyncStartTime))
+            .expect("0x0990");
+        assert_eq!(
+            next_pulse % SYNC0_PERIOD_NS,
+            0,
+            "{}: pulses on the period's grid",
+            subdevice.name()
+        );
+        assert!(
+            next_pulse > last_time,
+            "{}: the next pulse is ahead",
+            subdevice.name()
+        );
+    }
 }
