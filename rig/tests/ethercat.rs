@@ -169,3 +169,29 @@ fn identities_and_timeouts_can_be_overridden() {
         ]
     );
 }
+
+#[test]
+fn distributed_clocks_take_their_period_from_the_rig() {
+    let bus = segment(&text_of(THREE_DOF_ETHERCAT), &[]);
+    assert!(!bus.distributed_clocks);
+    assert_eq!(bus.dc_static_sync_iterations, 1000);
+    assert_eq!(bus.cycle_period_ns, 1_000_000);
+    let bus = segment(
+        &text_of(THREE_DOF_ETHERCAT),
+        &[
+            "bus.distributed_clocks=true",
+            "bus.dc_static_sync_iterations=0",
+        ],
+    );
+    assert!(bus.distributed_clocks);
+    assert_eq!(bus.dc_static_sync_iterations, 0);
+    let refused = issues(
+        &text_of(THREE_DOF_ETHERCAT),
+        &["bus.dc_static_sync_iterations=-1"],
+    );
+    assert_eq!(
+        refused,
+        ["--set bus.dc_static_sync_iterations=-1: bus.dc_static_sync_iterations: must be in [0, \
+          100000] (got -1)"]
+    );
+}

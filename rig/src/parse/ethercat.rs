@@ -27,6 +27,13 @@ pub(super) fn read_ethercat_bus(
     joints: &[JointParts],
 ) -> Option<EtherCatSegment> {
     let distributed_clocks = t.opt_bool(issues, "distributed_clocks", false);
+    let dc_static_sync_iterations = t.opt_int(
+        issues,
+        "dc_static_sync_iterations",
+        IntRange::new(0, 100_000),
+        "",
+        1000,
+    );
     let period_us = period_ns.map_or(100_000, |ns| ns / 1000) as i64;
     let reply_timeout_us: Option<i64> = t.opt_int(
         issues,
@@ -66,6 +73,8 @@ pub(super) fn read_ethercat_bus(
     Some(EtherCatSegment {
         interface: interface?,
         distributed_clocks: distributed_clocks?,
+        dc_static_sync_iterations: dc_static_sync_iterations?,
+        cycle_period_ns: period_ns?,
         reply_timeout_ns: reply_timeout_us? as u64 * 1000,
         max_bad_cycles: max_bad_cycles?,
         startup_timeout_ns: startup_timeout_ms? * 1_000_000,
