@@ -1,7 +1,7 @@
 //! The summary a run leaves behind (`--summary-json`): counts, timing distributions in us,
 //! the stop, and per-joint tracking in degrees (human units: this is a report).
 
-use exo_drivers::BusStats;
+use exo_drivers::{BusStats, DcStats};
 use exo_ipc::StopState;
 use exo_rig::{LawKind, Rig, StopBehaviour};
 use serde::Serialize;
@@ -48,6 +48,47 @@ pub struct BusSummary {
     pub wkc_errors: u64,
     /// Cycles in which a device was not in its operational state.
     pub not_op_cycles: u64,
+    /// Distributed clocks, when the rig has them on.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dc: Option<DcSummary>,
+}
+
+/// The distributed clocks' side of the cycles: the DC system time each cycle's frame read
+/// from the reference clock. exod's cycle runs on its own clock, so the offset walks through
+/// the SYNC0 period at the drift between the two clocks.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct DcSummary {
+    /// SYNC0's period, us.
+    pub sync0_period_us: f64,
+    /// The DC system time of the last cycle, ns (ethercrab sets the clocks' offsets from its
+    /// `ethercat_now` at start-up, `CLOCK_MONOTONIC` less 946684800 ns).
+    pub system_time_ns: u64,
+    /// Cycles whose DC time was recorded.
+    pub cycles: u64,
+    /// Where each cycle's frame passed the reference clock after the last SYNC0 pulse, us.
+    pub cycle_start_offset_us: Quantiles,
+    /// How much faster the DC clock ran than exod's clock over the run, ppm.
+    pub drift_ppm: Option<f64>,
+    /// Cycles whose DC time did not advance (the reference clock did not answer).
+    pub time_errors: u64,
+}
+
+impl DcSummary {
+    fn of(dc: &DcStats) -> DcSummary {
+        let us = |ns: u64| ns as f64 / 1_000.0;
+        DcSummary {
+            sync0_period_us: us(dc.sync0_period_ns),
+            system_time_ns: dc.system_time_ns,
+            cycles: dc.cycles(),
+            cycle_start_offset_us: Quantiles {
+                p50: us(dc.offset_quantile_ns(0.50)),
+                p99: us(dc.offset_quantile_ns(0.99)),
+                max: us(dc.offset_max_ns()),
+            },
+            drift_ppm: dc.drift_ppm(),
+            time_errors: dc.time_errors,
+        }
+    }
 }
 
 impl BusSummary {
@@ -63,6 +104,7 @@ impl BusSummary {
             frames_lost: stats.frames_lost,
             wkc_errors: stats.wkc_errors,
             not_op_cycles: stats.not_op_cycles,
+            dc: stats.dc.as_ref().map(DcSummary::of),
         }
     }
 }

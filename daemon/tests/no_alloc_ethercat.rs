@@ -1,7 +1,9 @@
 //! The real-time cycle on the EtherCAT bus allocates nothing after start-up: the 3-DOF rig on
 //! an emulated segment (exo-ecat-sim across a veth pair), 2000 cycles on the real clock with
-//! every frame a real LRW, under a counting global allocator.
+//! every frame a real LRW, under a counting global allocator; free-running and with
+//! distributed clocks (an FRMW of the reference clock in every frame).
 
+use std::sync::Mutex;
 use std::sync::atomic::AtomicBool;
 
 use exo_daemon::{MonotonicClock, Offline, RunLength};
@@ -14,23 +16,44 @@ use exo_tests::rig_file;
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
 
+/// One case at a time: the allocator counts every thread's allocations, and the other case's
+/// start-up allocates.
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
 #[test]
 fn the_ethercat_cycle_allocates_nothing() {
     if let Some(why) = unavailable() {
         eprintln!("SKIPPED the_ethercat_cycle_allocates_nothing: {why}");
         return;
     }
+    run_case("na", &[]);
+}
+
+#[test]
+fn the_ethercat_cycle_with_distributed_clocks_allocates_nothing() {
+    if let Some(why) = unavailable() {
+        eprintln!("SKIPPED the_ethercat_cycle_with_distributed_clocks_allocates_nothing: {why}");
+        return;
+    }
+    let dc = run_case("nd", &["bus.distributed_clocks=true".to_string()]);
+    assert!(dc, "the bus ran with distributed clocks");
+}
+
+/// 2200 cycles of the shipped rig with `overrides`, the last 2000 counted; whether the bus
+/// recorded DC cycles.
+fn run_case(tag: &str, overrides: &[String]) -> bool {
+    let _turn = ONE_AT_A_TIME
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
     assert!(counter_works(), "the counting allocator is installed");
     let path = rig_file("upper-limb-pam-3dof-ethercat.toml");
-    let segment = EmulatedSegment::start(&format!("na{}", std::process::id()), &path, &[]);
-    let rig = Rig::load(
-        &path,
-        &[
-            format!("bus.interface={}", segment.interface),
-            format!("name=noalloc-ecat-{}", std::process::id()),
-        ],
-    )
-    .expect("shipped rig file loads");
+    let segment = EmulatedSegment::start(&format!("{tag}{}", std::process::id()), &path, &[]);
+    let mut sets = vec![
+        format!("bus.interface={}", segment.interface),
+        format!("name=noalloc-ecat-{tag}-{}", std::process::id()),
+    ];
+    sets.extend_from_slice(overrides);
+    let rig = Rig::load(&path, &sets).expect("shipped rig file loads");
     let BusConfig::EtherCat(bus) = &rig.bus else {
         panic!("an EtherCAT rig");
     };
@@ -65,17 +88,20 @@ fn the_ethercat_cycle_allocates_nothing() {
         .bus_stats()
         .expect("the EtherCAT bus keeps statistics");
     println!(
-        "2200 cycles: {} frames, {} lost, {} WKC errors, round trip p50 {} us, max {} us",
+        "2200 cycles: {} frames, {} lost, {} WKC errors, round trip p50 {} us, max {} us, DC {:?}",
         stats.cycles,
         stats.frames_lost,
         stats.wkc_errors,
         stats.round_trip_quantile_ns(0.5) / 1000,
-        stats.round_trip_max_ns() / 1000
+        stats.round_trip_max_ns() / 1000,
+        stats.dc,
     );
     assert_eq!(allocations, 0, "the EtherCAT cycle allocated");
     assert!(
         stats.round_trips() > 2_000,
         "the cycles exchanged frames: {stats:?}"
     );
+    let dc = stats.dc.as_ref().is_some_and(|dc| dc.cycles() > 2_000);
     drop(segment);
+    dc
 }

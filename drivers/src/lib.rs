@@ -13,7 +13,7 @@ mod virtual_bus;
 
 pub use bus::{Bus, BusError, Injection, InputImage, NotSimulated, OutputImage};
 pub use devices::{DeviceFault, DeviceFaultKind, Devices, JointMeasurement};
-pub use ethercat::{BusStats, EtherCatBus};
+pub use ethercat::{BusStats, DcStats, EtherCatBus};
 pub use profiles::{
     CuffSensorProfile, EncoderProfile, LoadCellProfile, PressureFeedbackProfile, SetpointProfile,
     TorqueSensorProfile,

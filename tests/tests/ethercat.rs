@@ -3,6 +3,7 @@
 //! configured cycles with its cause, an identity mismatch refuses to start and says where,
 //! and tshark's EtherCAT dissector (a decoder nobody here wrote) reads our traffic as
 //! EtherCAT: the start-up's datagrams in order and the cyclic LRW with its working counter.
+//! With distributed clocks the run completes and the summary carries the DC time.
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -59,6 +60,53 @@ fn run_emulated(
     let output = command.output().expect("run-emulated.sh runs");
     let summary = summary.exists().then(|| read_json(&summary));
     (output, summary)
+}
+
+#[test]
+fn distributed_clocks_run_to_completion_and_report_the_dc_time() {
+    if skipped("distributed_clocks_run_to_completion_and_report_the_dc_time") {
+        return;
+    }
+    let (output, summary) = run_emulated(
+        "ecat-dc",
+        4,
+        "",
+        None,
+        &["--set", "bus.distributed_clocks=true"],
+    );
+    assert!(
+        output.status.success(),
+        "run-emulated failed: {}",
+        stderr(&output)
+    );
+    let summary = summary.expect("summary written");
+    assert_eq!(summary["stop"]["cause"], "run_complete", "{summary}");
+    let bus = &summary["bus"];
+    let dc = &bus["dc"];
+    println!("bus: {bus}");
+    assert!(dc.is_object(), "a DC section: {bus}");
+    let cycles = bus["cycles"].as_u64().unwrap();
+    let lost = bus["frames_lost"].as_u64().unwrap();
+    assert_eq!(
+        dc["cycles"].as_u64().unwrap(),
+        cycles - lost,
+        "every answered cycle has a DC time: {bus}"
+    );
+    assert_eq!(dc["time_errors"], 0, "{bus}");
+    assert!(dc["system_time_ns"].as_u64().unwrap() > 0, "{bus}");
+    // The rig's 1 ms period is SYNC0's; every offset lies within it.
+    let period = dc["sync0_period_us"].as_f64().unwrap();
+    assert_eq!(period, 1000.0, "{bus}");
+    let offset = &dc["cycle_start_offset_us"];
+    let (p50, p99, max) = (
+        offset["p50"].as_f64().unwrap(),
+        offset["p99"].as_f64().unwrap(),
+        offset["max"].as_f64().unwrap(),
+    );
+    assert!(p50 <= p99 && p99 <= max && max < period, "{offset}");
+    // Two clocks, each within a few tens of ppm of the host's.
+    let drift = dc["drift_ppm"].as_f64().unwrap();
+    assert!(drift.abs() < 1000.0, "{bus}");
 }
 
 fn skipped(test: &str) -> bool {
@@ -135,6 +183,7 @@ fn the_emulated_segment_tracks_as_the_virtual_bus() {
     }
     let bus = &ethercat["bus"];
     println!("bus: {bus}");
+    assert!(bus.get("dc").is_none(), "no DC section without DC: {bus}");
     let cycles = bus["cycles"].as_u64().unwrap();
     assert!(cycles >= 20_000, "{bus}");
     for key in ["p50", "p99", "max"] {

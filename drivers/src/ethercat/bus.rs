@@ -1,21 +1,28 @@
 //! The EtherCAT bus: ethercrab brings the segment to OP, every SubDevice's identity is checked
 //! against the rig file, and each cycle exchanges the whole process image in one LRW frame
 //! (with the SubDevices' AL states read in the same frame), checking its working counter.
+//!
+//! With distributed clocks (`bus.distributed_clocks`), start-up is ethercrab's DC start-up
+//! (ETG.1000.4 6.8): propagation delays and offsets from the port receive times, static drift
+//! compensation, SYNC0 at the rig's period on every SubDevice with process data, OP requested
+//! while cycling; and each cycle's frame carries an FRMW of the reference clock's system time
+//! before the LRW (ethercrab's `tx_rx_dc`), which keeps the other clocks' control loops fed.
+//! exod keeps its own `CLOCK_MONOTONIC` schedule: the cycle is not re-timed to the DC clock.
 
 use std::time::{Duration, Instant};
 
 use ethercrab::std::ethercat_now;
-use ethercrab::subdevice_group::{Op, PreOp};
+use ethercrab::subdevice_group::{CycleInfo, DcConfiguration, HasDc, Op, PreOp};
 use ethercrab::{
-    DefaultLock, MainDevice, MainDeviceConfig, PduStorage, RetryBehaviour, SubDeviceGroup,
-    SubDeviceState, Timeouts,
+    DcSync, DefaultLock, MainDevice, MainDeviceConfig, PduStorage, RetryBehaviour, SubDeviceGroup,
+    SubDeviceState, Timeouts, TxRxResponse,
 };
 use exo_rig::{EtherCatSegment, MAX_SUBDEVICES, SubDeviceIdentity};
 
 use super::frame_io::FrameIo;
 use super::process_image::{ProcessImageMap, SafetyInputs};
 use super::raw_socket::RawSocket;
-use super::stats::BusStats;
+use super::stats::{BusStats, DcStats};
 use crate::bus::{Bus, BusError, InputImage, OutputImage};
 
 /// Frames in flight at once (a power of two, as ethercrab requires).
@@ -25,8 +32,20 @@ const MAX_PDU_DATA: usize = PduStorage::element_size(1100);
 /// Largest process image of a segment, bytes.
 const MAX_PDI_BYTES: usize = 1024;
 
+/// How far ahead of the DC system time at configuration the first SYNC0 pulse is: long
+/// enough for every SubDevice's SYNC0 registers to be written before it.
+const SYNC0_START_DELAY: Duration = Duration::from_millis(100);
+
 type Storage = PduStorage<MAX_FRAMES, MAX_PDU_DATA>;
 type OpGroup = SubDeviceGroup<MAX_SUBDEVICES, MAX_PDI_BYTES, DefaultLock, Op>;
+type DcOpGroup = SubDeviceGroup<MAX_SUBDEVICES, MAX_PDI_BYTES, DefaultLock, Op, HasDc>;
+type Response<T> = TxRxResponse<MAX_SUBDEVICES, T>;
+
+/// The group in OP: free-running, or with distributed clocks.
+enum Group {
+    FreeRunning(OpGroup),
+    Dc(DcOpGroup),
+}
 
 /// Why the segment could not be started. Each names what to look at.
 #[derive(Debug, thiserror::Error)]
@@ -113,12 +132,18 @@ pub enum StartError {
     /// The rig file asks for something this driver does not do yet.
     #[error("{0}")]
     Unsupported(&'static str),
+    /// The rig's period cannot be a SYNC0 cycle.
+    #[error("SYNC0's period must be 1 ns to 4.29 s; the rig's period is {period_ns} ns")]
+    Sync0Period {
+        /// The rig's period, ns.
+        period_ns: u64,
+    },
 }
 
 /// The rig's EtherCAT segment, in OP.
 pub struct EtherCatBus {
     main_device: MainDevice<'static>,
-    group: OpGroup,
+    group: Group,
     io: FrameIo,
     map: ProcessImageMap,
     /// LRW working counter of a healthy cycle: 1 per SubDevice with inputs, 2 per SubDevice
@@ -150,11 +175,12 @@ impl EtherCatBus {
     /// # Errors
     /// [`StartError`], naming the interface, the stage, or the SubDevice.
     pub fn start(segment: &EtherCatSegment) -> Result<EtherCatBus, StartError> {
-        if segment.distributed_clocks {
-            return Err(StartError::Unsupported(
-                "bus.distributed_clocks = true: distributed clocks are not configured by this \
-                 build; set it to false (the cycle is then free-running on exod's clock)",
-            ));
+        let dc = segment.distributed_clocks;
+        let sync0_period = Duration::from_nanos(segment.cycle_period_ns);
+        if dc && !(1..=u64::from(u32::MAX)).contains(&segment.cycle_period_ns) {
+            return Err(StartError::Sync0Period {
+                period_ns: segment.cycle_period_ns,
+            });
         }
         let interface = segment.interface.clone();
         let socket = RawSocket::open(&interface).map_err(|source| StartError::Socket {
@@ -176,7 +202,12 @@ impl EtherCatBus {
                 ..Timeouts::default()
             },
             MainDeviceConfig {
-                dc_static_sync_iterations: 0,
+                // Run inside the scan, after the offsets and delays are written.
+                dc_static_sync_iterations: if dc {
+                    segment.dc_static_sync_iterations
+                } else {
+                    0
+                },
                 retry_behaviour: RetryBehaviour::Count(3),
             },
         );
@@ -194,7 +225,7 @@ impl EtherCatBus {
         };
 
         let stage = "scanning the segment";
-        let group = io
+        let mut group = io
             .drive(
                 main_device.init_single_group::<MAX_SUBDEVICES, MAX_PDI_BYTES>(ethercat_now),
                 deadline,
@@ -203,17 +234,72 @@ impl EtherCatBus {
             .map_err(|e| failed(stage, e))?;
         check_identities(segment, &group, &main_device)?;
 
-        let stage = "bringing the SubDevices to OP";
-        let group = io
-            .drive(group.into_op(&main_device), deadline)
-            .ok_or_else(|| timeout(stage))?
-            .map_err(|e| failed(stage, e))?;
         let map = ProcessImageMap::new(segment);
-        for (position, subdevice) in group.iter(&main_device).enumerate() {
-            let io_raw = subdevice.io_raw();
+        let group = if dc {
+            for (position, mut subdevice) in group.iter_mut(&main_device).enumerate() {
+                let terminal = map.terminal(position);
+                if terminal.input_bytes() + terminal.output_bytes() > 0 {
+                    subdevice.set_dc_sync(DcSync::Sync0);
+                }
+            }
+            let stage = "bringing the SubDevices to PRE-OP with process data";
+            let group = io
+                .drive(group.into_pre_op_pdi(&main_device), deadline)
+                .ok_or_else(|| timeout(stage))?
+                .map_err(|e| failed(stage, e))?;
+            let stage = "configuring SYNC0";
+            let configuration = DcConfiguration {
+                start_delay: SYNC0_START_DELAY,
+                sync0_period,
+                sync0_shift: Duration::ZERO,
+            };
+            let group = io
+                .drive(
+                    group.configure_dc_sync(&main_device, configuration),
+                    deadline,
+                )
+                .ok_or_else(|| timeout(stage))?
+                .map_err(|e| failed(stage, e))?;
+            let stage = "bringing the SubDevices to SAFE-OP";
+            let group = io
+                .drive(group.into_safe_op(&main_device), deadline)
+                .ok_or_else(|| timeout(stage))?
+                .map_err(|e| failed(stage, e))?;
+            let stage = "requesting OP";
+            let group = io
+                .drive(group.request_into_op(&main_device), deadline)
+                .ok_or_else(|| timeout(stage))?
+                .map_err(|e| failed(stage, e))?;
+            // A DC SubDevice may wait for cyclic frames before it enters OP: cycle at the
+            // rig's period until all are there.
+            let stage = "waiting for OP";
+            loop {
+                let response = io
+                    .drive(group.tx_rx_dc(&main_device), deadline)
+                    .ok_or_else(|| timeout(stage))?
+                    .map_err(|e| failed(stage, e))?;
+                if response.all_op() {
+                    break;
+                }
+                std::thread::sleep(sync0_period);
+            }
+            Group::Dc(group)
+        } else {
+            let stage = "bringing the SubDevices to OP";
+            let group = io
+                .drive(group.into_op(&main_device), deadline)
+                .ok_or_else(|| timeout(stage))?
+                .map_err(|e| failed(stage, e))?;
+            Group::FreeRunning(group)
+        };
+        let mapped: Vec<(usize, usize)> = match &group {
+            Group::FreeRunning(g) => mapped_bytes(g, &main_device),
+            Group::Dc(g) => mapped_bytes(g, &main_device),
+        };
+        for (position, (found_inputs, found_outputs)) in mapped.into_iter().enumerate() {
             let terminal = map.terminal(position);
             let (inputs, outputs) = (terminal.input_bytes(), terminal.output_bytes());
-            if io_raw.inputs().len() != inputs || io_raw.outputs().len() != outputs {
+            if found_inputs != inputs || found_outputs != outputs {
                 let config = &segment.subdevices[position];
                 return Err(StartError::ProcessData {
                     position: config.position,
@@ -221,8 +307,8 @@ impl EtherCatBus {
                     kind: terminal.kind_name(),
                     inputs,
                     outputs,
-                    found_inputs: io_raw.inputs().len(),
-                    found_outputs: io_raw.outputs().len(),
+                    found_inputs,
+                    found_outputs,
                 });
             }
         }
@@ -245,7 +331,11 @@ impl EtherCatBus {
             safety: SafetyInputs::default(),
             last_exchange: Err(BusError::Timeout),
             frame: 0,
-            stats: BusStats::default(),
+            stats: if dc {
+                BusStats::with_dc(segment.cycle_period_ns)
+            } else {
+                BusStats::default()
+            },
         };
         // The first inputs, with every output at zero.
         bus.exchange(&OutputImage::default());
@@ -254,39 +344,50 @@ impl EtherCatBus {
 
     /// Writes `output` into the process image, exchanges it, and reads the inputs back.
     fn exchange(&mut self, output: &OutputImage) {
-        let (main_device, group) = (&self.main_device, &self.group);
+        let main_device = &self.main_device;
         let (io, map) = (&mut self.io, &mut self.map);
-        for (position, subdevice) in group.iter(main_device).enumerate() {
-            map.write_outputs(position, output, &mut subdevice.outputs_raw_mut());
+        match &self.group {
+            Group::FreeRunning(g) => write_outputs(g, main_device, map, output),
+            Group::Dc(g) => write_outputs(g, main_device, map, output),
         }
         self.stats.cycles += 1;
         let sent = Instant::now();
-        let response = io.drive(group.tx_rx(main_device), sent + self.reply_timeout);
-        let result = match response {
-            Some(Ok(response)) => {
+        let deadline = sent + self.reply_timeout;
+        // The LRW's working counter, the first SubDevice not in OP, the DC cycle.
+        let reply = match &self.group {
+            Group::FreeRunning(g) => io
+                .drive(g.tx_rx(main_device), deadline)
+                .and_then(Result::ok)
+                .map(|r| (r.working_counter, first_not_op(&r), None)),
+            Group::Dc(g) => io
+                .drive(g.tx_rx_dc(main_device), deadline)
+                .and_then(Result::ok)
+                .map(|r| (r.working_counter, first_not_op(&r), Some(r.extra))),
+        };
+        let result = match reply {
+            Some((working_counter, not_op, cycle)) => {
                 self.stats
                     .record_round_trip(sent.elapsed().as_nanos() as u64);
-                let not_op = response
-                    .subdevice_states
-                    .iter()
-                    .position(|state| *state != SubDeviceState::Op);
-                if let Some(position) = not_op {
+                if let (Some(dc), Some(cycle)) = (&mut self.stats.dc, cycle) {
+                    record_dc(dc, sent, &cycle);
+                }
+                if let Some((position, state)) = not_op {
                     self.stats.not_op_cycles += 1;
                     Err(BusError::NotOperational {
                         position: position as u16,
-                        al_state: state_code(response.subdevice_states[position]),
+                        al_state: state_code(state),
                     })
-                } else if response.working_counter != self.expected_wkc {
+                } else if working_counter != self.expected_wkc {
                     self.stats.wkc_errors += 1;
                     Err(BusError::WorkingCounter {
                         expected: self.expected_wkc,
-                        received: response.working_counter,
+                        received: working_counter,
                     })
                 } else {
                     Ok(())
                 }
             }
-            Some(Err(_)) | None => {
+            None => {
                 self.stats.frames_lost += 1;
                 if io.link_down() {
                     Err(BusError::LinkDown)
@@ -297,13 +398,11 @@ impl EtherCatBus {
         };
         if result.is_ok() {
             let mut safety = SafetyInputs::default();
-            for (position, subdevice) in group.iter(main_device).enumerate() {
-                map.read_inputs(
-                    position,
-                    &subdevice.inputs_raw(),
-                    &mut self.input,
-                    &mut safety,
-                );
+            match &self.group {
+                Group::FreeRunning(g) => {
+                    read_inputs(g, main_device, map, &mut self.input, &mut safety);
+                }
+                Group::Dc(g) => read_inputs(g, main_device, map, &mut self.input, &mut safety),
             }
             self.safety = safety;
             self.frame = self.frame.wrapping_add(1);
@@ -311,6 +410,65 @@ impl EtherCatBus {
         }
         self.last_exchange = result;
     }
+}
+
+/// Writes every SubDevice's outputs of `output` into the group's process image.
+fn write_outputs<DC>(
+    group: &SubDeviceGroup<MAX_SUBDEVICES, MAX_PDI_BYTES, DefaultLock, Op, DC>,
+    main_device: &MainDevice<'static>,
+    map: &mut ProcessImageMap,
+    output: &OutputImage,
+) {
+    for (position, subdevice) in group.iter(main_device).enumerate() {
+        map.write_outputs(position, output, &mut subdevice.outputs_raw_mut());
+    }
+}
+
+/// Reads every SubDevice's inputs from the group's process image.
+fn read_inputs<DC>(
+    group: &SubDeviceGroup<MAX_SUBDEVICES, MAX_PDI_BYTES, DefaultLock, Op, DC>,
+    main_device: &MainDevice<'static>,
+    map: &mut ProcessImageMap,
+    input: &mut InputImage,
+    safety: &mut SafetyInputs,
+) {
+    for (position, subdevice) in group.iter(main_device).enumerate() {
+        map.read_inputs(position, &subdevice.inputs_raw(), input, safety);
+    }
+}
+
+/// The input and output bytes each SubDevice maps, by position (at start-up).
+fn mapped_bytes<DC>(
+    group: &SubDeviceGroup<MAX_SUBDEVICES, MAX_PDI_BYTES, DefaultLock, Op, DC>,
+    main_device: &MainDevice<'static>,
+) -> Vec<(usize, usize)> {
+    group
+        .iter(main_device)
+        .map(|subdevice| {
+            let io_raw = subdevice.io_raw();
+            (io_raw.inputs().len(), io_raw.outputs().len())
+        })
+        .collect()
+}
+
+/// The position and state of the first SubDevice of `response` not in OP.
+fn first_not_op<T>(response: &Response<T>) -> Option<(usize, SubDeviceState)> {
+    response
+        .subdevice_states
+        .iter()
+        .position(|state| *state != SubDeviceState::Op)
+        .map(|position| (position, response.subdevice_states[position]))
+}
+
+/// Records a cycle's DC system time. ethercrab returns the LRW's working counter only: the
+/// FRMW's is dropped, and an FRMW the reference clock did not answer comes back with the 0
+/// it carried out, which [`DcStats::record`] counts as a time that did not advance.
+fn record_dc(dc: &mut DcStats, sent: Instant, cycle: &CycleInfo) {
+    dc.record(
+        sent,
+        cycle.dc_system_time,
+        cycle.cycle_start_offset.as_nanos() as u64,
+    );
 }
 
 /// The AL state code of an ethercrab state, for messages and stop causes.

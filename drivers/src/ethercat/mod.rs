@@ -10,4 +10,4 @@ mod stats;
 pub use bus::{EtherCatBus, StartError};
 pub use process_image::{CounterExtender, ProcessImageMap, SafetyInputs};
 pub use raw_socket::{ETHERCAT_ETHERTYPE, RawSocket};
-pub use stats::BusStats;
+pub use stats::{BusStats, DcStats};

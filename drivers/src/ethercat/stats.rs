@@ -1,12 +1,65 @@
-//! Cycle statistics of a fieldbus: round trips and what went wrong, kept without allocating.
+//! Cycle statistics of a fieldbus: round trips, what went wrong and, with distributed clocks,
+//! the DC system time of the cycles, all kept without allocating.
 
-/// Width of one round-trip bucket, ns.
+use std::time::Instant;
+
+/// Width of one histogram bucket, ns.
 const BUCKET_NS: u64 = 1_000;
-/// Buckets: 1 us each up to 20 ms; longer round trips go into the last.
+/// Buckets: 1 us each up to 20 ms; longer values go into the last.
 const BUCKETS: usize = 20_000;
 
-/// Counts of a bus's cycles and a histogram of their round trips.
+/// A distribution of durations in 1-us buckets, allocated once.
 #[derive(Clone)]
+struct Histogram {
+    counts: Box<[u32; BUCKETS]>,
+    samples: u64,
+    sum_ns: u64,
+    max_ns: u64,
+}
+
+impl Default for Histogram {
+    fn default() -> Histogram {
+        Histogram {
+            counts: Box::new([0; BUCKETS]),
+            samples: 0,
+            sum_ns: 0,
+            max_ns: 0,
+        }
+    }
+}
+
+impl Histogram {
+    fn record(&mut self, ns: u64) {
+        let bucket = ((ns / BUCKET_NS) as usize).min(BUCKETS - 1);
+        self.counts[bucket] = self.counts[bucket].saturating_add(1);
+        self.samples += 1;
+        self.sum_ns = self.sum_ns.saturating_add(ns);
+        self.max_ns = self.max_ns.max(ns);
+    }
+
+    fn mean_ns(&self) -> u64 {
+        self.sum_ns.checked_div(self.samples).unwrap_or(0)
+    }
+
+    /// The `q` quantile (0 to 1), to the bucket's upper edge, ns; 0 before the first sample.
+    fn quantile_ns(&self, q: f64) -> u64 {
+        if self.samples == 0 {
+            return 0;
+        }
+        let rank = ((q.clamp(0.0, 1.0) * self.samples as f64).ceil() as u64).max(1);
+        let mut seen = 0u64;
+        for (bucket, count) in self.counts.iter().enumerate() {
+            seen += u64::from(*count);
+            if seen >= rank && bucket < BUCKETS - 1 {
+                return ((bucket as u64 + 1) * BUCKET_NS).min(self.max_ns);
+            }
+        }
+        self.max_ns
+    }
+}
+
+/// Counts of a bus's cycles and a histogram of their round trips.
+#[derive(Clone, Default)]
 pub struct BusStats {
     /// Cycles exchanged (frames sent).
     pub cycles: u64,
@@ -16,10 +69,9 @@ pub struct BusStats {
     pub wkc_errors: u64,
     /// Cycles in which a SubDevice reported a state other than OP.
     pub not_op_cycles: u64,
-    round_trip_sum_ns: u64,
-    round_trip_max_ns: u64,
-    round_trips: u64,
-    histogram: Box<[u32; BUCKETS]>,
+    /// The distributed clocks' side of the cycles, when they are on.
+    pub dc: Option<DcStats>,
+    round_trips: Histogram,
 }
 
 impl std::fmt::Debug for BusStats {
@@ -30,73 +82,145 @@ impl std::fmt::Debug for BusStats {
             .field("wkc_errors", &self.wkc_errors)
             .field("not_op_cycles", &self.not_op_cycles)
             .field("round_trip_p50_ns", &self.round_trip_quantile_ns(0.5))
-            .field("round_trip_max_ns", &self.round_trip_max_ns)
+            .field("round_trip_max_ns", &self.round_trip_max_ns())
+            .field("dc", &self.dc)
             .finish()
     }
 }
 
-impl Default for BusStats {
-    fn default() -> BusStats {
+impl BusStats {
+    /// Statistics of a bus with distributed clocks, SYNC0 every `sync0_period_ns`.
+    pub fn with_dc(sync0_period_ns: u64) -> BusStats {
         BusStats {
-            cycles: 0,
-            frames_lost: 0,
-            wkc_errors: 0,
-            not_op_cycles: 0,
-            round_trip_sum_ns: 0,
-            round_trip_max_ns: 0,
-            round_trips: 0,
-            histogram: Box::new([0; BUCKETS]),
+            dc: Some(DcStats::new(sync0_period_ns)),
+            ..BusStats::default()
         }
     }
-}
 
-impl BusStats {
     /// Records one completed round trip of `ns`.
     pub fn record_round_trip(&mut self, ns: u64) {
-        let bucket = ((ns / BUCKET_NS) as usize).min(BUCKETS - 1);
-        self.histogram[bucket] = self.histogram[bucket].saturating_add(1);
-        self.round_trips += 1;
-        self.round_trip_sum_ns = self.round_trip_sum_ns.saturating_add(ns);
-        self.round_trip_max_ns = self.round_trip_max_ns.max(ns);
+        self.round_trips.record(ns);
     }
 
     /// Completed round trips recorded.
     pub fn round_trips(&self) -> u64 {
-        self.round_trips
+        self.round_trips.samples
     }
 
     /// Mean round trip, ns (0 before the first).
     pub fn round_trip_mean_ns(&self) -> u64 {
-        self.round_trip_sum_ns
-            .checked_div(self.round_trips)
-            .unwrap_or(0)
+        self.round_trips.mean_ns()
     }
 
     /// Longest round trip, ns.
     pub fn round_trip_max_ns(&self) -> u64 {
-        self.round_trip_max_ns
+        self.round_trips.max_ns
     }
 
     /// The `q` quantile (0 to 1) of the round trips, to the bucket's upper edge, ns; 0 before
     /// the first.
     pub fn round_trip_quantile_ns(&self, q: f64) -> u64 {
-        if self.round_trips == 0 {
-            return 0;
+        self.round_trips.quantile_ns(q)
+    }
+}
+
+/// The DC system time each cycle's frame read from the reference clock (ETG.1000.4 6.8: the
+/// FRMW of 0x0910 in the cycle's frame), and where in the SYNC0 period it fell.
+#[derive(Clone)]
+pub struct DcStats {
+    /// The SYNC0 period, ns.
+    pub sync0_period_ns: u64,
+    /// The DC system time of the last cycle, ns (0 before the first).
+    pub system_time_ns: u64,
+    /// Cycles whose DC system time did not advance past the previous cycle's: the reference
+    /// clock did not answer the FRMW (ethercrab does not return its working counter).
+    pub time_errors: u64,
+    /// The first cycle's DC time and exod's send instant.
+    first: Option<(u64, Instant)>,
+    /// The last cycle's send instant.
+    last_sent: Option<Instant>,
+    /// Where each cycle's frame passed the reference clock, after the last SYNC0 pulse.
+    offsets: Histogram,
+}
+
+impl std::fmt::Debug for DcStats {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("DcStats")
+            .field("sync0_period_ns", &self.sync0_period_ns)
+            .field("system_time_ns", &self.system_time_ns)
+            .field("time_errors", &self.time_errors)
+            .field("offset_p50_ns", &self.offset_quantile_ns(0.5))
+            .finish_non_exhaustive()
+    }
+}
+
+impl DcStats {
+    /// Statistics for SYNC0 every `sync0_period_ns`.
+    pub fn new(sync0_period_ns: u64) -> DcStats {
+        DcStats {
+            sync0_period_ns,
+            system_time_ns: 0,
+            time_errors: 0,
+            first: None,
+            last_sent: None,
+            offsets: Histogram::default(),
         }
-        let rank = ((q.clamp(0.0, 1.0) * self.round_trips as f64).ceil() as u64).max(1);
-        let mut seen = 0u64;
-        for (bucket, count) in self.histogram.iter().enumerate() {
-            seen += u64::from(*count);
-            if seen >= rank && bucket < BUCKETS - 1 {
-                return ((bucket as u64 + 1) * BUCKET_NS).min(self.round_trip_max_ns);
-            }
+    }
+
+    /// Records a cycle whose frame, sent at `sent`, read the DC system time `system_time_ns`,
+    /// `cycle_start_offset_ns` after the last SYNC0 pulse. `false` when the time did not
+    /// advance (counted in [`DcStats::time_errors`], not recorded).
+    pub fn record(
+        &mut self,
+        sent: Instant,
+        system_time_ns: u64,
+        cycle_start_offset_ns: u64,
+    ) -> bool {
+        if system_time_ns <= self.system_time_ns {
+            self.time_errors += 1;
+            return false;
         }
-        self.round_trip_max_ns
+        self.system_time_ns = system_time_ns;
+        self.first.get_or_insert((system_time_ns, sent));
+        self.last_sent = Some(sent);
+        self.offsets.record(cycle_start_offset_ns);
+        true
+    }
+
+    /// Cycles recorded.
+    pub fn cycles(&self) -> u64 {
+        self.offsets.samples
+    }
+
+    /// The `q` quantile (0 to 1) of the cycle-start offsets (the frame's time at the
+    /// reference clock after the last SYNC0 pulse), to 1 us, ns; 0 before the first.
+    pub fn offset_quantile_ns(&self, q: f64) -> u64 {
+        self.offsets.quantile_ns(q)
+    }
+
+    /// The largest cycle-start offset, ns.
+    pub fn offset_max_ns(&self) -> u64 {
+        self.offsets.max_ns
+    }
+
+    /// How much faster the DC system time ran than exod's `CLOCK_MONOTONIC` between the first
+    /// and the last cycle, ppm (`None` before two cycles). The send instants jitter by the
+    /// time to the reference clock, so this is good to `2 x jitter / run length`.
+    pub fn drift_ppm(&self) -> Option<f64> {
+        let (first_time, first_sent) = self.first?;
+        let host_ns = self.last_sent?.duration_since(first_sent).as_nanos() as f64;
+        if host_ns <= 0.0 {
+            return None;
+        }
+        let dc_ns = (self.system_time_ns - first_time) as f64;
+        Some((dc_ns - host_ns) / host_ns * 1e6)
     }
 }
 
 #[cfg(test)]
 mod tests {
+    use std::time::Duration;
+
     use super::*;
 
     #[test]
@@ -114,5 +238,30 @@ mod tests {
         assert_eq!(stats.round_trip_mean_ns(), 50_000);
         stats.record_round_trip(1_000_000_000);
         assert_eq!(stats.round_trip_quantile_ns(1.0), 1_000_000_000);
+    }
+
+    #[test]
+    fn dc_time_must_advance_and_gives_offsets_and_drift() {
+        let mut dc = DcStats::new(1_000_000);
+        let start = Instant::now();
+        assert_eq!(dc.drift_ppm(), None);
+        for cycle in 0..10u64 {
+            let sent = start + Duration::from_millis(cycle);
+            // The DC clock runs 100 ppm fast.
+            let time = 5_000_000_000 + cycle * 1_000_100;
+            assert!(dc.record(sent, time, 200_000 + cycle * 100));
+        }
+        assert!(!dc.record(start + Duration::from_millis(10), 5_000_000_000, 0));
+        assert_eq!(dc.time_errors, 1);
+        assert_eq!(dc.cycles(), 10);
+        assert_eq!(dc.system_time_ns, 5_000_000_000 + 9 * 1_000_100);
+        assert_eq!(
+            dc.offset_quantile_ns(0.5),
+            200_900,
+            "the bucket, capped at the largest"
+        );
+        assert_eq!(dc.offset_max_ns(), 200_900);
+        let drift = dc.drift_ppm().unwrap();
+        assert!((drift - 100.0).abs() < 1e-6, "{drift}");
     }
 }
