@@ -191,7 +191,9 @@ fn distributed_clocks_take_their_period_from_the_rig() {
     );
     assert_eq!(
         refused,
-        ["--set bus.dc_static_sync_iterations=-1: bus.dc_static_sync_iterations: must be in [0, \
-          100000] (got -1)"]
+        [
+            "--set bus.dc_static_sync_iterations=-1: bus.dc_static_sync_iterations: must be in [0, \
+          100000] (got -1)"
+        ]
     );
 }
