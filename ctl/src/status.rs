@@ -568,7 +568,10 @@ mod tests {
             text.contains("bus_fault (detected by exod, bus not_operational at SubDevice 3)"),
             "{text}"
         );
-        assert!(text.contains("bus         errors 3  round trip 86.5 us"), "{text}");
+        assert!(
+            text.contains("bus         errors 3  round trip 86.5 us"),
+            "{text}"
+        );
     }
 
     #[test]

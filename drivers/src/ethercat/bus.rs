@@ -159,7 +159,7 @@ pub struct EtherCatBus {
     io: FrameIo,
     map: ProcessImageMap,
     /// LRW working counter of a healthy cycle: 1 per SubDevice with inputs, 2 per SubDevice
-    /// with outputs (ETG.1000.4, table 21 for LRW).
+    /// with outputs (ETG.1000.4's working-counter rule for LRW).
     expected_wkc: u16,
     reply_timeout: Duration,
     /// The inputs of the last good exchange and what went wrong since.
