@@ -268,12 +268,17 @@ impl Cycle {
             let deadline = *self.next_deadline_ns.get_or_insert_with(|| clock.now_ns());
             clock.sleep_until_ns(deadline);
             let woke = clock.now_ns();
+            let stopped_before = self.interlock.is_stopped();
+            let cycle = self.sequence;
             if shutdown.load(Ordering::Relaxed) && !self.shutdown_seen {
                 self.shutdown_seen = true;
                 self.exit_requested = true;
                 self.interlock.trip(StopCause::Signal, &self.effort);
             }
             self.step(deadline, woke);
+            if !stopped_before && self.interlock.is_stopped() {
+                self.stop_cycle = Some(cycle);
+            }
             let done = clock.now_ns();
             self.account(deadline, woke, done);
         }
@@ -292,7 +297,6 @@ impl Cycle {
 
     fn step(&mut self, deadline_ns: u64, woke_ns: u64) {
         let n = self.joint_count;
-        let stopped_before = self.interlock.is_stopped();
         // A wake-up this late means this thread did not run (a starved CPU, a paused VM): it
         // could not have received heartbeats either, so the supervisor gets a full timeout
         // from now before its silence counts.
@@ -459,10 +463,6 @@ impl Cycle {
                 position: u8::MAX,
             };
             self.interlock.trip(cause, &self.effort);
-        }
-
-        if !stopped_before && self.interlock.is_stopped() {
-            self.stop_cycle = Some(self.sequence);
         }
 
         // 9. state sample.

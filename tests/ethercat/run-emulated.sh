@@ -43,7 +43,7 @@ fi
 MAIN_IF="exm$$"
 SIM_IF="exs$$"
 WORK=$(mktemp -d)
-SIM_PID= CAPTURE_PID=
+SIM_PID= CAPTURE_PID= EXOD_PID=
 
 cleanup() {
     local status=$?
@@ -58,9 +58,15 @@ cleanup() {
     rm -rf "$WORK"
     exit "$status"
 }
+# An interrupt stops exod as SIGTERM does (it applies the stop behaviour and still writes
+# its summary), then the EXIT trap removes the rest.
+interrupted() {
+    [[ -n $EXOD_PID ]] && kill -TERM "$EXOD_PID" 2>/dev/null && wait "$EXOD_PID" 2>/dev/null
+    exit "$1"
+}
 trap cleanup EXIT
-trap 'exit 130' INT
-trap 'exit 143' TERM
+trap 'interrupted 130' INT
+trap 'interrupted 143' TERM
 
 ip link add "$MAIN_IF" type veth peer name "$SIM_IF"
 for iface in "$MAIN_IF" "$SIM_IF"; do
@@ -103,7 +109,12 @@ if [[ " ${EXOD_ARGS[*]} " != *" --traj "* ]]; then
                   want && /^name *=/ { gsub(/.*= *"|".*/, ""); print; want = 0 }' "$RIG")
 fi
 
-status=0
+# In the background, so that a signal to this script is handled at once (bash runs traps
+# only between commands, and `wait` is one).
 "$BIN/exod" --rig "$RIG" --set "bus.interface=$MAIN_IF" --law "$LAW" \
-    --for "${SECONDS_TO_RUN}s" --quiet --summary-json "$SUMMARY" "${EXOD_ARGS[@]}" || status=$?
+    --for "${SECONDS_TO_RUN}s" --quiet --summary-json "$SUMMARY" "${EXOD_ARGS[@]}" &
+EXOD_PID=$!
+status=0
+wait "$EXOD_PID" || status=$?
+EXOD_PID=
 exit "$status"
