@@ -711,7 +711,10 @@ impl Cycle {
         let compute_ns = done_ns.saturating_sub(woke_ns);
         self.accounting.compute.record(compute_ns);
         self.sample.stats.compute_ns = compute_ns;
-        let mut next = deadline_ns + period;
+        // A bus with a clock of its own (EtherCAT's distributed clocks) keeps the cycle at
+        // its phase: a few microseconds at most per cycle.
+        let mut next =
+            (deadline_ns + period).saturating_add_signed(self.bus.deadline_correction_ns());
         if done_ns > next {
             self.accounting.overruns += 1;
             self.accounting.consecutive_overruns += 1;

@@ -83,6 +83,12 @@ pub trait Bus: Send {
         None
     }
 
+    /// How far to move the next cycle's deadline, ns, so that the cycle keeps its phase to a
+    /// clock of the bus's own (EtherCAT's distributed clocks); 0 on a bus without one.
+    fn deadline_correction_ns(&self) -> i64 {
+        0
+    }
+
     /// Simulated buses only: an external torque on `joint` (a person pushing, a disturbance)
     /// for the next `injection.cycles` cycles. Real buses refuse.
     ///

@@ -110,6 +110,12 @@ fn distributed_clocks_run_to_completion_and_report_the_dc_time() {
         offset["max"].as_f64().unwrap(),
     );
     assert!(p50 <= p99 && p99 <= max && max < period, "{offset}");
+    // exod's cycle is locked to mid-period (drivers/src/ethercat/phase_lock.rs): the frames
+    // pass the reference clock about half a period after SYNC0, give or take the send jitter.
+    assert!(
+        (p50 - period / 2.0).abs() < 100.0,
+        "the frames' phase: {offset}"
+    );
     // Two clocks, each within a few tens of ppm of the host's.
     let drift = dc["drift_ppm"].as_f64().unwrap();
     assert!(drift.abs() < 1000.0, "{bus}");

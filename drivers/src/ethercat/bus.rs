@@ -20,6 +20,7 @@ use ethercrab::{
 use exo_rig::{EtherCatSegment, MAX_SUBDEVICES, SubDeviceIdentity};
 
 use super::frame_io::FrameIo;
+use super::phase_lock::PhaseLock;
 use super::process_image::{ProcessImageMap, SafetyInputs};
 use super::raw_socket::RawSocket;
 use super::stats::{BusStats, DcStats};
@@ -168,6 +169,8 @@ pub struct EtherCatBus {
     last_exchange: Result<(), BusError>,
     frame: u32,
     stats: BusStats,
+    /// With distributed clocks: the lock of exod's cycle to SYNC0.
+    phase_lock: Option<PhaseLock>,
 }
 
 impl std::fmt::Debug for EtherCatBus {
@@ -348,6 +351,7 @@ impl EtherCatBus {
             } else {
                 BusStats::default()
             },
+            phase_lock: dc.then(|| PhaseLock::new(segment.cycle_period_ns)),
         };
         // The first inputs, with every output at zero.
         bus.exchange(&OutputImage::default());
@@ -380,8 +384,11 @@ impl EtherCatBus {
             Some((working_counter, not_op, cycle)) => {
                 self.stats
                     .record_round_trip(sent.elapsed().as_nanos() as u64);
-                if let (Some(dc), Some(cycle)) = (&mut self.stats.dc, cycle) {
-                    record_dc(dc, sent, &cycle);
+                if let (Some(dc), Some(cycle)) = (&mut self.stats.dc, cycle)
+                    && record_dc(dc, sent, &cycle)
+                    && let Some(lock) = &mut self.phase_lock
+                {
+                    lock.update(cycle.cycle_start_offset.as_nanos() as u64);
                 }
                 if let Some((position, state)) = not_op {
                     self.stats.not_op_cycles += 1;
@@ -475,12 +482,13 @@ fn first_not_op<T>(response: &Response<T>) -> Option<(usize, SubDeviceState)> {
 /// Records a cycle's DC system time. ethercrab returns the LRW's working counter only: the
 /// FRMW's is dropped, and an FRMW the reference clock did not answer comes back with the 0
 /// it carried out, which [`DcStats::record`] counts as a time that did not advance.
-fn record_dc(dc: &mut DcStats, sent: Instant, cycle: &CycleInfo) {
+/// Whether the time advanced (and so the cycle's offset is one to act on).
+fn record_dc(dc: &mut DcStats, sent: Instant, cycle: &CycleInfo) -> bool {
     dc.record(
         sent,
         cycle.dc_system_time,
         cycle.cycle_start_offset.as_nanos() as u64,
-    );
+    )
 }
 
 /// The AL state code of an ethercrab state, for messages and stop causes.
@@ -548,5 +556,9 @@ impl Bus for EtherCatBus {
 
     fn stats(&self) -> Option<&BusStats> {
         Some(&self.stats)
+    }
+
+    fn deadline_correction_ns(&self) -> i64 {
+        self.phase_lock.map_or(0, |lock| lock.correction_ns())
     }
 }

@@ -3,11 +3,13 @@
 
 mod bus;
 mod frame_io;
+mod phase_lock;
 mod process_image;
 mod raw_socket;
 mod stats;
 
 pub use bus::{EtherCatBus, StartError};
+pub use phase_lock::PhaseLock;
 pub use process_image::{CounterExtender, ProcessImageMap, SafetyInputs};
 pub use raw_socket::{ETHERCAT_ETHERTYPE, RawSocket};
 pub use stats::{BusStats, DcStats};
