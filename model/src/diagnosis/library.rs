@@ -25,18 +25,48 @@ pub struct ChainModel {
 /// A term's columns, shared between the models it is in.
 type Columns = Arc<Vec<Vec<f64>>>;
 
+/// The chain's torque of every joint at every row of one motion, for the declared chain
+/// and the one carrying 1 kg at the payload's position: computed when first asked for. One
+/// pass of Newton-Euler gives every joint's torque, so the diagnoses of the joints of one
+/// record share it.
+#[derive(Debug, Default)]
+pub(crate) struct ChainPass {
+    bare: OnceLock<Vec<Vec<f64>>>,
+    unit: OnceLock<Option<Vec<Vec<f64>>>>,
+}
+
+impl ChainPass {
+    fn bare(&self, signals: &Signals, chain: &ChainModel) -> &[Vec<f64>] {
+        self.bare
+            .get_or_init(|| chain_torques(signals, &chain.chain))
+    }
+
+    fn unit(&self, signals: &Signals, chain: &ChainModel) -> Option<&[Vec<f64>]> {
+        self.unit
+            .get_or_init(|| {
+                chain
+                    .unit_payload
+                    .as_ref()
+                    .map(|u| chain_torques(signals, u))
+            })
+            .as_deref()
+    }
+}
+
 /// Column factory on one prepared data set.
 pub(crate) struct Library<'a> {
     signals: &'a Signals,
     joint: usize,
     chain: Option<&'a ChainModel>,
+    /// The chain's torques of every joint, shared with the other joints' libraries.
+    pass: Arc<ChainPass>,
     /// A speed above which the joint counts as moving: 5 % of the fit part's range of
     /// positions per second.
     pub moving_speed: f64,
     /// RMS of the fit part's velocity: the scale of the velocity settings' grids.
     velocity_scale: f64,
     /// The chain's torque of the target joint, and that of 1 kg at the payload's position:
-    /// computed when first asked for (a pass of Newton-Euler over every row).
+    /// taken from `pass` when first asked for.
     rigid_body: OnceLock<Option<Vec<f64>>>,
     payload: OnceLock<Option<Vec<f64>>>,
     /// The two chains' torques with their slopes in the target joint's `q`, `dq`, `ddq`,
@@ -57,7 +87,14 @@ pub(crate) struct Setting {
 }
 
 impl<'a> Library<'a> {
-    pub fn new(signals: &'a Signals, joint: usize, chain: Option<&'a ChainModel>) -> Library<'a> {
+    /// The library of joint `joint` on `signals`; `pass` holds (or will hold) the chain's
+    /// torques on these signals' motion.
+    pub fn new(
+        signals: &'a Signals,
+        joint: usize,
+        chain: Option<&'a ChainModel>,
+        pass: Arc<ChainPass>,
+    ) -> Library<'a> {
         let fit_rows = || (0..signals.holdout_from).filter(|&r| signals.is_kept(r));
         let (lo, hi) = fit_rows()
             .map(|r| signals.q[joint][r])
@@ -72,6 +109,7 @@ impl<'a> Library<'a> {
             signals,
             joint,
             chain,
+            pass,
             moving_speed,
             velocity_scale,
             rigid_body: OnceLock::new(),
@@ -86,7 +124,7 @@ impl<'a> Library<'a> {
         self.rigid_body
             .get_or_init(|| {
                 self.chain
-                    .map(|c| chain_torque(self.signals, self.joint, &c.chain))
+                    .map(|c| self.pass.bare(self.signals, c)[self.joint].clone())
             })
             .as_ref()
     }
@@ -95,7 +133,7 @@ impl<'a> Library<'a> {
         self.payload
             .get_or_init(|| {
                 let c = self.chain?;
-                let loaded = chain_torque(self.signals, self.joint, c.unit_payload.as_ref()?);
+                let loaded = &self.pass.unit(self.signals, c)?[self.joint];
                 let bare = self.rigid_body_column()?;
                 Some(loaded.iter().zip(bare).map(|(l, b)| l - b).collect())
             })
@@ -110,7 +148,8 @@ impl<'a> Library<'a> {
     where
         'a: 'b,
     {
-        let new = Library::new(corrected, self.joint, self.chain);
+        // The chain's columns are set below: no pass of Newton-Euler on the corrected motion.
+        let new = Library::new(corrected, self.joint, self.chain, Arc::default());
         if let Some(Some([bare, unit])) = self.chain.map(|_| self.slopes()) {
             let j = self.joint;
             let moved = |c: &ChainSlopes| -> Vec<f64> {
@@ -141,11 +180,19 @@ impl<'a> Library<'a> {
         self.chain_slopes
             .get_or_init(|| {
                 let c = self.chain?;
-                let bare = ChainSlopes::of(self.signals, self.joint, &c.chain);
-                let unit = c
-                    .unit_payload
-                    .as_ref()
-                    .map(|u| ChainSlopes::of(self.signals, self.joint, u));
+                let bare = ChainSlopes::of(
+                    self.signals,
+                    self.joint,
+                    &c.chain,
+                    self.rigid_body_column()?.clone(),
+                );
+                let unit = c.unit_payload.as_ref().map(|u| {
+                    let value = self
+                        .pass
+                        .unit(self.signals, c)
+                        .map_or_else(Vec::new, |t| t[self.joint].clone());
+                    ChainSlopes::of(self.signals, self.joint, u, value)
+                });
                 Some([bare, unit.unwrap_or_default()])
             })
             .as_ref()
@@ -423,26 +470,28 @@ fn ripple_grid(signals: &Signals, joint: usize, range: f64) -> Vec<f64> {
     grid
 }
 
-/// The chain's inverse dynamics at every row, joint `joint`'s torque.
-fn chain_torque(signals: &Signals, joint: usize, chain: &AnyChain) -> Vec<f64> {
+/// The chain's inverse dynamics at every row: each joint's torque.
+fn chain_torques(signals: &Signals, chain: &AnyChain) -> Vec<Vec<f64>> {
     let n = chain.len();
     let mut q = vec![0.0; n];
     let mut dq = vec![0.0; n];
     let mut ddq = vec![0.0; n];
     let mut bias = vec![0.0; n];
     let mut inertial = vec![0.0; n];
-    (0..signals.len())
-        .map(|r| {
-            for j in 0..n.min(signals.q.len()) {
-                q[j] = signals.q[j][r];
-                dq[j] = signals.dq[j][r];
-                ddq[j] = signals.ddq[j][r];
-            }
-            chain.bias_into(&q, &dq, &mut bias);
-            chain.inertial_into(&q, &ddq, &mut inertial);
-            bias[joint] + inertial[joint]
-        })
-        .collect()
+    let mut out = vec![Vec::with_capacity(signals.len()); n];
+    for r in 0..signals.len() {
+        for j in 0..n.min(signals.q.len()) {
+            q[j] = signals.q[j][r];
+            dq[j] = signals.dq[j][r];
+            ddq[j] = signals.ddq[j][r];
+        }
+        chain.bias_into(&q, &dq, &mut bias);
+        chain.inertial_into(&q, &ddq, &mut inertial);
+        for (j, series) in out.iter_mut().enumerate() {
+            series.push(bias[j] + inertial[j]);
+        }
+    }
+    out
 }
 
 /// A chain's torque of one joint at every row and its slopes in that joint's position,
@@ -457,9 +506,9 @@ struct ChainSlopes {
 }
 
 impl ChainSlopes {
-    /// The torque at every row; the slopes, which vary as smoothly as the motion, at every
-    /// `signals.stride / 2`-th row and linearly between.
-    fn of(signals: &Signals, joint: usize, chain: &AnyChain) -> ChainSlopes {
+    /// The torque at every row (`value`, from the chain's pass); the slopes, which vary as
+    /// smoothly as the motion, at every `signals.stride / 2`-th row and linearly between.
+    fn of(signals: &Signals, joint: usize, chain: &AnyChain, value: Vec<f64>) -> ChainSlopes {
         let n = chain.len();
         let (mut q, mut dq, mut ddq) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         let (mut bias, mut inertial) = (vec![0.0; n], vec![0.0; n]);
@@ -469,7 +518,7 @@ impl ChainSlopes {
         let every = (signals.stride / 2).max(1);
         let (hq, hdq) = (1e-5, 1e-4);
         let mut out = ChainSlopes {
-            value: chain_torque(signals, joint, chain),
+            value,
             ..ChainSlopes::default()
         };
         let mut at = Vec::new();

@@ -19,6 +19,8 @@
 //!    target's own noise (estimated from its second differences): sparse errors, such as
 //!    spikes where a sensor's play distorts the derivatives, pass the other two tests.
 
+use std::sync::Arc;
+
 mod effect;
 mod fit;
 mod library;
@@ -32,7 +34,7 @@ pub use signals::{Preparation, Record};
 pub use structure::{EXPLAINED, ResidualTests, Variable};
 
 use fit::{Fitted, Model, Term, fit, mean_abs, predict, rms};
-use library::{Library, parameters};
+use library::{ChainPass, Library, parameters};
 use search::{gravity_coefficient, search, term_coefficients};
 use signals::Signals;
 use structure::{HeldOut, bandwidth_hz, test_residual, thinning_step};
@@ -238,6 +240,17 @@ pub fn diagnose(
     fit_record: &Record,
     validate: Option<&Record>,
 ) -> Result<Diagnosis, DiagnosisError> {
+    diagnose_sharing(spec, fit_record, validate, Arc::default())
+}
+
+/// [`diagnose`] with the chain's torques of the records' motion in `pass` (computed there
+/// when first needed, for every joint at once).
+fn diagnose_sharing(
+    spec: &DiagnosisSpec,
+    fit_record: &Record,
+    validate: Option<&Record>,
+    pass: Arc<ChainPass>,
+) -> Result<Diagnosis, DiagnosisError> {
     let signals = Signals::prepare(fit_record, validate, &spec.preparation)?;
     if spec.joint >= signals.q.len() {
         return Err(DiagnosisError::Spec(format!(
@@ -255,7 +268,7 @@ pub fn diagnose(
             signals.q.len()
         )));
     }
-    let library = Library::new(&signals, spec.joint, spec.chain.as_ref());
+    let library = Library::new(&signals, spec.joint, spec.chain.as_ref(), pass);
     let (model, declared, declared_dropped) = declared_model(&signals, &library, spec)?;
     let before_fit = fit(&signals, &model).ok_or_else(|| {
         DiagnosisError::Data("too few samples for the declared model's parameters".into())
@@ -376,18 +389,40 @@ pub struct JointRun<'a> {
 
 /// Diagnoses several joints of one run (a 7-joint record has 7 torques to explain), each as
 /// [`diagnose`] would with `spec.joint` set to its joint, in parallel on the machine's
-/// cores; the results in the order of `runs`.
+/// cores; the results in the order of `runs`. Runs whose records hold the same motion share
+/// one pass of the chain's Newton-Euler over it, which gives every joint's torque.
 pub fn diagnose_joints(
     spec: &DiagnosisSpec,
     runs: &[JointRun<'_>],
 ) -> Vec<Result<Diagnosis, DiagnosisError>> {
-    search::in_parallel(runs, |run| {
+    let mut passes: Vec<Arc<ChainPass>> = Vec::with_capacity(runs.len());
+    for (i, run) in runs.iter().enumerate() {
+        let pass = (0..i)
+            .find(|&k| same_motion(&runs[k], run))
+            .map_or_else(Arc::default, |k| passes[k].clone());
+        passes.push(pass);
+    }
+    let indexed: Vec<(&JointRun<'_>, &Arc<ChainPass>)> = runs.iter().zip(&passes).collect();
+    search::in_parallel(&indexed, |(run, pass)| {
         let spec = DiagnosisSpec {
             joint: run.joint,
             ..spec.clone()
         };
-        diagnose(&spec, run.fit, run.validate)
+        diagnose_sharing(&spec, run.fit, run.validate, Arc::clone(pass))
     })
+}
+
+/// Whether two runs' records hold the same motion (times, positions and any recorded
+/// velocities and accelerations): their prepared signals then differ only in the target.
+fn same_motion(a: &JointRun<'_>, b: &JointRun<'_>) -> bool {
+    let same =
+        |a: &Record, b: &Record| a.t_s == b.t_s && a.q == b.q && a.dq == b.dq && a.ddq == b.ddq;
+    same(a.fit, b.fit)
+        && match (a.validate, b.validate) {
+            (None, None) => true,
+            (Some(x), Some(y)) => same(x, y),
+            _ => false,
+        }
 }
 
 /// The declared model, the effects kept, and those dropped with the reason.

@@ -624,7 +624,7 @@ pub(crate) fn search(
         let library = match &corrected {
             Some(s) => {
                 let (joint, chain) = original.1.joint_and_chain();
-                corrected_library = Library::new(s, joint, chain);
+                corrected_library = Library::new(s, joint, chain, Default::default());
                 &corrected_library
             }
             None => original.1,
