@@ -2,7 +2,8 @@
 //! nonlinear effect is tried at (a grid; the search keeps the one with the smallest fit
 //! error), and the physical meaning of the fitted coefficients.
 
-use std::sync::{Arc, OnceLock};
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock};
 
 use crate::any_chain::AnyChain;
 use crate::zero_phase::low_pass;
@@ -53,9 +54,10 @@ impl ChainPass {
     }
 }
 
-/// Column factory on one prepared data set.
+/// Column factory on one prepared data set. It keeps what it builds for the rounds to come:
+/// a candidate's columns at a setting are the same in every round.
 pub(crate) struct Library<'a> {
-    signals: &'a Signals,
+    signals: Signals,
     joint: usize,
     chain: Option<&'a ChainModel>,
     /// The chain's torques of every joint, shared with the other joints' libraries.
@@ -77,6 +79,13 @@ pub(crate) struct Library<'a> {
     /// The filtered columns of the effects without a setting, by [`Effect::preference`]:
     /// the same for every model they are added to, so filtered once.
     filtered: [OnceLock<Result<Columns, String>>; Effect::ALL.len()],
+    /// The filtered columns of the effects with a setting, by [`Effect::preference`], the
+    /// setting's bits and, for a Stribeck term, those of the model's Coulomb smoothing
+    /// velocity (its columns depend on it).
+    at_setting: Mutex<HashMap<(usize, u64, u64), Columns>>,
+    /// The libraries on these signals corrected for each play before the position sensor
+    /// tried, by the play's bits.
+    plays: Mutex<HashMap<u64, Arc<Library<'a>>>>,
 }
 
 /// The setting a nonlinear effect's columns are built at, and the grid it is searched on
@@ -90,7 +99,7 @@ impl<'a> Library<'a> {
     /// The library of joint `joint` on `signals`; `pass` holds (or will hold) the chain's
     /// torques on these signals' motion.
     pub fn new(
-        signals: &'a Signals,
+        signals: &Signals,
         joint: usize,
         chain: Option<&'a ChainModel>,
         pass: Arc<ChainPass>,
@@ -106,7 +115,7 @@ impl<'a> Library<'a> {
         let velocity_scale = rms(&speeds).max(1e-12);
         let ripple_grid = ripple_grid(signals, joint, hi - lo);
         Library {
-            signals,
+            signals: signals.clone(),
             joint,
             chain,
             pass,
@@ -117,6 +126,8 @@ impl<'a> Library<'a> {
             chain_slopes: OnceLock::new(),
             ripple_grid,
             filtered: Default::default(),
+            at_setting: Mutex::default(),
+            plays: Mutex::default(),
         }
     }
 
@@ -124,7 +135,7 @@ impl<'a> Library<'a> {
         self.rigid_body
             .get_or_init(|| {
                 self.chain
-                    .map(|c| self.pass.bare(self.signals, c)[self.joint].clone())
+                    .map(|c| self.pass.bare(&self.signals, c)[self.joint].clone())
             })
             .as_ref()
     }
@@ -133,21 +144,37 @@ impl<'a> Library<'a> {
         self.payload
             .get_or_init(|| {
                 let c = self.chain?;
-                let loaded = &self.pass.unit(self.signals, c)?[self.joint];
+                let loaded = &self.pass.unit(&self.signals, c)?[self.joint];
                 let bare = self.rigid_body_column()?;
                 Some(loaded.iter().zip(bare).map(|(l, b)| l - b).collect())
             })
             .as_ref()
     }
 
+    /// The signals the library builds on.
+    pub fn signals(&self) -> &Signals {
+        &self.signals
+    }
+
+    /// The library on these signals corrected for a play of `play` before the target
+    /// joint's position sensor ([`Signals::with_play`]), built once per play.
+    pub fn with_play(&self, play: f64) -> Arc<Library<'a>> {
+        if let Some(l) = self.plays.lock().expect("unpoisoned").get(&play.to_bits()) {
+            return l.clone();
+        }
+        let corrected = Arc::new(self.corrected(&self.signals.with_play(self.joint, play)));
+        self.plays
+            .lock()
+            .expect("unpoisoned")
+            .insert(play.to_bits(), corrected.clone());
+        corrected
+    }
+
     /// A library on `corrected`: these signals with the target joint's position, velocity
     /// and acceleration changed a little (by a play's correction). The chain's columns are
     /// this library's moved along their slopes in the target joint's motion, instead of a
     /// new pass of Newton-Euler over every row for each play tried.
-    pub fn corrected<'b>(&self, corrected: &'b Signals) -> Library<'b>
-    where
-        'a: 'b,
-    {
+    fn corrected(&self, corrected: &Signals) -> Library<'a> {
         // The chain's columns are set below: no pass of Newton-Euler on the corrected motion.
         let new = Library::new(corrected, self.joint, self.chain, Arc::default());
         if let Some(Some([bare, unit])) = self.chain.map(|_| self.slopes()) {
@@ -181,7 +208,7 @@ impl<'a> Library<'a> {
             .get_or_init(|| {
                 let c = self.chain?;
                 let bare = ChainSlopes::of(
-                    self.signals,
+                    &self.signals,
                     self.joint,
                     &c.chain,
                     self.rigid_body_column()?.clone(),
@@ -189,9 +216,9 @@ impl<'a> Library<'a> {
                 let unit = c.unit_payload.as_ref().map(|u| {
                     let value = self
                         .pass
-                        .unit(self.signals, c)
+                        .unit(&self.signals, c)
                         .map_or_else(Vec::new, |t| t[self.joint].clone());
-                    ChainSlopes::of(self.signals, self.joint, u, value)
+                    ChainSlopes::of(&self.signals, self.joint, u, value)
                 });
                 Some([bare, unit.unwrap_or_default()])
             })
@@ -212,7 +239,7 @@ impl<'a> Library<'a> {
 
     /// Fraction of the fit rows at which the joint moves faster than `moving_speed`.
     pub fn moving_fraction(&self) -> f64 {
-        let s = self.signals;
+        let s = &self.signals;
         let rows: Vec<usize> = (0..s.holdout_from).filter(|&r| s.is_kept(r)).collect();
         let moving = rows
             .iter()
@@ -257,8 +284,31 @@ impl<'a> Library<'a> {
     /// target is a smoothed step and not a switch of the filtered velocity. A gain's column
     /// is made of filtered columns already.
     pub fn term_at(&self, effect: Effect, model: &Model, value: f64) -> Result<Term, String> {
-        let columns = if self.setting(effect).is_some() || effect == Effect::Gain {
+        let columns = if effect == Effect::Gain {
             Arc::new(self.built(effect, model, value)?)
+        } else if self.setting(effect).is_some() {
+            let coulomb = match effect {
+                Effect::Stribeck => self.coulomb_velocity(model).to_bits(),
+                _ => 0,
+            };
+            let key = (effect.preference(), value.to_bits(), coulomb);
+            let known = self
+                .at_setting
+                .lock()
+                .expect("unpoisoned")
+                .get(&key)
+                .cloned();
+            match known {
+                Some(c) => c,
+                None => {
+                    let c = Arc::new(self.built(effect, model, value)?);
+                    self.at_setting
+                        .lock()
+                        .expect("unpoisoned")
+                        .insert(key, c.clone());
+                    c
+                }
+            }
         } else {
             if effect == Effect::Misalignment && !model.has(Effect::Gravity) {
                 return Err("needs gravity in the model: it tilts the gravity term".into());
@@ -292,7 +342,7 @@ impl<'a> Library<'a> {
         if effect == Effect::PositionRipple {
             // About its mean on the fit part: over a range that holds no whole number of
             // periods a ripple has a mean, which is the offset's, not the ripple's.
-            let s = self.signals;
+            let s = &self.signals;
             let rows: Vec<usize> = (0..s.holdout_from).filter(|&r| s.is_kept(r)).collect();
             for c in &mut columns {
                 let mean = rows.iter().map(|&r| c[r]).sum::<f64>() / rows.len().max(1) as f64;
@@ -321,7 +371,7 @@ impl<'a> Library<'a> {
     }
 
     fn columns(&self, effect: Effect, model: &Model, value: f64) -> Result<Vec<Vec<f64>>, String> {
-        let s = self.signals;
+        let s = &self.signals;
         let q = &s.q[self.joint];
         let dq = &s.dq[self.joint];
         let ddq = &s.ddq[self.joint];
@@ -337,12 +387,7 @@ impl<'a> Library<'a> {
             Effect::Backlash => vec![self.last_direction(value)],
             Effect::CoulombFriction => vec![map(dq, |v| saturating_tanh(v / value))],
             Effect::Stribeck => {
-                let eps = model
-                    .terms
-                    .iter()
-                    .find(|t| t.effect == Effect::CoulombFriction)
-                    .and_then(|t| t.settings.first().map(|s| s.1))
-                    .unwrap_or(self.velocity_scale / 64.0);
+                let eps = self.coulomb_velocity(model);
                 vec![map(dq, |v| {
                     let x = v / value;
                     // exp(-x^2) is 0 in f64 beyond |x| = 27.3.
@@ -385,6 +430,17 @@ impl<'a> Library<'a> {
             }
             Effect::TimeDelay => Vec::new(),
         })
+    }
+
+    /// The smoothing velocity of the model's Coulomb term, which a Stribeck term shares (a
+    /// 64th of the velocity's RMS without one).
+    fn coulomb_velocity(&self, model: &Model) -> f64 {
+        model
+            .terms
+            .iter()
+            .find(|t| t.effect == Effect::CoulombFriction)
+            .and_then(|t| t.settings.first().map(|s| s.1))
+            .unwrap_or(self.velocity_scale / 64.0)
     }
 
     /// Sign of the last motion faster than `switch_velocity`, record by record (0 before

@@ -160,18 +160,17 @@ fn best_on_grid(
     Ok(winner)
 }
 
-/// `model` on `signals` corrected for a play of `play` before the target joint's position
-/// sensor: every term rebuilt on the corrected position, velocity and acceleration (the
-/// held ones keep their values), and a backlash term that records the play.
+/// `model` on the library's signals corrected for a play of `play` before the target
+/// joint's position sensor: every term rebuilt on the corrected position, velocity and
+/// acceleration (the held ones keep their values), and a backlash term that records the
+/// play.
 pub(crate) fn with_play(
-    signals: &Signals,
     library: &Library,
     model: &Model,
     play: f64,
 ) -> Result<(Signals, Model), String> {
-    let (joint, _) = library.joint_and_chain();
-    let corrected = signals.with_play(joint, play);
-    let corrected_library = library.corrected(&corrected);
+    let corrected_library = library.with_play(play);
+    let corrected = corrected_library.signals().clone();
     let mut rebuilt = Model {
         terms: Vec::with_capacity(model.terms.len() + 1),
         delay: model.delay,
@@ -193,17 +192,13 @@ pub(crate) fn with_play(
 
 /// The best play before the target joint's position sensor, by fit error, and the signals
 /// it corrects.
-fn best_play(
-    signals: &Signals,
-    library: &Library,
-    model: &Model,
-) -> Result<Option<(Model, Fitted, Signals)>, String> {
+fn best_play(library: &Library, model: &Model) -> Result<Option<(Model, Fitted, Signals)>, String> {
     // Only the best play's corrected signals are kept: each is a copy of the record.
     let kept = std::sync::Mutex::new(None::<(f64, f64, Signals)>);
     // Each play rebuilds the whole model on corrected signals: 6 golden steps (the
     // interval shrinks to 5 % of a factor-2 grid step) instead of 10.
     let best = best_on_grid(&library.play_grid(), 6, |play| {
-        let (s, m) = with_play(signals, library, model, play)?;
+        let (s, m) = with_play(library, model, play)?;
         let f = fit(&s, &m);
         if let Some(f) = &f {
             let mut kept = kept.lock().expect("unpoisoned");
@@ -221,7 +216,7 @@ fn best_play(
         .map_or(0.0, |s| s.1);
     let signals = match kept.into_inner().expect("unpoisoned") {
         Some((_, p, s)) if p == play => s,
-        _ => with_play(signals, library, model, play)?.0,
+        _ => with_play(library, model, play)?.0,
     };
     Ok(Some((m, f, signals)))
 }
@@ -494,15 +489,15 @@ fn judge(
 }
 
 /// What every candidate of a round is evaluated against.
-struct Round<'a> {
+struct Round<'a, 'c> {
     signals: &'a Signals,
-    library: &'a Library<'a>,
+    library: &'a Library<'c>,
     model: &'a Model,
     max_delay: usize,
     current_rmse: f64,
 }
 
-impl Round<'_> {
+impl Round<'_, '_> {
     /// `effect` added to the round's model at its best setting, with the number of settings
     /// tried; `Err` with the reason when it is not identifiable in these data.
     fn evaluate(&self, effect: Effect) -> (usize, Result<Evaluation, String>) {
@@ -529,7 +524,7 @@ impl Round<'_> {
                 };
             // A backlash may also sit before the position sensor: the better fit wins.
             if effect == Effect::Backlash
-                && let Ok(Some((m, f, s))) = best_play(self.signals, library, self.model)
+                && let Ok(Some((m, f, s))) = best_play(library, self.model)
                 && candidate
                     .as_ref()
                     .is_none_or(|c| f.fit_sse() < c.1.fit_sse())
@@ -603,9 +598,9 @@ pub(crate) fn in_parallel<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + S
 }
 
 /// Runs the forward selection from the declared `model`, fitted as `fitted`.
-pub(crate) fn search(
+pub(crate) fn search<'c>(
     signals: &Signals,
-    library: &Library,
+    library: &Library<'c>,
     declared: &[Effect],
     mut model: Model,
     mut fitted: Fitted,
@@ -617,18 +612,12 @@ pub(crate) fn search(
     let original = (signals, library);
     // Once a play before the sensor is accepted, the rounds go on with the signals it
     // corrects.
+    // Its library is kept from one round to the next, with the columns it builds.
     let mut corrected: Option<Signals> = None;
+    let mut corrected_library: Option<Library<'c>> = None;
     loop {
         let signals = corrected.as_ref().unwrap_or(original.0);
-        let corrected_library;
-        let library = match &corrected {
-            Some(s) => {
-                let (joint, chain) = original.1.joint_and_chain();
-                corrected_library = Library::new(s, joint, chain, Default::default());
-                &corrected_library
-            }
-            None => original.1,
-        };
+        let library = corrected_library.as_ref().unwrap_or(original.1);
         let current_rmse = fitted.holdout_rmse();
         let candidates: Vec<Effect> = Effect::ALL
             .into_iter()
@@ -712,8 +701,10 @@ pub(crate) fn search(
         });
         model = e.model;
         fitted = e.fitted;
-        if e.corrected.is_some() {
-            corrected = e.corrected;
+        if let Some(s) = e.corrected {
+            let (joint, chain) = original.1.joint_and_chain();
+            corrected_library = Some(Library::new(&s, joint, chain, Default::default()));
+            corrected = Some(s);
         }
         if found.len() >= Effect::ALL.len() {
             break;
