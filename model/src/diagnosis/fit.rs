@@ -6,8 +6,6 @@ use std::sync::Arc;
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::residual::autocorrelation;
-
 use super::effect::Effect;
 use super::signals::Signals;
 
@@ -22,6 +20,10 @@ pub(crate) struct Term {
     pub settings: Vec<(&'static str, f64)>,
     /// Held at these coefficients instead of fitted.
     pub fixed: Option<Vec<f64>>,
+    /// `Some(d)`: the columns hold only the rows a model delayed by `d` samples fits and
+    /// scores ([`scored_rows`], fit rows then held-out rows), as a candidate's do while its
+    /// setting is searched; `None`: every row.
+    pub scored_only: Option<usize>,
 }
 
 /// A model: its terms and the delay of the target behind them, samples.
@@ -59,6 +61,14 @@ impl Model {
             .iter()
             .filter(|t| t.fixed.is_none())
             .flat_map(|t| t.columns.iter())
+    }
+
+    /// The free columns, each with whether it holds only the scored rows.
+    fn free_columns_scored(&self) -> impl Iterator<Item = (&Vec<f64>, bool)> {
+        self.terms
+            .iter()
+            .filter(|t| t.fixed.is_none())
+            .flat_map(|t| t.columns.iter().map(|c| (c, t.scored_only.is_some())))
     }
 
     /// Index of the first free coefficient of each term (`None` for held terms).
@@ -99,6 +109,11 @@ pub(crate) struct Fitted {
     design: DMatrix<f64>,
 }
 
+/// The rows a model delayed by `delay` samples is fitted on and scored on.
+pub(crate) fn scored_rows(signals: &Signals, delay: usize) -> (Vec<usize>, Vec<usize>) {
+    (rows(signals, delay, false), rows(signals, delay, true))
+}
+
 /// Every `stride`-th kept row of the fit or held-out part whose delayed input lies in its
 /// own record.
 fn rows(signals: &Signals, delay: usize, holdout: bool) -> Vec<usize> {
@@ -117,14 +132,30 @@ fn rows(signals: &Signals, delay: usize, holdout: bool) -> Vec<usize> {
 /// remain. Only the rows fitted and scored are computed; [`predict`] gives every row.
 pub(crate) fn fit(signals: &Signals, model: &Model) -> Option<Fitted> {
     let d = model.delay;
-    let columns: Vec<&Vec<f64>> = model.free_columns().collect();
+    debug_assert!(
+        model
+            .terms
+            .iter()
+            .all(|t| t.scored_only.is_none_or(|s| s == d))
+    );
+    debug_assert!(
+        model
+            .terms
+            .iter()
+            .all(|t| t.fixed.is_none() || t.scored_only.is_none())
+    );
+    let columns: Vec<(&Vec<f64>, bool)> = model.free_columns_scored().collect();
     let p = columns.len();
-    let fit_rows = rows(signals, d, false);
-    let holdout_rows = rows(signals, d, true);
+    let (fit_rows, holdout_rows) = scored_rows(signals, d);
     if fit_rows.len() <= p + 2 || holdout_rows.is_empty() {
         return None;
     }
-    let design = DMatrix::from_fn(fit_rows.len(), p, |i, j| columns[j][fit_rows[i] - d]);
+    // Column `j` at the `k`-th scored row, row `r`.
+    let at = |j: usize, k: usize, r: usize| {
+        let (c, scored_only) = columns[j];
+        if scored_only { c[k] } else { c[r - d] }
+    };
+    let design = DMatrix::from_fn(fit_rows.len(), p, |i, j| at(j, i, fit_rows[i]));
     let y = DVector::from_iterator(
         fit_rows.len(),
         fit_rows
@@ -160,14 +191,22 @@ pub(crate) fn fit(signals: &Signals, model: &Model) -> Option<Fitted> {
         let gram_inverse = DMatrix::from_fn(p, p, |i, j| inverse[(i, j)] * scale[i] * scale[j]);
         (coefficients, tolerance, gram_inverse)
     };
-    let residual = |rows: &[usize]| -> Vec<f64> {
+    // As `predict_at`, the scored rows `first..` in order.
+    let residual = |rows: &[usize], first: usize| -> Vec<f64> {
         rows.iter()
-            .map(|&r| signals.target[r] - predict_at(model, &columns, &coefficients, r))
+            .enumerate()
+            .map(|(i, &r)| {
+                let mut v = model.fixed_at(r - d);
+                for (j, b) in coefficients.iter().enumerate() {
+                    v += b * at(j, first + i, r);
+                }
+                signals.target[r] - v
+            })
             .collect()
     };
     Some(Fitted {
-        fit_residual: residual(&fit_rows),
-        holdout_residual: residual(&holdout_rows),
+        fit_residual: residual(&fit_rows, 0),
+        holdout_residual: residual(&holdout_rows, fit_rows.len()),
         coefficients,
         tolerance,
         fit_rows,
@@ -188,8 +227,9 @@ fn predict_at(model: &Model, columns: &[&Vec<f64>], coefficients: &[f64], r: usi
 }
 
 /// The prediction of `model`, fitted as `fitted`, on every row of `signals` (NaN where the
-/// delay leaves no input).
+/// delay leaves no input). Its terms hold every row.
 pub(crate) fn predict(signals: &Signals, model: &Model, fitted: &Fitted) -> Vec<f64> {
+    debug_assert!(model.terms.iter().all(|t| t.scored_only.is_none()));
     let columns: Vec<&Vec<f64>> = model.free_columns().collect();
     (0..signals.len())
         .map(|r| {
@@ -281,9 +321,27 @@ pub(crate) fn hac_bandwidth(residual: &[f64]) -> usize {
     let n = residual.len();
     let rule = (4.0 * (n as f64 / 100.0).powf(2.0 / 9.0)).floor() as usize;
     let cap = (n / 10).max(1);
-    let acf = autocorrelation(residual, cap.min(2000));
-    let decorrelated = acf.iter().position(|r| r.abs() < 0.1).unwrap_or(acf.len());
-    rule.max(decorrelated).min(cap)
+    rule.max(decorrelated_lag(residual, cap.min(2000))).min(cap)
+}
+
+/// The first lag up to `max_lag` at which the autocorrelation of `x` (as
+/// [`crate::residual::autocorrelation`] computes it) is below 0.1 in size, else
+/// `max_lag + 1` (at most `n`); 0 for a constant series. The lags after it are not computed.
+fn decorrelated_lag(x: &[f64], max_lag: usize) -> usize {
+    let n = x.len();
+    if n < 2 {
+        return 0;
+    }
+    let mean = x.iter().sum::<f64>() / n as f64;
+    let d: Vec<f64> = x.iter().map(|v| v - mean).collect();
+    let c0: f64 = d.iter().map(|v| v * v).sum();
+    if c0 <= 0.0 {
+        return 0;
+    }
+    let last = max_lag.min(n - 1);
+    (0..=last)
+        .find(|&k| (d[k..].iter().zip(&d).map(|(a, b)| a * b).sum::<f64>() / c0).abs() < 0.1)
+        .unwrap_or(last + 1)
 }
 
 /// `sum over |l| <= L` of Bartlett-weighted cross-covariances of two zero-mean series.

@@ -9,7 +9,7 @@ use crate::any_chain::AnyChain;
 use crate::zero_phase::low_pass;
 
 use super::effect::Effect;
-use super::fit::{Model, Term, rms};
+use super::fit::{Model, Term, rms, scored_rows};
 use super::signals::Signals;
 
 /// The rig's chain for `rigid_body` and `payload`: the declared chain, and the same chain
@@ -76,6 +76,8 @@ pub(crate) struct Library<'a> {
     chain_slopes: OnceLock<Option<[ChainSlopes; 2]>>,
     /// The wavenumbers a position ripple is tried at.
     ripple_grid: Vec<f64>,
+    /// The fit part's rows clear of the filter's edges.
+    kept_fit_rows: Vec<usize>,
     /// The filtered columns of the effects without a setting, by [`Effect::preference`]:
     /// the same for every model they are added to, so filtered once.
     filtered: [OnceLock<Result<Columns, String>>; Effect::ALL.len()],
@@ -83,6 +85,8 @@ pub(crate) struct Library<'a> {
     /// setting's bits and, for a Stribeck term, those of the model's Coulomb smoothing
     /// velocity (its columns depend on it).
     at_setting: Mutex<HashMap<(usize, u64, u64), Columns>>,
+    /// The same on the rows a model delayed by the last key's samples fits and scores.
+    scored_at_setting: Mutex<HashMap<(usize, u64, u64, usize), Columns>>,
     /// The libraries on these signals corrected for each play before the position sensor
     /// tried, by the play's bits.
     plays: Mutex<HashMap<u64, Arc<Library<'a>>>>,
@@ -104,7 +108,10 @@ impl<'a> Library<'a> {
         chain: Option<&'a ChainModel>,
         pass: Arc<ChainPass>,
     ) -> Library<'a> {
-        let fit_rows = || (0..signals.holdout_from).filter(|&r| signals.is_kept(r));
+        let kept_fit_rows: Vec<usize> = (0..signals.holdout_from)
+            .filter(|&r| signals.is_kept(r))
+            .collect();
+        let fit_rows = || kept_fit_rows.iter().copied();
         let (lo, hi) = fit_rows()
             .map(|r| signals.q[joint][r])
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
@@ -125,8 +132,10 @@ impl<'a> Library<'a> {
             payload: OnceLock::new(),
             chain_slopes: OnceLock::new(),
             ripple_grid,
+            kept_fit_rows,
             filtered: Default::default(),
             at_setting: Mutex::default(),
+            scored_at_setting: Mutex::default(),
             plays: Mutex::default(),
         }
     }
@@ -240,7 +249,7 @@ impl<'a> Library<'a> {
     /// Fraction of the fit rows at which the joint moves faster than `moving_speed`.
     pub fn moving_fraction(&self) -> f64 {
         let s = &self.signals;
-        let rows: Vec<usize> = (0..s.holdout_from).filter(|&r| s.is_kept(r)).collect();
+        let rows = &self.kept_fit_rows;
         let moving = rows
             .iter()
             .filter(|&&r| s.dq[self.joint][r].abs() > self.moving_speed)
@@ -287,28 +296,8 @@ impl<'a> Library<'a> {
         let columns = if effect == Effect::Gain {
             Arc::new(self.built(effect, model, value)?)
         } else if self.setting(effect).is_some() {
-            let coulomb = match effect {
-                Effect::Stribeck => self.coulomb_velocity(model).to_bits(),
-                _ => 0,
-            };
-            let key = (effect.preference(), value.to_bits(), coulomb);
-            let known = self
-                .at_setting
-                .lock()
-                .expect("unpoisoned")
-                .get(&key)
-                .cloned();
-            match known {
-                Some(c) => c,
-                None => {
-                    let c = Arc::new(self.built(effect, model, value)?);
-                    self.at_setting
-                        .lock()
-                        .expect("unpoisoned")
-                        .insert(key, c.clone());
-                    c
-                }
-            }
+            let key = self.setting_key(effect, model, value);
+            remembered(&self.at_setting, key, || self.built(effect, model, value))?
         } else {
             if effect == Effect::Misalignment && !model.has(Effect::Gravity) {
                 return Err("needs gravity in the model: it tilts the gravity term".into());
@@ -326,7 +315,53 @@ impl<'a> Library<'a> {
             columns,
             settings,
             fixed: None,
+            scored_only: None,
         })
+    }
+
+    /// The term of `effect`, which has a setting, at `value`, its columns only on the rows
+    /// `model` (with its delay) fits and scores: built at every row and filtered, then
+    /// sampled, so the values are those of [`Library::term_at`].
+    pub fn scored_term_at(
+        &self,
+        effect: Effect,
+        model: &Model,
+        value: f64,
+    ) -> Result<Term, String> {
+        let setting = self.setting(effect).expect("an effect with a setting");
+        let (a, b, c) = self.setting_key(effect, model, value);
+        let d = model.delay;
+        let columns = remembered(&self.scored_at_setting, (a, b, c, d), || {
+            let (fit_rows, holdout_rows) = scored_rows(&self.signals, d);
+            let full = self.built(effect, model, value)?;
+            Ok(full
+                .iter()
+                .map(|c| {
+                    fit_rows
+                        .iter()
+                        .chain(&holdout_rows)
+                        .map(|&r| c[r - d])
+                        .collect()
+                })
+                .collect())
+        })?;
+        Ok(Term {
+            effect,
+            columns,
+            settings: vec![(setting.name, value)],
+            fixed: None,
+            scored_only: Some(d),
+        })
+    }
+
+    /// What the columns of `effect` at `value` depend on besides the signals: the effect,
+    /// the setting and, for a Stribeck term, the model's Coulomb smoothing velocity.
+    fn setting_key(&self, effect: Effect, model: &Model, value: f64) -> (usize, u64, u64) {
+        let coulomb = match effect {
+            Effect::Stribeck => self.coulomb_velocity(model).to_bits(),
+            _ => 0,
+        };
+        (effect.preference(), value.to_bits(), coulomb)
     }
 
     /// The columns of `effect` at `value`, through the filter, a ripple's about its mean.
@@ -342,8 +377,7 @@ impl<'a> Library<'a> {
         if effect == Effect::PositionRipple {
             // About its mean on the fit part: over a range that holds no whole number of
             // periods a ripple has a mean, which is the offset's, not the ripple's.
-            let s = &self.signals;
-            let rows: Vec<usize> = (0..s.holdout_from).filter(|&r| s.is_kept(r)).collect();
+            let rows = &self.kept_fit_rows;
             for c in &mut columns {
                 let mean = rows.iter().map(|&r| c[r]).sum::<f64>() / rows.len().max(1) as f64;
                 c.iter_mut().for_each(|v| *v -= mean);
@@ -459,6 +493,22 @@ impl<'a> Library<'a> {
         }
         direction
     }
+}
+
+/// The columns under `key` in `memory`, built by `build` the first time.
+fn remembered<K: std::hash::Hash + Eq>(
+    memory: &Mutex<HashMap<K, Columns>>,
+    key: K,
+    build: impl FnOnce() -> Result<Vec<Vec<f64>>, String>,
+) -> Result<Columns, String> {
+    if let Some(c) = memory.lock().expect("unpoisoned").get(&key) {
+        return Ok(c.clone());
+    }
+    // Built unlocked: another effect's thread may use the memory meanwhile (no two
+    // threads build the same effect's columns).
+    let c = Arc::new(build()?);
+    memory.lock().expect("unpoisoned").insert(key, c.clone());
+    Ok(c)
 }
 
 /// `tanh x`, which is +-1 in f64 beyond |x| = 19.1: a Coulomb switch saturates on most rows.

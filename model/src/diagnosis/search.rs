@@ -104,9 +104,23 @@ pub(crate) fn with_best_term(
     if setting.grid.is_empty() {
         return Err("the positions span too little for two periods of any ripple".into());
     }
-    best_on_grid(&setting.grid, 10, |v| {
-        try_term(library.term_at(effect, model, v)?)
-    })
+    if held.is_some() {
+        return best_on_grid(&setting.grid, 10, |v| {
+            try_term(library.term_at(effect, model, v)?)
+        });
+    }
+    // Each setting tried keeps only the rows fitted and scored; the best is built again on
+    // every row (the same values on those rows: the same fit).
+    let best = best_on_grid(&setting.grid, 10, |v| {
+        try_term(library.scored_term_at(effect, model, v)?)
+    })?;
+    let Some((mut m, f)) = best else {
+        return Ok(None);
+    };
+    let last = m.terms.len() - 1;
+    let value = m.terms[last].settings[0].1;
+    m.terms[last] = library.term_at(effect, model, value)?;
+    Ok(Some((m, f)))
 }
 
 /// The best of `evaluate` over `grid` (positive settings) by fit error: the grid, then a
@@ -186,6 +200,7 @@ pub(crate) fn with_play(
         columns: std::sync::Arc::new(Vec::new()),
         settings: vec![("play", play)],
         fixed: None,
+        scored_only: None,
     });
     Ok((corrected, rebuilt))
 }
@@ -317,6 +332,7 @@ fn delay_t(signals: &Signals, model: &Model, current: &Fitted) -> (f64, bool) {
         columns: std::sync::Arc::new(vec![rate]),
         settings: Vec::new(),
         fixed: None,
+        scored_only: None,
     });
     match fit(signals, &m) {
         Some(f) => {
