@@ -81,24 +81,33 @@ pub fn edge_samples(cutoff_hz: f64, rate_hz: f64) -> usize {
 /// `cutoff_hz`). `cutoff_hz` must lie below half of `rate_hz`; a record of fewer than 3
 /// samples is returned as it is.
 pub fn low_pass(x: &[f64], cutoff_hz: f64, rate_hz: f64) -> Vec<f64> {
+    let mut out = Vec::new();
+    low_pass_into(x, cutoff_hz, rate_hz, &mut out);
+    out
+}
+
+/// [`low_pass`] into `out`, whose allocation is reused: a caller filtering many series one
+/// after another allocates once.
+pub fn low_pass_into(x: &[f64], cutoff_hz: f64, rate_hz: f64, out: &mut Vec<f64>) {
     let n = x.len();
+    out.clear();
     if n < 3 {
-        return x.to_vec();
+        out.extend_from_slice(x);
+        return;
     }
     // An edge's worth: the start from a steady state of the first padded value has died
     // away by the first sample kept.
     let pad = edge_samples(cutoff_hz, rate_hz).min(n - 1);
-    let mut padded = Vec::with_capacity(n + 2 * pad);
-    padded.extend((1..=pad).rev().map(|k| 2.0 * x[0] - x[k]));
-    padded.extend_from_slice(x);
-    padded.extend((1..=pad).map(|k| 2.0 * x[n - 1] - x[n - 1 - k]));
+    out.reserve(n + 2 * pad);
+    out.extend((1..=pad).rev().map(|k| 2.0 * x[0] - x[k]));
+    out.extend_from_slice(x);
+    out.extend((1..=pad).map(|k| 2.0 * x[n - 1] - x[n - 1 - k]));
     let sections = butterworth4(cutoff_hz, rate_hz);
     // Forwards, then backwards over the forward pass's output.
-    cascade(&sections, padded.iter_mut());
-    cascade(&sections, padded.iter_mut().rev());
-    padded.copy_within(pad..pad + n, 0);
-    padded.truncate(n);
-    padded
+    cascade(&sections, out.iter_mut());
+    cascade(&sections, out.iter_mut().rev());
+    out.copy_within(pad..pad + n, 0);
+    out.truncate(n);
 }
 
 /// The derivative of `x` sampled at times `t_s`: central differences inside, one-sided at

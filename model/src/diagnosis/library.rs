@@ -2,11 +2,12 @@
 //! nonlinear effect is tried at (a grid; the search keeps the one with the smallest fit
 //! error), and the physical meaning of the fitted coefficients.
 
+use std::cell::RefCell;
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
 
 use crate::any_chain::AnyChain;
-use crate::zero_phase::low_pass;
+use crate::zero_phase::{low_pass, low_pass_into};
 
 use super::effect::Effect;
 use super::fit::{Model, Term, rms, scored_rows};
@@ -332,18 +333,7 @@ impl<'a> Library<'a> {
         let (a, b, c) = self.setting_key(effect, model, value);
         let d = model.delay;
         let columns = remembered(&self.scored_at_setting, (a, b, c, d), || {
-            let (fit_rows, holdout_rows) = scored_rows(&self.signals, d);
-            let full = self.built(effect, model, value)?;
-            Ok(full
-                .iter()
-                .map(|c| {
-                    fit_rows
-                        .iter()
-                        .chain(&holdout_rows)
-                        .map(|&r| c[r - d])
-                        .collect()
-                })
-                .collect())
+            self.built_scored(effect, model, value, d)
         })?;
         Ok(Term {
             effect,
@@ -384,6 +374,51 @@ impl<'a> Library<'a> {
             }
         }
         Ok(columns)
+    }
+
+    /// [`Library::built`] on the rows a model delayed by `d` samples fits and scores: for
+    /// one record, each column filtered into a buffer the thread keeps (so trying many
+    /// settings does not allocate a full-rate column for each) and sampled there.
+    fn built_scored(
+        &self,
+        effect: Effect,
+        model: &Model,
+        value: f64,
+        d: usize,
+    ) -> Result<Vec<Vec<f64>>, String> {
+        thread_local! {
+            static FILTERED: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
+        }
+        let s = &self.signals;
+        let (fit_rows, holdout_rows) = scored_rows(s, d);
+        let sample = |c: &[f64], mean: f64| -> Vec<f64> {
+            fit_rows
+                .iter()
+                .chain(&holdout_rows)
+                .map(|&r| c[r - d] - mean)
+                .collect()
+        };
+        let one_record = matches!(s.segments.as_slice(), [only] if only.len() == s.len());
+        let (Some(fc), true) = (s.cutoff_hz, one_record) else {
+            let full = self.built(effect, model, value)?;
+            return Ok(full.iter().map(|c| sample(c, 0.0)).collect());
+        };
+        let raw = self.columns(effect, model, value)?;
+        Ok(FILTERED.with_borrow_mut(|out| {
+            raw.iter()
+                .map(|c| {
+                    low_pass_into(c, fc, s.rate_hz, out);
+                    // As in `built`.
+                    let mean = if effect == Effect::PositionRipple {
+                        let rows = &self.kept_fit_rows;
+                        rows.iter().map(|&r| out[r]).sum::<f64>() / rows.len().max(1) as f64
+                    } else {
+                        0.0
+                    };
+                    sample(out, mean)
+                })
+                .collect()
+        }))
     }
 
     /// `x` through the records' zero-phase filter, record by record.

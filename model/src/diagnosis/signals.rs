@@ -176,6 +176,13 @@ impl Signals {
     /// again from the corrected position (see [`through_play`]).
     pub(crate) fn with_play(&self, joint: usize, play: f64) -> Signals {
         let mut corrected = self.clone();
+        // The segments follow one another over every row: the corrected series are built
+        // segment by segment, not copied and overwritten.
+        let (mut new_q, mut new_dq, mut new_ddq) = (
+            Vec::with_capacity(self.len()),
+            Vec::with_capacity(self.len()),
+            Vec::with_capacity(self.len()),
+        );
         for segment in &self.segments {
             let r = segment.clone();
             let t = &self.t_s[r.clone()];
@@ -190,10 +197,14 @@ impl Signals {
             };
             let dq = derivative(&q, t);
             let ddq = derivative(&dq, t);
-            Arc::make_mut(&mut corrected.q[joint])[r.clone()].copy_from_slice(&q);
-            Arc::make_mut(&mut corrected.dq[joint])[r.clone()].copy_from_slice(&dq);
-            Arc::make_mut(&mut corrected.ddq[joint])[r].copy_from_slice(&ddq);
+            new_q.extend_from_slice(&q);
+            new_dq.extend_from_slice(&dq);
+            new_ddq.extend_from_slice(&ddq);
         }
+        debug_assert_eq!(new_q.len(), self.len());
+        corrected.q[joint] = Arc::new(new_q);
+        corrected.dq[joint] = Arc::new(new_dq);
+        corrected.ddq[joint] = Arc::new(new_ddq);
         corrected
     }
 

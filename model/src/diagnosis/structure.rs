@@ -225,41 +225,26 @@ impl Explainer for Periodic<'_> {
         // Nothing passed the filter above its cutoff.
         let f_max = (0.5 * rate).min(50.0).min(self.cutoff_hz);
         let df = 0.25 / span;
+        // The frequencies tried, as `f += df` steps them.
+        let mut frequencies = Vec::new();
+        let mut f = 1.5 / span;
+        while f <= f_max {
+            frequencies.push(f);
+            f += df;
+        }
         for _ in 0..3 {
             let mut best = (0.0, 0.0, 0.0, 0.0);
-            let mut f = 1.5 / span;
-            while f <= f_max {
-                let w = TAU * f;
-                let (mut s, mut c, mut ss, mut cc) = (0.0, 0.0, 0.0, 0.0);
-                // The phasor e^{i w t} rotated from row to row (the rows are mostly
-                // evenly spaced: the step's rotation is recomputed only when it changes),
-                // and set afresh every 256 rows against rounding.
-                let (mut si, mut ci) = (w * t(fit[0])).sin_cos();
-                let (mut step, mut rotation) = (f64::NAN, (0.0, 1.0));
-                for (k, &i) in fit.iter().enumerate() {
-                    if k > 0 {
-                        if k % 256 == 0 {
-                            (si, ci) = (w * t(i)).sin_cos();
-                        } else {
-                            let dt = t(i) - t(fit[k - 1]);
-                            if dt != step {
-                                step = dt;
-                                rotation = (w * dt).sin_cos();
-                            }
-                            let (rs, rc) = rotation;
-                            (si, ci) = (si * rc + ci * rs, ci * rc - si * rs);
-                        }
+            // Four frequencies at a time (the last group padded with its last): their
+            // phasors turn side by side.
+            for group in frequencies.chunks(LANES) {
+                let w: [f64; LANES] = std::array::from_fn(|l| TAU * group[l.min(group.len() - 1)]);
+                let sums = projections(&w, fit, self.t_s, &left);
+                for (l, &(s, c, ss, cc)) in sums.iter().enumerate().take(group.len()) {
+                    let power = s * s / ss.max(1e-12) + c * c / cc.max(1e-12);
+                    if power > best.0 {
+                        best = (power, w[l], s / ss.max(1e-12), c / cc.max(1e-12));
                     }
-                    s += left[i] * si;
-                    c += left[i] * ci;
-                    ss += si * si;
-                    cc += ci * ci;
                 }
-                let power = s * s / ss.max(1e-12) + c * c / cc.max(1e-12);
-                if power > best.0 {
-                    best = (power, w, s / ss.max(1e-12), c / cc.max(1e-12));
-                }
-                f += df;
             }
             let (_, w, a, b) = best;
             if w == 0.0 {
@@ -274,6 +259,57 @@ impl Explainer for Periodic<'_> {
         }
         prediction
     }
+}
+
+/// Frequencies a periodogram projects on at once.
+const LANES: usize = 4;
+
+/// For each angular frequency `w`, the sums over the rows `fit` of `left sin(w t)`,
+/// `left cos(w t)`, `sin^2` and `cos^2`. The phasor `e^{i w t}` is rotated from row to row
+/// (the rows are mostly evenly spaced: the step's rotation is recomputed only when it
+/// changes), and set afresh every 256 rows against rounding.
+fn projections(
+    w: &[f64; LANES],
+    fit: &[usize],
+    t_s: &[f64],
+    left: &[f64],
+) -> [(f64, f64, f64, f64); LANES] {
+    let t = |i: usize| t_s[i];
+    let mut sums = [(0.0, 0.0, 0.0, 0.0); LANES];
+    let mut phasor: [(f64, f64); LANES] = std::array::from_fn(|l| (w[l] * t(fit[0])).sin_cos());
+    let mut step = f64::NAN;
+    let mut rotation = [(0.0, 1.0); LANES];
+    for (k, &i) in fit.iter().enumerate() {
+        if k > 0 {
+            if k % 256 == 0 {
+                for l in 0..LANES {
+                    phasor[l] = (w[l] * t(i)).sin_cos();
+                }
+            } else {
+                let dt = t(i) - t(fit[k - 1]);
+                if dt != step {
+                    step = dt;
+                    for l in 0..LANES {
+                        rotation[l] = (w[l] * dt).sin_cos();
+                    }
+                }
+                for l in 0..LANES {
+                    let (si, ci) = phasor[l];
+                    let (rs, rc) = rotation[l];
+                    phasor[l] = (si * rc + ci * rs, ci * rc - si * rs);
+                }
+            }
+        }
+        for l in 0..LANES {
+            let (si, ci) = phasor[l];
+            let (s, c, ss, cc) = &mut sums[l];
+            *s += left[i] * si;
+            *c += left[i] * ci;
+            *ss += si * si;
+            *cc += ci * ci;
+        }
+    }
+    sums
 }
 
 /// Direction classes: moving up, moving down, at rest after each.
