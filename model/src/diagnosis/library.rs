@@ -2,13 +2,15 @@
 //! nonlinear effect is tried at (a grid; the search keeps the one with the smallest fit
 //! error), and the physical meaning of the fitted coefficients.
 
-use std::sync::{Arc, OnceLock};
+use std::cell::RefCell;
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock};
 
 use crate::any_chain::AnyChain;
-use crate::zero_phase::low_pass;
+use crate::zero_phase::{low_pass, low_pass_into};
 
 use super::effect::Effect;
-use super::fit::{Model, Term, rms};
+use super::fit::{Model, Term, rms, scored_rows};
 use super::signals::Signals;
 
 /// The rig's chain for `rigid_body` and `payload`: the declared chain, and the same chain
@@ -25,18 +27,49 @@ pub struct ChainModel {
 /// A term's columns, shared between the models it is in.
 type Columns = Arc<Vec<Vec<f64>>>;
 
-/// Column factory on one prepared data set.
+/// The chain's torque of every joint at every row of one motion, for the declared chain
+/// and the one carrying 1 kg at the payload's position: computed when first asked for. One
+/// pass of Newton-Euler gives every joint's torque, so the diagnoses of the joints of one
+/// record share it.
+#[derive(Debug, Default)]
+pub(crate) struct ChainPass {
+    bare: OnceLock<Vec<Vec<f64>>>,
+    unit: OnceLock<Option<Vec<Vec<f64>>>>,
+}
+
+impl ChainPass {
+    fn bare(&self, signals: &Signals, chain: &ChainModel) -> &[Vec<f64>] {
+        self.bare
+            .get_or_init(|| chain_torques(signals, &chain.chain))
+    }
+
+    fn unit(&self, signals: &Signals, chain: &ChainModel) -> Option<&[Vec<f64>]> {
+        self.unit
+            .get_or_init(|| {
+                chain
+                    .unit_payload
+                    .as_ref()
+                    .map(|u| chain_torques(signals, u))
+            })
+            .as_deref()
+    }
+}
+
+/// Column factory on one prepared data set. It keeps what it builds for the rounds to come:
+/// a candidate's columns at a setting are the same in every round.
 pub(crate) struct Library<'a> {
-    signals: &'a Signals,
+    signals: Signals,
     joint: usize,
     chain: Option<&'a ChainModel>,
+    /// The chain's torques of every joint, shared with the other joints' libraries.
+    pass: Arc<ChainPass>,
     /// A speed above which the joint counts as moving: 5 % of the fit part's range of
     /// positions per second.
     pub moving_speed: f64,
     /// RMS of the fit part's velocity: the scale of the velocity settings' grids.
     velocity_scale: f64,
     /// The chain's torque of the target joint, and that of 1 kg at the payload's position:
-    /// computed when first asked for (a pass of Newton-Euler over every row).
+    /// taken from `pass` when first asked for.
     rigid_body: OnceLock<Option<Vec<f64>>>,
     payload: OnceLock<Option<Vec<f64>>>,
     /// The two chains' torques with their slopes in the target joint's `q`, `dq`, `ddq`,
@@ -44,9 +77,20 @@ pub(crate) struct Library<'a> {
     chain_slopes: OnceLock<Option<[ChainSlopes; 2]>>,
     /// The wavenumbers a position ripple is tried at.
     ripple_grid: Vec<f64>,
+    /// The fit part's rows clear of the filter's edges.
+    kept_fit_rows: Vec<usize>,
     /// The filtered columns of the effects without a setting, by [`Effect::preference`]:
     /// the same for every model they are added to, so filtered once.
     filtered: [OnceLock<Result<Columns, String>>; Effect::ALL.len()],
+    /// The filtered columns of the effects with a setting, by [`Effect::preference`], the
+    /// setting's bits and, for a Stribeck term, those of the model's Coulomb smoothing
+    /// velocity (its columns depend on it).
+    at_setting: Mutex<HashMap<(usize, u64, u64), Columns>>,
+    /// The same on the rows a model delayed by the last key's samples fits and scores.
+    scored_at_setting: Mutex<HashMap<(usize, u64, u64, usize), Columns>>,
+    /// The libraries on these signals corrected for each play before the position sensor
+    /// tried, by the play's bits.
+    plays: Mutex<HashMap<u64, Arc<Library<'a>>>>,
 }
 
 /// The setting a nonlinear effect's columns are built at, and the grid it is searched on
@@ -57,8 +101,18 @@ pub(crate) struct Setting {
 }
 
 impl<'a> Library<'a> {
-    pub fn new(signals: &'a Signals, joint: usize, chain: Option<&'a ChainModel>) -> Library<'a> {
-        let fit_rows = || (0..signals.holdout_from).filter(|&r| signals.is_kept(r));
+    /// The library of joint `joint` on `signals`; `pass` holds (or will hold) the chain's
+    /// torques on these signals' motion.
+    pub fn new(
+        signals: &Signals,
+        joint: usize,
+        chain: Option<&'a ChainModel>,
+        pass: Arc<ChainPass>,
+    ) -> Library<'a> {
+        let kept_fit_rows: Vec<usize> = (0..signals.holdout_from)
+            .filter(|&r| signals.is_kept(r))
+            .collect();
+        let fit_rows = || kept_fit_rows.iter().copied();
         let (lo, hi) = fit_rows()
             .map(|r| signals.q[joint][r])
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
@@ -69,16 +123,21 @@ impl<'a> Library<'a> {
         let velocity_scale = rms(&speeds).max(1e-12);
         let ripple_grid = ripple_grid(signals, joint, hi - lo);
         Library {
-            signals,
+            signals: signals.clone(),
             joint,
             chain,
+            pass,
             moving_speed,
             velocity_scale,
             rigid_body: OnceLock::new(),
             payload: OnceLock::new(),
             chain_slopes: OnceLock::new(),
             ripple_grid,
+            kept_fit_rows,
             filtered: Default::default(),
+            at_setting: Mutex::default(),
+            scored_at_setting: Mutex::default(),
+            plays: Mutex::default(),
         }
     }
 
@@ -86,7 +145,7 @@ impl<'a> Library<'a> {
         self.rigid_body
             .get_or_init(|| {
                 self.chain
-                    .map(|c| chain_torque(self.signals, self.joint, &c.chain))
+                    .map(|c| self.pass.bare(&self.signals, c)[self.joint].clone())
             })
             .as_ref()
     }
@@ -95,22 +154,39 @@ impl<'a> Library<'a> {
         self.payload
             .get_or_init(|| {
                 let c = self.chain?;
-                let loaded = chain_torque(self.signals, self.joint, c.unit_payload.as_ref()?);
+                let loaded = &self.pass.unit(&self.signals, c)?[self.joint];
                 let bare = self.rigid_body_column()?;
                 Some(loaded.iter().zip(bare).map(|(l, b)| l - b).collect())
             })
             .as_ref()
     }
 
+    /// The signals the library builds on.
+    pub fn signals(&self) -> &Signals {
+        &self.signals
+    }
+
+    /// The library on these signals corrected for a play of `play` before the target
+    /// joint's position sensor ([`Signals::with_play`]), built once per play.
+    pub fn with_play(&self, play: f64) -> Arc<Library<'a>> {
+        if let Some(l) = self.plays.lock().expect("unpoisoned").get(&play.to_bits()) {
+            return l.clone();
+        }
+        let corrected = Arc::new(self.corrected(&self.signals.with_play(self.joint, play)));
+        self.plays
+            .lock()
+            .expect("unpoisoned")
+            .insert(play.to_bits(), corrected.clone());
+        corrected
+    }
+
     /// A library on `corrected`: these signals with the target joint's position, velocity
     /// and acceleration changed a little (by a play's correction). The chain's columns are
     /// this library's moved along their slopes in the target joint's motion, instead of a
     /// new pass of Newton-Euler over every row for each play tried.
-    pub fn corrected<'b>(&self, corrected: &'b Signals) -> Library<'b>
-    where
-        'a: 'b,
-    {
-        let new = Library::new(corrected, self.joint, self.chain);
+    fn corrected(&self, corrected: &Signals) -> Library<'a> {
+        // The chain's columns are set below: no pass of Newton-Euler on the corrected motion.
+        let new = Library::new(corrected, self.joint, self.chain, Arc::default());
         if let Some(Some([bare, unit])) = self.chain.map(|_| self.slopes()) {
             let j = self.joint;
             let moved = |c: &ChainSlopes| -> Vec<f64> {
@@ -141,11 +217,19 @@ impl<'a> Library<'a> {
         self.chain_slopes
             .get_or_init(|| {
                 let c = self.chain?;
-                let bare = ChainSlopes::of(self.signals, self.joint, &c.chain);
-                let unit = c
-                    .unit_payload
-                    .as_ref()
-                    .map(|u| ChainSlopes::of(self.signals, self.joint, u));
+                let bare = ChainSlopes::of(
+                    &self.signals,
+                    self.joint,
+                    &c.chain,
+                    self.rigid_body_column()?.clone(),
+                );
+                let unit = c.unit_payload.as_ref().map(|u| {
+                    let value = self
+                        .pass
+                        .unit(&self.signals, c)
+                        .map_or_else(Vec::new, |t| t[self.joint].clone());
+                    ChainSlopes::of(&self.signals, self.joint, u, value)
+                });
                 Some([bare, unit.unwrap_or_default()])
             })
             .as_ref()
@@ -165,8 +249,8 @@ impl<'a> Library<'a> {
 
     /// Fraction of the fit rows at which the joint moves faster than `moving_speed`.
     pub fn moving_fraction(&self) -> f64 {
-        let s = self.signals;
-        let rows: Vec<usize> = (0..s.holdout_from).filter(|&r| s.is_kept(r)).collect();
+        let s = &self.signals;
+        let rows = &self.kept_fit_rows;
         let moving = rows
             .iter()
             .filter(|&&r| s.dq[self.joint][r].abs() > self.moving_speed)
@@ -210,8 +294,11 @@ impl<'a> Library<'a> {
     /// target is a smoothed step and not a switch of the filtered velocity. A gain's column
     /// is made of filtered columns already.
     pub fn term_at(&self, effect: Effect, model: &Model, value: f64) -> Result<Term, String> {
-        let columns = if self.setting(effect).is_some() || effect == Effect::Gain {
+        let columns = if effect == Effect::Gain {
             Arc::new(self.built(effect, model, value)?)
+        } else if self.setting(effect).is_some() {
+            let key = self.setting_key(effect, model, value);
+            remembered(&self.at_setting, key, || self.built(effect, model, value))?
         } else {
             if effect == Effect::Misalignment && !model.has(Effect::Gravity) {
                 return Err("needs gravity in the model: it tilts the gravity term".into());
@@ -229,7 +316,42 @@ impl<'a> Library<'a> {
             columns,
             settings,
             fixed: None,
+            scored_only: None,
         })
+    }
+
+    /// The term of `effect`, which has a setting, at `value`, its columns only on the rows
+    /// `model` (with its delay) fits and scores: built at every row and filtered, then
+    /// sampled, so the values are those of [`Library::term_at`].
+    pub fn scored_term_at(
+        &self,
+        effect: Effect,
+        model: &Model,
+        value: f64,
+    ) -> Result<Term, String> {
+        let setting = self.setting(effect).expect("an effect with a setting");
+        let (a, b, c) = self.setting_key(effect, model, value);
+        let d = model.delay;
+        let columns = remembered(&self.scored_at_setting, (a, b, c, d), || {
+            self.built_scored(effect, model, value, d)
+        })?;
+        Ok(Term {
+            effect,
+            columns,
+            settings: vec![(setting.name, value)],
+            fixed: None,
+            scored_only: Some(d),
+        })
+    }
+
+    /// What the columns of `effect` at `value` depend on besides the signals: the effect,
+    /// the setting and, for a Stribeck term, the model's Coulomb smoothing velocity.
+    fn setting_key(&self, effect: Effect, model: &Model, value: f64) -> (usize, u64, u64) {
+        let coulomb = match effect {
+            Effect::Stribeck => self.coulomb_velocity(model).to_bits(),
+            _ => 0,
+        };
+        (effect.preference(), value.to_bits(), coulomb)
     }
 
     /// The columns of `effect` at `value`, through the filter, a ripple's about its mean.
@@ -245,14 +367,58 @@ impl<'a> Library<'a> {
         if effect == Effect::PositionRipple {
             // About its mean on the fit part: over a range that holds no whole number of
             // periods a ripple has a mean, which is the offset's, not the ripple's.
-            let s = self.signals;
-            let rows: Vec<usize> = (0..s.holdout_from).filter(|&r| s.is_kept(r)).collect();
+            let rows = &self.kept_fit_rows;
             for c in &mut columns {
                 let mean = rows.iter().map(|&r| c[r]).sum::<f64>() / rows.len().max(1) as f64;
                 c.iter_mut().for_each(|v| *v -= mean);
             }
         }
         Ok(columns)
+    }
+
+    /// [`Library::built`] on the rows a model delayed by `d` samples fits and scores: for
+    /// one record, each column filtered into a buffer the thread keeps (so trying many
+    /// settings does not allocate a full-rate column for each) and sampled there.
+    fn built_scored(
+        &self,
+        effect: Effect,
+        model: &Model,
+        value: f64,
+        d: usize,
+    ) -> Result<Vec<Vec<f64>>, String> {
+        thread_local! {
+            static FILTERED: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
+        }
+        let s = &self.signals;
+        let (fit_rows, holdout_rows) = scored_rows(s, d);
+        let sample = |c: &[f64], mean: f64| -> Vec<f64> {
+            fit_rows
+                .iter()
+                .chain(&holdout_rows)
+                .map(|&r| c[r - d] - mean)
+                .collect()
+        };
+        let one_record = matches!(s.segments.as_slice(), [only] if only.len() == s.len());
+        let (Some(fc), true) = (s.cutoff_hz, one_record) else {
+            let full = self.built(effect, model, value)?;
+            return Ok(full.iter().map(|c| sample(c, 0.0)).collect());
+        };
+        let raw = self.columns(effect, model, value)?;
+        Ok(FILTERED.with_borrow_mut(|out| {
+            raw.iter()
+                .map(|c| {
+                    low_pass_into(c, fc, s.rate_hz, out);
+                    // As in `built`.
+                    let mean = if effect == Effect::PositionRipple {
+                        let rows = &self.kept_fit_rows;
+                        rows.iter().map(|&r| out[r]).sum::<f64>() / rows.len().max(1) as f64
+                    } else {
+                        0.0
+                    };
+                    sample(out, mean)
+                })
+                .collect()
+        }))
     }
 
     /// `x` through the records' zero-phase filter, record by record.
@@ -274,7 +440,7 @@ impl<'a> Library<'a> {
     }
 
     fn columns(&self, effect: Effect, model: &Model, value: f64) -> Result<Vec<Vec<f64>>, String> {
-        let s = self.signals;
+        let s = &self.signals;
         let q = &s.q[self.joint];
         let dq = &s.dq[self.joint];
         let ddq = &s.ddq[self.joint];
@@ -290,12 +456,7 @@ impl<'a> Library<'a> {
             Effect::Backlash => vec![self.last_direction(value)],
             Effect::CoulombFriction => vec![map(dq, |v| saturating_tanh(v / value))],
             Effect::Stribeck => {
-                let eps = model
-                    .terms
-                    .iter()
-                    .find(|t| t.effect == Effect::CoulombFriction)
-                    .and_then(|t| t.settings.first().map(|s| s.1))
-                    .unwrap_or(self.velocity_scale / 64.0);
+                let eps = self.coulomb_velocity(model);
                 vec![map(dq, |v| {
                     let x = v / value;
                     // exp(-x^2) is 0 in f64 beyond |x| = 27.3.
@@ -340,6 +501,17 @@ impl<'a> Library<'a> {
         })
     }
 
+    /// The smoothing velocity of the model's Coulomb term, which a Stribeck term shares (a
+    /// 64th of the velocity's RMS without one).
+    fn coulomb_velocity(&self, model: &Model) -> f64 {
+        model
+            .terms
+            .iter()
+            .find(|t| t.effect == Effect::CoulombFriction)
+            .and_then(|t| t.settings.first().map(|s| s.1))
+            .unwrap_or(self.velocity_scale / 64.0)
+    }
+
     /// Sign of the last motion faster than `switch_velocity`, record by record (0 before
     /// the first).
     fn last_direction(&self, switch_velocity: f64) -> Vec<f64> {
@@ -356,6 +528,22 @@ impl<'a> Library<'a> {
         }
         direction
     }
+}
+
+/// The columns under `key` in `memory`, built by `build` the first time.
+fn remembered<K: std::hash::Hash + Eq>(
+    memory: &Mutex<HashMap<K, Columns>>,
+    key: K,
+    build: impl FnOnce() -> Result<Vec<Vec<f64>>, String>,
+) -> Result<Columns, String> {
+    if let Some(c) = memory.lock().expect("unpoisoned").get(&key) {
+        return Ok(c.clone());
+    }
+    // Built unlocked: another effect's thread may use the memory meanwhile (no two
+    // threads build the same effect's columns).
+    let c = Arc::new(build()?);
+    memory.lock().expect("unpoisoned").insert(key, c.clone());
+    Ok(c)
 }
 
 /// `tanh x`, which is +-1 in f64 beyond |x| = 19.1: a Coulomb switch saturates on most rows.
@@ -423,26 +611,28 @@ fn ripple_grid(signals: &Signals, joint: usize, range: f64) -> Vec<f64> {
     grid
 }
 
-/// The chain's inverse dynamics at every row, joint `joint`'s torque.
-fn chain_torque(signals: &Signals, joint: usize, chain: &AnyChain) -> Vec<f64> {
+/// The chain's inverse dynamics at every row: each joint's torque.
+fn chain_torques(signals: &Signals, chain: &AnyChain) -> Vec<Vec<f64>> {
     let n = chain.len();
     let mut q = vec![0.0; n];
     let mut dq = vec![0.0; n];
     let mut ddq = vec![0.0; n];
     let mut bias = vec![0.0; n];
     let mut inertial = vec![0.0; n];
-    (0..signals.len())
-        .map(|r| {
-            for j in 0..n.min(signals.q.len()) {
-                q[j] = signals.q[j][r];
-                dq[j] = signals.dq[j][r];
-                ddq[j] = signals.ddq[j][r];
-            }
-            chain.bias_into(&q, &dq, &mut bias);
-            chain.inertial_into(&q, &ddq, &mut inertial);
-            bias[joint] + inertial[joint]
-        })
-        .collect()
+    let mut out = vec![Vec::with_capacity(signals.len()); n];
+    for r in 0..signals.len() {
+        for j in 0..n.min(signals.q.len()) {
+            q[j] = signals.q[j][r];
+            dq[j] = signals.dq[j][r];
+            ddq[j] = signals.ddq[j][r];
+        }
+        chain.bias_into(&q, &dq, &mut bias);
+        chain.inertial_into(&q, &ddq, &mut inertial);
+        for (j, series) in out.iter_mut().enumerate() {
+            series.push(bias[j] + inertial[j]);
+        }
+    }
+    out
 }
 
 /// A chain's torque of one joint at every row and its slopes in that joint's position,
@@ -457,9 +647,9 @@ struct ChainSlopes {
 }
 
 impl ChainSlopes {
-    /// The torque at every row; the slopes, which vary as smoothly as the motion, at every
-    /// `signals.stride / 2`-th row and linearly between.
-    fn of(signals: &Signals, joint: usize, chain: &AnyChain) -> ChainSlopes {
+    /// The torque at every row (`value`, from the chain's pass); the slopes, which vary as
+    /// smoothly as the motion, at every `signals.stride / 2`-th row and linearly between.
+    fn of(signals: &Signals, joint: usize, chain: &AnyChain, value: Vec<f64>) -> ChainSlopes {
         let n = chain.len();
         let (mut q, mut dq, mut ddq) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         let (mut bias, mut inertial) = (vec![0.0; n], vec![0.0; n]);
@@ -469,7 +659,7 @@ impl ChainSlopes {
         let every = (signals.stride / 2).max(1);
         let (hq, hdq) = (1e-5, 1e-4);
         let mut out = ChainSlopes {
-            value: chain_torque(signals, joint, chain),
+            value,
             ..ChainSlopes::default()
         };
         let mut at = Vec::new();
