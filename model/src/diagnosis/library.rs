@@ -671,22 +671,27 @@ impl ChainSlopes {
                 dq[j] = signals.dq[j][r];
                 ddq[j] = signals.ddq[j][r];
             }
-            let mut torque = |q: &[f64], dq: &[f64]| {
+            let mut bias_at = |q: &[f64], dq: &[f64]| {
                 chain.bias_into(q, dq, &mut bias);
+                bias[joint]
+            };
+            let mut inertial_at = |q: &[f64]| {
                 chain.inertial_into(q, &ddq, &mut inertial);
-                bias[joint] + inertial[joint]
+                inertial[joint]
             };
             let (q0, v0) = (q[joint], dq[joint]);
             q[joint] = q0 + hq;
-            let plus = torque(&q, &dq);
+            let plus = bias_at(&q, &dq) + inertial_at(&q);
             q[joint] = q0 - hq;
-            let minus = torque(&q, &dq);
+            let minus = bias_at(&q, &dq) + inertial_at(&q);
             q[joint] = q0;
             d_q.push((plus - minus) / (2.0 * hq));
+            // The inertial part does not depend on the velocity: one pass for both.
+            let at_q0 = inertial_at(&q);
             dq[joint] = v0 + hdq;
-            let plus = torque(&q, &dq);
+            let plus = bias_at(&q, &dq) + at_q0;
             dq[joint] = v0 - hdq;
-            let minus = torque(&q, &dq);
+            let minus = bias_at(&q, &dq) + at_q0;
             dq[joint] = v0;
             d_dq.push((plus - minus) / (2.0 * hdq));
             chain.inertial_into(&q, &unit, &mut inertial);
