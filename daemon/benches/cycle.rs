@@ -13,16 +13,7 @@ fn bench_cycle(c: &mut Criterion) {
             .join("../config/rigs")
             .join(rig_file);
         let rig = Rig::load(&path, &[]).expect("shipped rig file loads");
-        let sines: Vec<String> = rig
-            .joints
-            .iter()
-            .map(|j| {
-                format!(
-                    "sine:joint={},amp_deg=12.5,offset_deg=17.5,freq_hz=0.05",
-                    j.name
-                )
-            })
-            .collect();
+        let sines = exo_daemon::plan::group1_sines(&rig);
         let sines: Vec<&str> = sines.iter().map(String::as_str).collect();
         let mut offline =
             Offline::new(&rig, LawKind::Pid, RunLength::UntilSignal, &sines).expect("offline run");

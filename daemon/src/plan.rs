@@ -101,6 +101,20 @@ pub enum PlanError {
     },
 }
 
+/// The 0.05 Hz sine of 000_e3691d2c67c97e6f.txt Group 1 (amplitude 12.5 deg about 17.5 deg)
+/// on every joint of `rig`, as `--traj` specs: the run the benches and tests measure.
+pub fn group1_sines(rig: &Rig) -> Vec<String> {
+    rig.joints
+        .iter()
+        .map(|j| {
+            format!(
+                "sine:joint={},amp_deg=12.5,offset_deg=17.5,freq_hz=0.05",
+                j.name
+            )
+        })
+        .collect()
+}
+
 /// The law `--law name` means on `rig`: the rig file's `control.law` when none is given.
 ///
 /// # Errors

@@ -58,16 +58,7 @@ fn run_case(tag: &str, overrides: &[String]) -> bool {
         panic!("an EtherCAT rig");
     };
     let bus = EtherCatBus::start(bus).expect("the emulated segment comes up");
-    let sines: Vec<String> = rig
-        .joints
-        .iter()
-        .map(|j| {
-            format!(
-                "sine:joint={},amp_deg=12.5,offset_deg=17.5,freq_hz=0.05",
-                j.name
-            )
-        })
-        .collect();
+    let sines = exo_daemon::plan::group1_sines(&rig);
     let sines: Vec<&str> = sines.iter().map(String::as_str).collect();
     let mut offline = Offline::on_bus(
         &rig,
