@@ -11,14 +11,13 @@ use exo_control::{
     ControlLaw, JointReport, JointState, LawInput, LawOutput, ReferenceTable, TrackingMetrics,
     Trajectory, VelocityFilter, build_law,
 };
-use exo_drivers::{Bus, BusError, Devices, InputImage, JointMeasurement, OutputImage};
+use exo_drivers::{Bus, BusError, Devices, Histogram, InputImage, JointMeasurement, OutputImage};
 use exo_ipc::{
     BusFault, JointSample, LAYOUT_VERSION, LoopStats, StateSample, StopCause, StopState,
 };
 use exo_rig::{Actuator, BusConfig, LawKind, MAX_JOINTS, Rig};
 
 use crate::clock::Clock;
-use crate::histogram::Histogram;
 use crate::interlock::Interlock;
 use crate::link::{Command, Outcome, Refusal, Reply, RtLink};
 

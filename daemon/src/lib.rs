@@ -3,7 +3,6 @@
 
 pub mod clock;
 pub mod cycle;
-pub mod histogram;
 pub mod interlock;
 pub mod ipc_server;
 pub mod link;

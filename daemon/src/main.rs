@@ -101,7 +101,7 @@ fn run(cli: &Cli, rig: &Rig) -> anyhow::Result<ExitCode> {
             VirtualBus::new(rig).with_context(|| format!("{}: [sim]", rig.source.display()))?,
         ),
         BusConfig::EtherCat(segment) => Box::new(
-            EtherCatBus::start(segment)
+            EtherCatBus::start(segment, rig.period_ns)
                 .with_context(|| format!("{}: [bus]", rig.source.display()))?,
         ),
         BusConfig::SocketCan { interface } => {

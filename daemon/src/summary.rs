@@ -1,13 +1,12 @@
 //! The summary a run leaves behind (`--summary-json`): counts, timing distributions in us,
 //! the stop, and per-joint tracking in degrees (human units: this is a report).
 
-use exo_drivers::{BusStats, DcStats};
+use exo_drivers::{BusStats, DcStats, Histogram};
 use exo_ipc::StopState;
 use exo_rig::{LawKind, Rig, StopBehaviour};
 use serde::Serialize;
 
 use crate::cycle::Cycle;
-use crate::histogram::Histogram;
 use crate::rt::RtStatus;
 
 /// Degrees per radian (ISE scales with its square).
@@ -54,8 +53,8 @@ pub struct BusSummary {
 }
 
 /// The distributed clocks' side of the cycles: the DC system time each cycle's frame read
-/// from the reference clock. exod's cycle runs on its own clock, so the offset walks through
-/// the SYNC0 period at the drift between the two clocks.
+/// from the reference clock, and where in the SYNC0 period the frame fell (exod's cycle is
+/// phase-locked to mid-period).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct DcSummary {
     /// SYNC0's period, us.
@@ -79,12 +78,8 @@ impl DcSummary {
         DcSummary {
             sync0_period_us: us(dc.sync0_period_ns),
             system_time_ns: dc.system_time_ns,
-            cycles: dc.cycles(),
-            cycle_start_offset_us: Quantiles {
-                p50: us(dc.offset_quantile_ns(0.50)),
-                p99: us(dc.offset_quantile_ns(0.99)),
-                max: us(dc.offset_max_ns()),
-            },
+            cycles: dc.offsets().count(),
+            cycle_start_offset_us: Quantiles::of(dc.offsets()),
             drift_ppm: dc.drift_ppm(),
             time_errors: dc.time_errors,
         }
@@ -93,14 +88,9 @@ impl DcSummary {
 
 impl BusSummary {
     fn of(stats: &BusStats) -> BusSummary {
-        let us = |ns: u64| ns as f64 / 1_000.0;
         BusSummary {
             cycles: stats.cycles,
-            round_trip_us: Quantiles {
-                p50: us(stats.round_trip_quantile_ns(0.50)),
-                p99: us(stats.round_trip_quantile_ns(0.99)),
-                max: us(stats.round_trip_max_ns()),
-            },
+            round_trip_us: Quantiles::of(stats.round_trips()),
             frames_lost: stats.frames_lost,
             wkc_errors: stats.wkc_errors,
             not_op_cycles: stats.not_op_cycles,

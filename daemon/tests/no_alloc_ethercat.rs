@@ -57,7 +57,7 @@ fn run_case(tag: &str, overrides: &[String]) -> bool {
     let BusConfig::EtherCat(bus) = &rig.bus else {
         panic!("an EtherCAT rig");
     };
-    let bus = EtherCatBus::start(bus).expect("the emulated segment comes up");
+    let bus = EtherCatBus::start(bus, rig.period_ns).expect("the emulated segment comes up");
     let sines = exo_daemon::plan::group1_sines(&rig);
     let sines: Vec<&str> = sines.iter().map(String::as_str).collect();
     let mut offline = Offline::on_bus(
@@ -83,16 +83,19 @@ fn run_case(tag: &str, overrides: &[String]) -> bool {
         stats.cycles,
         stats.frames_lost,
         stats.wkc_errors,
-        stats.round_trip_quantile_ns(0.5) / 1000,
-        stats.round_trip_max_ns() / 1000,
+        stats.round_trips().quantile_ns(0.5) / 1000,
+        stats.round_trips().max_ns() / 1000,
         stats.dc,
     );
     assert_eq!(allocations, 0, "the EtherCAT cycle allocated");
     assert!(
-        stats.round_trips() > 2_000,
+        stats.round_trips().count() > 2_000,
         "the cycles exchanged frames: {stats:?}"
     );
-    let dc = stats.dc.as_ref().is_some_and(|dc| dc.cycles() > 2_000);
+    let dc = stats
+        .dc
+        .as_ref()
+        .is_some_and(|dc| dc.offsets().count() > 2_000);
     drop(segment);
     dc
 }

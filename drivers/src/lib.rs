@@ -8,12 +8,14 @@
 mod bus;
 mod devices;
 pub mod ethercat;
+mod histogram;
 mod profiles;
 mod virtual_bus;
 
 pub use bus::{Bus, BusError, Injection, InputImage, NotSimulated, OutputImage};
 pub use devices::{DeviceFault, DeviceFaultKind, Devices, JointMeasurement};
 pub use ethercat::{BusStats, DcStats, EtherCatBus};
+pub use histogram::Histogram;
 pub use profiles::{
     CuffSensorProfile, EncoderProfile, LoadCellProfile, PressureFeedbackProfile, SetpointProfile,
     TorqueSensorProfile,

@@ -25,9 +25,6 @@ pub struct EtherCatSegment {
     /// start-up when `distributed_clocks` (`dc_static_sync_iterations`, 0..=100000, default
     /// 1000).
     pub dc_static_sync_iterations: u32,
-    /// The rig's cycle period, ns (not a `[bus]` key): SYNC0's period with distributed
-    /// clocks.
-    pub cycle_period_ns: u64,
     /// A cycle whose frame has not come back after this is a lost frame (`reply_timeout_us`,
     /// 50..=period, default half the period), ns.
     pub reply_timeout_ns: u64,

@@ -171,11 +171,10 @@ fn identities_and_timeouts_can_be_overridden() {
 }
 
 #[test]
-fn distributed_clocks_take_their_period_from_the_rig() {
+fn distributed_clocks_and_their_static_sync_are_settable() {
     let bus = segment(&text_of(THREE_DOF_ETHERCAT), &[]);
     assert!(!bus.distributed_clocks);
     assert_eq!(bus.dc_static_sync_iterations, 1000);
-    assert_eq!(bus.cycle_period_ns, 1_000_000);
     let bus = segment(
         &text_of(THREE_DOF_ETHERCAT),
         &[

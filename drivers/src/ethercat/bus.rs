@@ -136,12 +136,6 @@ pub enum StartError {
     /// The rig file asks for something this driver does not do yet.
     #[error("{0}")]
     Unsupported(&'static str),
-    /// The rig's period cannot be a SYNC0 cycle.
-    #[error("SYNC0's period must be 1 ns to 4.29 s; the rig's period is {period_ns} ns")]
-    Sync0Period {
-        /// The rig's period, ns.
-        period_ns: u64,
-    },
 }
 
 /// What to do about a refused raw socket.
@@ -186,17 +180,13 @@ impl std::fmt::Debug for EtherCatBus {
 impl EtherCatBus {
     /// Opens `segment.interface`, brings the segment to OP, checks every SubDevice's
     /// identity and process data against the rig file, and makes the first exchange.
+    /// `period_ns` is the rig's cycle: SYNC0's period with distributed clocks.
     ///
     /// # Errors
     /// [`StartError`], naming the interface, the stage, or the SubDevice.
-    pub fn start(segment: &EtherCatSegment) -> Result<EtherCatBus, StartError> {
+    pub fn start(segment: &EtherCatSegment, period_ns: u64) -> Result<EtherCatBus, StartError> {
         let dc = segment.distributed_clocks;
-        let sync0_period = Duration::from_nanos(segment.cycle_period_ns);
-        if dc && !(1..=u64::from(u32::MAX)).contains(&segment.cycle_period_ns) {
-            return Err(StartError::Sync0Period {
-                period_ns: segment.cycle_period_ns,
-            });
-        }
+        let sync0_period = Duration::from_nanos(period_ns);
         let interface = segment.interface.clone();
         let socket = RawSocket::open(&interface).map_err(|source| StartError::Socket {
             interface: interface.clone(),
@@ -347,11 +337,11 @@ impl EtherCatBus {
             last_exchange: Err(BusError::Timeout),
             frame: 0,
             stats: if dc {
-                BusStats::with_dc(segment.cycle_period_ns)
+                BusStats::with_dc(period_ns)
             } else {
                 BusStats::default()
             },
-            phase_lock: dc.then(|| PhaseLock::new(segment.cycle_period_ns)),
+            phase_lock: dc.then(|| PhaseLock::new(period_ns)),
         };
         // The first inputs, with every output at zero.
         bus.exchange(&OutputImage::default());

@@ -167,7 +167,6 @@ mod tests {
             interface: "exo-test".into(),
             distributed_clocks: false,
             dc_static_sync_iterations: 0,
-            cycle_period_ns: 1_000_000,
             reply_timeout_ns: 500_000,
             max_bad_cycles: 3,
             startup_timeout_ns: 5_000_000_000,

@@ -3,60 +3,7 @@
 
 use std::time::Instant;
 
-/// Width of one histogram bucket, ns.
-const BUCKET_NS: u64 = 1_000;
-/// Buckets: 1 us each up to 20 ms; longer values go into the last.
-const BUCKETS: usize = 20_000;
-
-/// A distribution of durations in 1-us buckets, allocated once.
-#[derive(Clone)]
-struct Histogram {
-    counts: Box<[u32; BUCKETS]>,
-    samples: u64,
-    sum_ns: u64,
-    max_ns: u64,
-}
-
-impl Default for Histogram {
-    fn default() -> Histogram {
-        Histogram {
-            counts: Box::new([0; BUCKETS]),
-            samples: 0,
-            sum_ns: 0,
-            max_ns: 0,
-        }
-    }
-}
-
-impl Histogram {
-    fn record(&mut self, ns: u64) {
-        let bucket = ((ns / BUCKET_NS) as usize).min(BUCKETS - 1);
-        self.counts[bucket] = self.counts[bucket].saturating_add(1);
-        self.samples += 1;
-        self.sum_ns = self.sum_ns.saturating_add(ns);
-        self.max_ns = self.max_ns.max(ns);
-    }
-
-    fn mean_ns(&self) -> u64 {
-        self.sum_ns.checked_div(self.samples).unwrap_or(0)
-    }
-
-    /// The `q` quantile (0 to 1), to the bucket's upper edge, ns; 0 before the first sample.
-    fn quantile_ns(&self, q: f64) -> u64 {
-        if self.samples == 0 {
-            return 0;
-        }
-        let rank = ((q.clamp(0.0, 1.0) * self.samples as f64).ceil() as u64).max(1);
-        let mut seen = 0u64;
-        for (bucket, count) in self.counts.iter().enumerate() {
-            seen += u64::from(*count);
-            if seen >= rank && bucket < BUCKETS - 1 {
-                return ((bucket as u64 + 1) * BUCKET_NS).min(self.max_ns);
-            }
-        }
-        self.max_ns
-    }
-}
+use crate::Histogram;
 
 /// Counts of a bus's cycles and a histogram of their round trips.
 #[derive(Clone, Default)]
@@ -82,8 +29,8 @@ impl std::fmt::Debug for BusStats {
             .field("frames_lost", &self.frames_lost)
             .field("wkc_errors", &self.wkc_errors)
             .field("not_op_cycles", &self.not_op_cycles)
-            .field("round_trip_p50_ns", &self.round_trip_quantile_ns(0.5))
-            .field("round_trip_max_ns", &self.round_trip_max_ns())
+            .field("round_trip_p50_ns", &self.round_trips.quantile_ns(0.5))
+            .field("round_trip_max_ns", &self.round_trips.max_ns())
             .field("dc", &self.dc)
             .finish()
     }
@@ -109,25 +56,9 @@ impl BusStats {
         self.last_round_trip_ns
     }
 
-    /// Completed round trips recorded.
-    pub fn round_trips(&self) -> u64 {
-        self.round_trips.samples
-    }
-
-    /// Mean round trip, ns (0 before the first).
-    pub fn round_trip_mean_ns(&self) -> u64 {
-        self.round_trips.mean_ns()
-    }
-
-    /// Longest round trip, ns.
-    pub fn round_trip_max_ns(&self) -> u64 {
-        self.round_trips.max_ns
-    }
-
-    /// The `q` quantile (0 to 1) of the round trips, to the bucket's upper edge, ns; 0 before
-    /// the first.
-    pub fn round_trip_quantile_ns(&self, q: f64) -> u64 {
-        self.round_trips.quantile_ns(q)
+    /// The completed round trips, ns.
+    pub fn round_trips(&self) -> &Histogram {
+        &self.round_trips
     }
 }
 
@@ -156,7 +87,7 @@ impl std::fmt::Debug for DcStats {
             .field("sync0_period_ns", &self.sync0_period_ns)
             .field("system_time_ns", &self.system_time_ns)
             .field("time_errors", &self.time_errors)
-            .field("offset_p50_ns", &self.offset_quantile_ns(0.5))
+            .field("offset_p50_ns", &self.offsets.quantile_ns(0.5))
             .finish_non_exhaustive()
     }
 }
@@ -170,7 +101,7 @@ impl DcStats {
             time_errors: 0,
             first: None,
             last_sent: None,
-            offsets: Histogram::default(),
+            offsets: Histogram::new(),
         }
     }
 
@@ -194,20 +125,10 @@ impl DcStats {
         true
     }
 
-    /// Cycles recorded.
-    pub fn cycles(&self) -> u64 {
-        self.offsets.samples
-    }
-
-    /// The `q` quantile (0 to 1) of the cycle-start offsets (the frame's time at the
-    /// reference clock after the last SYNC0 pulse), to 1 us, ns; 0 before the first.
-    pub fn offset_quantile_ns(&self, q: f64) -> u64 {
-        self.offsets.quantile_ns(q)
-    }
-
-    /// The largest cycle-start offset, ns.
-    pub fn offset_max_ns(&self) -> u64 {
-        self.offsets.max_ns
+    /// Where each recorded cycle's frame passed the reference clock after the last SYNC0
+    /// pulse, ns.
+    pub fn offsets(&self) -> &Histogram {
+        &self.offsets
     }
 
     /// How much faster the DC system time ran than exod's `CLOCK_MONOTONIC` between the first
@@ -231,20 +152,15 @@ mod tests {
     use super::*;
 
     #[test]
-    fn quantiles_come_from_the_buckets() {
+    fn round_trips_are_kept_with_the_latest() {
         let mut stats = BusStats::default();
-        assert_eq!(stats.round_trip_quantile_ns(0.5), 0);
+        assert_eq!(stats.last_round_trip_ns(), 0);
         for us in 1..=100u64 {
             stats.record_round_trip(us * 1000 - 500);
         }
-        assert_eq!(stats.round_trips(), 100);
-        assert_eq!(stats.round_trip_quantile_ns(0.5), 50_000);
-        assert_eq!(stats.round_trip_quantile_ns(0.99), 99_000);
-        assert_eq!(stats.round_trip_max_ns(), 99_500);
-        assert_eq!(stats.round_trip_quantile_ns(1.0), 99_500);
-        assert_eq!(stats.round_trip_mean_ns(), 50_000);
-        stats.record_round_trip(1_000_000_000);
-        assert_eq!(stats.round_trip_quantile_ns(1.0), 1_000_000_000);
+        assert_eq!(stats.round_trips().count(), 100);
+        assert_eq!(stats.round_trips().quantile_ns(0.5), 50_000);
+        assert_eq!(stats.last_round_trip_ns(), 99_500);
     }
 
     #[test]
@@ -260,14 +176,13 @@ mod tests {
         }
         assert!(!dc.record(start + Duration::from_millis(10), 5_000_000_000, 0));
         assert_eq!(dc.time_errors, 1);
-        assert_eq!(dc.cycles(), 10);
+        assert_eq!(dc.offsets().count(), 10);
         assert_eq!(dc.system_time_ns, 5_000_000_000 + 9 * 1_000_100);
         assert_eq!(
-            dc.offset_quantile_ns(0.5),
+            dc.offsets().quantile_ns(0.5),
             200_900,
             "the bucket, capped at the largest"
         );
-        assert_eq!(dc.offset_max_ns(), 200_900);
         let drift = dc.drift_ppm().unwrap();
         assert!((drift - 100.0).abs() < 1e-6, "{drift}");
     }

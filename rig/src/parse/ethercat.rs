@@ -74,7 +74,6 @@ pub(super) fn read_ethercat_bus(
         interface: interface?,
         distributed_clocks: distributed_clocks?,
         dc_static_sync_iterations: dc_static_sync_iterations?,
-        cycle_period_ns: period_ns?,
         reply_timeout_ns: reply_timeout_us? as u64 * 1000,
         max_bad_cycles: max_bad_cycles?,
         startup_timeout_ns: startup_timeout_ms? * 1_000_000,

@@ -1,5 +1,5 @@
-//! Preallocated latency histograms: recording is one array increment, so the RT thread can
-//! keep full distributions without allocating.
+//! Preallocated duration histograms (the cycle's timing, a bus's round trips): recording is
+//! one array increment, so the RT thread can keep full distributions without allocating.
 
 /// Bin width, ns.
 const BIN_NS: u64 = 1_000;
