@@ -108,6 +108,20 @@ impl AnyChain {
         })
     }
 
+    /// `M(q) ddq + H(q, dq) + G(q)` into `out`: the joint torques of motion `q`, `dq`, `ddq`
+    /// (rad, rad/s, rad/s^2), N m, in one Newton-Euler pass. Slices as for
+    /// [`gravity_into`](Self::gravity_into).
+    pub fn inverse_dynamics_into(&self, q: &[f64], dq: &[f64], ddq: &[f64], out: &mut [f64]) {
+        with_chain!(self, c => {
+            let t = c.inverse_dynamics(
+                &JointVector::from_fn(|i, _| q[i]),
+                &JointVector::from_fn(|i, _| dq[i]),
+                &JointVector::from_fn(|i, _| ddq[i]),
+            );
+            out[..t.len()].copy_from_slice(t.as_slice());
+        })
+    }
+
     /// `H(q, dq) + G(q)` into `out`: Coriolis, centrifugal and gravity torques at `q` (rad)
     /// and `dq` (rad/s), N m. Slices as for [`gravity_into`](Self::gravity_into).
     pub fn bias_into(&self, q: &[f64], dq: &[f64], out: &mut [f64]) {

@@ -7,10 +7,10 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
 
 use crate::any_chain::AnyChain;
-use crate::zero_phase::{low_pass, low_pass_into};
+use crate::zero_phase::{low_pass, low_pass_into, low_pass_pair_into};
 
 use super::effect::Effect;
-use super::fit::{Model, Term, rms, scored_rows};
+use super::fit::{Model, Term, scored_rows};
 use super::signals::Signals;
 
 /// The rig's chain for `rigid_body` and `payload`: the declared chain, and the same chain
@@ -75,8 +75,13 @@ pub(crate) struct Library<'a> {
     /// The two chains' torques with their slopes in the target joint's `q`, `dq`, `ddq`,
     /// for [`Library::corrected`].
     chain_slopes: OnceLock<Option<[ChainSlopes; 2]>>,
-    /// The wavenumbers a position ripple is tried at.
-    ripple_grid: Vec<f64>,
+    /// The fit part's range of positions.
+    position_range: f64,
+    /// The wavenumbers a position ripple is tried at, when first asked for (a library
+    /// corrected for a play may never be).
+    ripple_grid: OnceLock<Vec<f64>>,
+    /// The position's white-noise level, record by record, for the plays' corrections.
+    position_noise: OnceLock<Vec<f64>>,
     /// The fit part's rows clear of the filter's edges.
     kept_fit_rows: Vec<usize>,
     /// The filtered columns of the effects without a setting, by [`Effect::preference`]:
@@ -119,9 +124,10 @@ impl<'a> Library<'a> {
                 (a.min(v), b.max(v))
             });
         let moving_speed = (0.05 * (hi - lo)).max(1e-12);
-        let speeds: Vec<f64> = fit_rows().map(|r| signals.dq[joint][r]).collect();
-        let velocity_scale = rms(&speeds).max(1e-12);
-        let ripple_grid = ripple_grid(signals, joint, hi - lo);
+        let square_speeds: f64 = fit_rows().map(|r| signals.dq[joint][r].powi(2)).sum();
+        let velocity_scale = (square_speeds / kept_fit_rows.len().max(1) as f64)
+            .sqrt()
+            .max(1e-12);
         Library {
             signals: signals.clone(),
             joint,
@@ -132,7 +138,9 @@ impl<'a> Library<'a> {
             rigid_body: OnceLock::new(),
             payload: OnceLock::new(),
             chain_slopes: OnceLock::new(),
-            ripple_grid,
+            position_range: hi - lo,
+            ripple_grid: OnceLock::new(),
+            position_noise: OnceLock::new(),
             kept_fit_rows,
             filtered: Default::default(),
             at_setting: Mutex::default(),
@@ -172,7 +180,10 @@ impl<'a> Library<'a> {
         if let Some(l) = self.plays.lock().expect("unpoisoned").get(&play.to_bits()) {
             return l.clone();
         }
-        let corrected = Arc::new(self.corrected(&self.signals.with_play(self.joint, play)));
+        let noise = self
+            .position_noise
+            .get_or_init(|| self.signals.raw_position_noise(self.joint));
+        let corrected = Arc::new(self.corrected(&self.signals.with_play(self.joint, play, noise)));
         self.plays
             .lock()
             .expect("unpoisoned")
@@ -280,7 +291,10 @@ impl<'a> Library<'a> {
             }),
             Effect::PositionRipple => Some(Setting {
                 name: "k",
-                grid: self.ripple_grid.clone(),
+                grid: self
+                    .ripple_grid
+                    .get_or_init(|| ripple_grid(&self.signals, self.joint, self.position_range))
+                    .clone(),
             }),
             _ => None,
         }
@@ -333,7 +347,10 @@ impl<'a> Library<'a> {
         let (a, b, c) = self.setting_key(effect, model, value);
         let d = model.delay;
         let columns = remembered(&self.scored_at_setting, (a, b, c, d), || {
-            self.built_scored(effect, model, value, d)
+            Ok(self
+                .built_scored(effect, model, &[value], d)?
+                .pop()
+                .expect("one value's columns"))
         })?;
         Ok(Term {
             effect,
@@ -376,49 +393,119 @@ impl<'a> Library<'a> {
         Ok(columns)
     }
 
-    /// [`Library::built`] on the rows a model delayed by `d` samples fits and scores: for
-    /// one record, each column filtered into a buffer the thread keeps (so trying many
-    /// settings does not allocate a full-rate column for each) and sampled there.
+    /// Builds the columns of `effect`, which has a setting, at each of `values` on the rows
+    /// `model` (with its delay) fits and scores, as [`Library::scored_term_at`] will ask
+    /// for them: a grid's settings built together filter their columns two at a time.
+    pub fn remember_scored(
+        &self,
+        effect: Effect,
+        model: &Model,
+        values: &[f64],
+    ) -> Result<(), String> {
+        let d = model.delay;
+        let key = |v: f64| {
+            let (a, b, c) = self.setting_key(effect, model, v);
+            (a, b, c, d)
+        };
+        let missing: Vec<f64> = {
+            let memory = self.scored_at_setting.lock().expect("unpoisoned");
+            values
+                .iter()
+                .copied()
+                .filter(|v| !memory.contains_key(&key(*v)))
+                .collect()
+        };
+        let built = self.built_scored(effect, model, &missing, d)?;
+        let mut memory = self.scored_at_setting.lock().expect("unpoisoned");
+        for (v, columns) in missing.into_iter().zip(built) {
+            memory.entry(key(v)).or_insert_with(|| Arc::new(columns));
+        }
+        Ok(())
+    }
+
+    /// [`Library::built`] at each of `values` on the rows a model delayed by `d` samples
+    /// fits and scores. For one record, the columns are built and filtered two at a time in
+    /// buffers the thread keeps (so trying many settings does not allocate a full-rate
+    /// column for each; a pair shares one pass of the filter) and sampled there.
     fn built_scored(
         &self,
         effect: Effect,
         model: &Model,
-        value: f64,
+        values: &[f64],
         d: usize,
-    ) -> Result<Vec<Vec<f64>>, String> {
+    ) -> Result<Vec<Vec<Vec<f64>>>, String> {
         thread_local! {
-            static FILTERED: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
+            static RAW: RefCell<[Vec<f64>; 2]> = const { RefCell::new([Vec::new(), Vec::new()]) };
+            static FILTERED: RefCell<Vec<[f64; 2]>> = const { RefCell::new(Vec::new()) };
         }
         let s = &self.signals;
         let (fit_rows, holdout_rows) = scored_rows(s, d);
-        let sample = |c: &[f64], mean: f64| -> Vec<f64> {
+        let sample = |c: &dyn Fn(usize) -> f64, mean: f64| -> Vec<f64> {
             fit_rows
                 .iter()
                 .chain(&holdout_rows)
-                .map(|&r| c[r - d] - mean)
+                .map(|&r| c(r - d) - mean)
                 .collect()
         };
         let one_record = matches!(s.segments.as_slice(), [only] if only.len() == s.len());
         let (Some(fc), true) = (s.cutoff_hz, one_record) else {
-            let full = self.built(effect, model, value)?;
-            return Ok(full.iter().map(|c| sample(c, 0.0)).collect());
-        };
-        let raw = self.columns(effect, model, value)?;
-        Ok(FILTERED.with_borrow_mut(|out| {
-            raw.iter()
-                .map(|c| {
-                    low_pass_into(c, fc, s.rate_hz, out);
-                    // As in `built`.
-                    let mean = if effect == Effect::PositionRipple {
-                        let rows = &self.kept_fit_rows;
-                        rows.iter().map(|&r| out[r]).sum::<f64>() / rows.len().max(1) as f64
-                    } else {
-                        0.0
-                    };
-                    sample(out, mean)
+            return values
+                .iter()
+                .map(|&v| {
+                    let full = self.built(effect, model, v)?;
+                    Ok(full.iter().map(|c| sample(&|r| c[r], 0.0)).collect())
                 })
-                .collect()
-        }))
+                .collect();
+        };
+        // As in `built`.
+        let mean = |c: &dyn Fn(usize) -> f64| {
+            if effect == Effect::PositionRipple {
+                let rows = &self.kept_fit_rows;
+                rows.iter().map(|&r| c(r)).sum::<f64>() / rows.len().max(1) as f64
+            } else {
+                0.0
+            }
+        };
+        // Every value's columns in order, two at a time: a ripple's sine and cosine, or
+        // the single columns of two settings.
+        let count = setting_columns(effect);
+        let columns: Vec<(usize, usize)> = (0..values.len())
+            .flat_map(|v| (0..count).map(move |c| (v, c)))
+            .collect();
+        let mut out: Vec<Vec<Vec<f64>>> = vec![Vec::with_capacity(count); values.len()];
+        RAW.with_borrow_mut(|raw| {
+            FILTERED.with_borrow_mut(|filtered| {
+                for pair in columns.chunks(2) {
+                    for (slot, &(v, c)) in pair.iter().enumerate() {
+                        if c == 0 {
+                            for r in &mut raw[slot..slot + count] {
+                                r.clear();
+                                r.resize(s.len(), 0.0);
+                            }
+                            self.setting_columns_into(
+                                effect,
+                                model,
+                                values[v],
+                                &mut raw[slot..slot + count],
+                            );
+                        }
+                    }
+                    if let [(v, _)] = pair {
+                        let [column, single] = raw;
+                        low_pass_into(column, fc, s.rate_hz, single);
+                        let at = |r: usize| single[r];
+                        out[*v].push(sample(&at, mean(&at)));
+                        continue;
+                    }
+                    low_pass_pair_into(&raw[0], &raw[1], fc, s.rate_hz, filtered);
+                    for (lane, &(v, _)) in pair.iter().enumerate() {
+                        let at = |r: usize| filtered[r][lane];
+                        out[v].push(sample(&at, mean(&at)));
+                    }
+                }
+            });
+        });
+        Ok(out)
     }
 
     /// `x` through the records' zero-phase filter, record by record.
@@ -453,19 +540,10 @@ impl<'a> Library<'a> {
             Effect::ViscousFriction => vec![dq.to_vec()],
             Effect::Offset => vec![vec![1.0; s.len()]],
             Effect::Spring => vec![q.to_vec()],
-            Effect::Backlash => vec![self.last_direction(value)],
-            Effect::CoulombFriction => vec![map(dq, |v| saturating_tanh(v / value))],
-            Effect::Stribeck => {
-                let eps = self.coulomb_velocity(model);
-                vec![map(dq, |v| {
-                    let x = v / value;
-                    // exp(-x^2) is 0 in f64 beyond |x| = 27.3.
-                    if x.abs() > 28.0 {
-                        0.0
-                    } else {
-                        (-x.powi(2)).exp() * saturating_tanh(v / eps)
-                    }
-                })]
+            Effect::Backlash | Effect::CoulombFriction | Effect::Stribeck => {
+                let mut c = [vec![0.0; s.len()]];
+                self.setting_columns_into(effect, model, value, &mut c);
+                c.into()
             }
             Effect::Misalignment => {
                 if !model.has(Effect::Gravity) {
@@ -494,11 +572,62 @@ impl<'a> Library<'a> {
                 vec![fixed]
             }
             Effect::PositionRipple => {
-                let (sin, cos) = sin_cos_along(q, value);
-                vec![sin, cos]
+                let mut c = [vec![0.0; s.len()], vec![0.0; s.len()]];
+                self.setting_columns_into(effect, model, value, &mut c);
+                c.into()
             }
             Effect::TimeDelay => Vec::new(),
         })
+    }
+
+    /// The columns of `effect`, one with a setting, at `value` into `out` (one slice per
+    /// column, [`setting_columns`] of them, one value per row): the search tries many
+    /// settings, and a buffer kept for them spares a full-rate allocation each.
+    fn setting_columns_into(
+        &self,
+        effect: Effect,
+        model: &Model,
+        value: f64,
+        out: &mut [Vec<f64>],
+    ) {
+        let s = &self.signals;
+        let dq = &s.dq[self.joint];
+        fn each(out: &mut [f64], dq: &[f64], f: impl Fn(f64) -> f64) {
+            out.iter_mut().zip(dq).for_each(|(o, v)| *o = f(*v));
+        }
+        match (effect, out) {
+            (Effect::Backlash, [direction]) => {
+                for segment in &s.segments {
+                    let mut last = 0.0;
+                    for r in segment.clone() {
+                        if dq[r].abs() > value {
+                            last = dq[r].signum();
+                        }
+                        direction[r] = last;
+                    }
+                }
+            }
+            (Effect::CoulombFriction, [c]) => {
+                let per_value = value.recip();
+                each(c, dq, |v| saturating_tanh(v * per_value));
+            }
+            (Effect::Stribeck, [c]) => {
+                let (per_value, per_eps) = (value.recip(), self.coulomb_velocity(model).recip());
+                each(c, dq, |v| {
+                    let x = v * per_value;
+                    // exp(-x^2) is 0 in f64 beyond |x| = 27.3.
+                    if x.abs() > 28.0 {
+                        0.0
+                    } else {
+                        (-x.powi(2)).exp() * saturating_tanh(v * per_eps)
+                    }
+                });
+            }
+            (Effect::PositionRipple, [sin, cos]) => {
+                sin_cos_along(&s.q[self.joint], value, sin, cos)
+            }
+            (effect, out) => unreachable!("{effect} has no setting with {} columns", out.len()),
+        }
     }
 
     /// The smoothing velocity of the model's Coulomb term, which a Stribeck term shares (a
@@ -510,23 +639,6 @@ impl<'a> Library<'a> {
             .find(|t| t.effect == Effect::CoulombFriction)
             .and_then(|t| t.settings.first().map(|s| s.1))
             .unwrap_or(self.velocity_scale / 64.0)
-    }
-
-    /// Sign of the last motion faster than `switch_velocity`, record by record (0 before
-    /// the first).
-    fn last_direction(&self, switch_velocity: f64) -> Vec<f64> {
-        let dq = &self.signals.dq[self.joint];
-        let mut direction = vec![0.0; self.signals.len()];
-        for segment in &self.signals.segments {
-            let mut last = 0.0;
-            for r in segment.clone() {
-                if dq[r].abs() > switch_velocity {
-                    last = dq[r].signum();
-                }
-                direction[r] = last;
-            }
-        }
-        direction
     }
 }
 
@@ -547,16 +659,31 @@ fn remembered<K: std::hash::Hash + Eq>(
 }
 
 /// `tanh x`, which is +-1 in f64 beyond |x| = 19.1: a Coulomb switch saturates on most rows.
+/// Inside, `(1 - e^-2|x|) / (1 + e^-2|x|)` with its sign: one `exp`, about half the cost of
+/// the library's `tanh`, and within 3e-16 of it (absolute: a column's scale is 1).
 fn saturating_tanh(x: f64) -> f64 {
-    if x.abs() > 20.0 { x.signum() } else { x.tanh() }
+    if x.abs() > 20.0 {
+        x.signum()
+    } else {
+        let t = (-2.0 * x.abs()).exp();
+        ((1.0 - t) / (1.0 + t)).copysign(x)
+    }
 }
 
-/// `sin(k q)` and `cos(k q)` along a smooth `q`: each row's phasor is the previous one
+/// How many columns an effect with a setting has.
+fn setting_columns(effect: Effect) -> usize {
+    if effect == Effect::PositionRipple {
+        2
+    } else {
+        1
+    }
+}
+
+/// `sin(k q)` and `cos(k q)` along a smooth `q` into `sin` and `cos`: each row's phasor is the previous one
 /// turned by `k (q_i - q_{i-1})`, an angle small enough on most rows for a series to the
 /// 9th power (error below 1e-15 under 0.2 rad); set afresh every 64 rows and wherever the
 /// step is larger, so rounding cannot pile up.
-fn sin_cos_along(q: &[f64], k: f64) -> (Vec<f64>, Vec<f64>) {
-    let (mut sin, mut cos) = (Vec::with_capacity(q.len()), Vec::with_capacity(q.len()));
+fn sin_cos_along(q: &[f64], k: f64, sin: &mut [f64], cos: &mut [f64]) {
     let (mut s, mut c) = (0.0, 1.0);
     for (i, v) in q.iter().enumerate() {
         let turn = if i > 0 {
@@ -575,10 +702,9 @@ fn sin_cos_along(q: &[f64], k: f64) -> (Vec<f64>, Vec<f64>) {
                     * (1.0 - t2 / 12.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0 * (1.0 - t2 / 90.0))));
             (s, c) = (s * dc + c * ds, c * dc - s * ds);
         }
-        sin.push(s);
-        cos.push(c);
+        sin[i] = s;
+        cos[i] = c;
     }
-    (sin, cos)
 }
 
 /// Ripple wavenumbers `k` (per unit of position): from two periods over the fit part's
@@ -617,8 +743,7 @@ fn chain_torques(signals: &Signals, chain: &AnyChain) -> Vec<Vec<f64>> {
     let mut q = vec![0.0; n];
     let mut dq = vec![0.0; n];
     let mut ddq = vec![0.0; n];
-    let mut bias = vec![0.0; n];
-    let mut inertial = vec![0.0; n];
+    let mut torque = vec![0.0; n];
     let mut out = vec![Vec::with_capacity(signals.len()); n];
     for r in 0..signals.len() {
         for j in 0..n.min(signals.q.len()) {
@@ -626,10 +751,9 @@ fn chain_torques(signals: &Signals, chain: &AnyChain) -> Vec<Vec<f64>> {
             dq[j] = signals.dq[j][r];
             ddq[j] = signals.ddq[j][r];
         }
-        chain.bias_into(&q, &dq, &mut bias);
-        chain.inertial_into(&q, &ddq, &mut inertial);
+        chain.inverse_dynamics_into(&q, &dq, &ddq, &mut torque);
         for (j, series) in out.iter_mut().enumerate() {
-            series.push(bias[j] + inertial[j]);
+            series.push(torque[j]);
         }
     }
     out
@@ -652,11 +776,11 @@ impl ChainSlopes {
     fn of(signals: &Signals, joint: usize, chain: &AnyChain, value: Vec<f64>) -> ChainSlopes {
         let n = chain.len();
         let (mut q, mut dq, mut ddq) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-        let (mut bias, mut inertial) = (vec![0.0; n], vec![0.0; n]);
+        let (mut torque, mut bias) = (vec![0.0; n], vec![0.0; n]);
         let mut unit = vec![0.0; n];
         unit[joint] = 1.0;
         let rows = signals.len();
-        let every = (signals.stride / 2).max(1);
+        let every = signals.stride.max(1);
         let (hq, hdq) = (1e-5, 1e-4);
         let mut out = ChainSlopes {
             value,
@@ -671,31 +795,26 @@ impl ChainSlopes {
                 dq[j] = signals.dq[j][r];
                 ddq[j] = signals.ddq[j][r];
             }
-            let mut bias_at = |q: &[f64], dq: &[f64]| {
-                chain.bias_into(q, dq, &mut bias);
-                bias[joint]
-            };
-            let mut inertial_at = |q: &[f64]| {
-                chain.inertial_into(q, &ddq, &mut inertial);
-                inertial[joint]
-            };
             let (q0, v0) = (q[joint], dq[joint]);
             q[joint] = q0 + hq;
-            let plus = bias_at(&q, &dq) + inertial_at(&q);
+            chain.inverse_dynamics_into(&q, &dq, &ddq, &mut torque);
+            let plus = torque[joint];
             q[joint] = q0 - hq;
-            let minus = bias_at(&q, &dq) + inertial_at(&q);
+            chain.inverse_dynamics_into(&q, &dq, &ddq, &mut torque);
+            let minus = torque[joint];
             q[joint] = q0;
             d_q.push((plus - minus) / (2.0 * hq));
-            // The inertial part does not depend on the velocity: one pass for both.
-            let at_q0 = inertial_at(&q);
+            // The inertial part does not depend on the velocity: only the bias differs.
             dq[joint] = v0 + hdq;
-            let plus = bias_at(&q, &dq) + at_q0;
+            chain.bias_into(&q, &dq, &mut bias);
+            let plus = bias[joint];
             dq[joint] = v0 - hdq;
-            let minus = bias_at(&q, &dq) + at_q0;
+            chain.bias_into(&q, &dq, &mut bias);
+            let minus = bias[joint];
             dq[joint] = v0;
             d_dq.push((plus - minus) / (2.0 * hdq));
-            chain.inertial_into(&q, &unit, &mut inertial);
-            d_ddq.push(inertial[joint]);
+            chain.inertial_into(&q, &unit, &mut torque);
+            d_ddq.push(torque[joint]);
             at.push(r);
             r = if r + 1 == rows {
                 rows
@@ -818,5 +937,27 @@ pub(crate) fn unphysical(
                 .then(|| format!("misalignment {:.1} deg is beyond 60 deg", phi.to_degrees()))
         }
         _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::saturating_tanh;
+
+    #[test]
+    fn the_saturating_tanh_is_the_library_tanh_to_rounding() {
+        let mut worst: f64 = 0.0;
+        for i in -30_000..=30_000 {
+            let x = f64::from(i) * 1e-3;
+            worst = worst.max((saturating_tanh(x) - x.tanh()).abs());
+        }
+        for x in [1e-300, 1e-12, -1e-8, 0.0] {
+            worst = worst.max((saturating_tanh(x) - x.tanh()).abs());
+        }
+        assert!(worst <= 3e-16, "{worst:e}");
+        assert_eq!(saturating_tanh(0.0), 0.0);
+        assert_eq!(saturating_tanh(25.0), 1.0);
+        assert_eq!(saturating_tanh(-25.0), -1.0);
+        assert!(saturating_tanh(f64::NAN).is_nan());
     }
 }

@@ -110,7 +110,9 @@ pub(crate) fn with_best_term(
         });
     }
     // Each setting tried keeps only the rows fitted and scored; the best is built again on
-    // every row (the same values on those rows: the same fit).
+    // every row (the same values on those rows: the same fit). The grid's are built at
+    // once, two columns to a pass of the filter.
+    library.remember_scored(effect, model, &setting.grid)?;
     let best = best_on_grid(&setting.grid, 10, |v| {
         try_term(library.scored_term_at(effect, model, v)?)
     })?;

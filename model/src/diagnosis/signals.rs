@@ -171,10 +171,20 @@ impl Signals {
         })
     }
 
+    /// The white-noise level of joint `joint`'s position before the filter, record by
+    /// record ([`white_noise_level`]).
+    pub(crate) fn raw_position_noise(&self, joint: usize) -> Vec<f64> {
+        self.segments
+            .iter()
+            .map(|r| white_noise_level(&self.raw_q[joint][r.clone()]))
+            .collect()
+    }
+
     /// These signals with joint `joint`'s position corrected for a play of `play` between
     /// the joint and its position sensor, and its velocity and acceleration differentiated
-    /// again from the corrected position (see [`through_play`]).
-    pub(crate) fn with_play(&self, joint: usize, play: f64) -> Signals {
+    /// again from the corrected position (see [`through_play`]). `noise` is the position's
+    /// [`raw_position_noise`](Self::raw_position_noise).
+    pub(crate) fn with_play(&self, joint: usize, play: f64, noise: &[f64]) -> Signals {
         let mut corrected = self.clone();
         // The segments follow one another over every row: the corrected series are built
         // segment by segment, not copied and overwritten.
@@ -183,13 +193,13 @@ impl Signals {
             Vec::with_capacity(self.len()),
             Vec::with_capacity(self.len()),
         );
-        for segment in &self.segments {
+        for (segment, noise) in self.segments.iter().zip(noise) {
             let r = segment.clone();
             let t = &self.t_s[r.clone()];
             let raw = &self.raw_q[joint][r.clone()];
             // Leaving an extreme by eight times the position's noise (or 5 % of the play)
             // is a motion, not noise.
-            let hysteresis = (8.0 * white_noise_level(raw)).max(0.05 * play);
+            let hysteresis = (8.0 * noise).max(0.05 * play);
             let q = through_play(raw, t, play, hysteresis);
             let q = match self.cutoff_hz {
                 Some(fc) => low_pass(&q, fc, self.rate_hz),
