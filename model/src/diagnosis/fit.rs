@@ -165,7 +165,7 @@ pub(crate) fn fit(signals: &Signals, model: &Model) -> Option<Fitted> {
     let (coefficients, tolerance, gram_inverse) = if p == 0 {
         (Vec::new(), Vec::new(), DMatrix::zeros(0, 0))
     } else {
-        let gram = design.transpose() * &design;
+        let gram = design.tr_mul(&design);
         // Scaled to unit diagonal, so the tolerance and the solve do not depend on units.
         let scale: Vec<f64> = (0..p)
             .map(|j| {
@@ -184,7 +184,7 @@ pub(crate) fn fit(signals: &Signals, model: &Model) -> Option<Fitted> {
                 }
             })
             .collect();
-        let xty = design.transpose() * &y;
+        let xty = design.tr_mul(&y);
         let scaled_xty = DVector::from_fn(p, |i, _| xty[i] * scale[i]);
         let solution = &inverse * scaled_xty;
         let coefficients: Vec<f64> = (0..p).map(|j| solution[j] * scale[j]).collect();
@@ -290,7 +290,7 @@ impl Fitted {
             .map(|&c| {
                 let a = self.gram_inverse.row(c);
                 (0..n)
-                    .map(|t| (a * self.design.row(t).transpose())[0] * self.fit_residual[t])
+                    .map(|t| a.dot(&self.design.row(t)) * self.fit_residual[t])
                     .collect()
             })
             .collect();

@@ -300,6 +300,40 @@ impl<'a> Library<'a> {
         }
     }
 
+    /// Filters the single columns of the effects among `effects` that have no setting, two
+    /// at a time, into the memory [`Library::term_at`] takes them from: a model rebuilt on
+    /// corrected signals (a play tried) needs all its terms' columns at once.
+    pub fn remember_filtered(&self, effects: &[Effect], model: &Model) {
+        let (Some(fc), [only]) = (self.signals.cutoff_hz, self.signals.segments.as_slice()) else {
+            return;
+        };
+        if only.len() != self.signals.len() {
+            return;
+        }
+        let single = |e: &Effect| -> Option<(Effect, Vec<f64>)> {
+            if *e == Effect::Gain
+                || self.setting(*e).is_some()
+                || self.filtered[e.preference()].get().is_some()
+            {
+                return None;
+            }
+            match self.columns(*e, model, f64::NAN) {
+                Ok(mut c) if c.len() == 1 => Some((*e, c.remove(0))),
+                _ => None,
+            }
+        };
+        let todo: Vec<(Effect, Vec<f64>)> = effects.iter().filter_map(single).collect();
+        let mut pair = Vec::new();
+        for two in todo.chunks_exact(2) {
+            let [(a, x), (b, y)] = two else { continue };
+            low_pass_pair_into(x, y, fc, self.signals.rate_hz, &mut pair);
+            for (lane, effect) in [(0, a), (1, b)] {
+                let column = pair.iter().map(|p| p[lane]).collect();
+                let _ = self.filtered[effect.preference()].set(Ok(Arc::new(vec![column])));
+            }
+        }
+    }
+
     /// The term of `effect` with its setting at `value` (ignored without a setting).
     ///
     /// When the record was filtered, every column goes through the same zero-phase filter
@@ -478,8 +512,8 @@ impl<'a> Library<'a> {
                 for pair in columns.chunks(2) {
                     for (slot, &(v, c)) in pair.iter().enumerate() {
                         if c == 0 {
+                            // Every row is written: the records cover them all.
                             for r in &mut raw[slot..slot + count] {
-                                r.clear();
                                 r.resize(s.len(), 0.0);
                             }
                             self.setting_columns_into(
@@ -694,12 +728,20 @@ fn sin_cos_along(q: &[f64], k: f64, sin: &mut [f64], cos: &mut [f64]) {
         if i % 64 == 0 || turn.abs() > 0.2 {
             (s, c) = (k * v).sin_cos();
         } else {
+            // Multiplied by the series' reciprocal factorial ratios: a division each would
+            // cost several times the rest of the row.
+            const SIN: [f64; 4] = [1.0 / 6.0, 1.0 / 20.0, 1.0 / 42.0, 1.0 / 72.0];
+            const COS: [f64; 5] = [0.5, 1.0 / 12.0, 1.0 / 30.0, 1.0 / 56.0, 1.0 / 90.0];
             let t2 = turn * turn;
-            let ds =
-                turn * (1.0 - t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0 * (1.0 - t2 / 72.0))));
+            let ds = turn
+                * (1.0
+                    - t2 * SIN[0]
+                        * (1.0 - t2 * SIN[1] * (1.0 - t2 * SIN[2] * (1.0 - t2 * SIN[3]))));
             let dc = 1.0
-                - t2 / 2.0
-                    * (1.0 - t2 / 12.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0 * (1.0 - t2 / 90.0))));
+                - t2 * COS[0]
+                    * (1.0
+                        - t2 * COS[1]
+                            * (1.0 - t2 * COS[2] * (1.0 - t2 * COS[3] * (1.0 - t2 * COS[4]))));
             (s, c) = (s * dc + c * ds, c * dc - s * ds);
         }
         sin[i] = s;

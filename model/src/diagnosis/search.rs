@@ -187,6 +187,8 @@ pub(crate) fn with_play(
 ) -> Result<(Signals, Model), String> {
     let corrected_library = library.with_play(play);
     let corrected = corrected_library.signals().clone();
+    let effects: Vec<Effect> = model.terms.iter().map(|t| t.effect).collect();
+    corrected_library.remember_filtered(&effects, model);
     let mut rebuilt = Model {
         terms: Vec::with_capacity(model.terms.len() + 1),
         delay: model.delay,

@@ -267,7 +267,7 @@ const LANES: usize = 4;
 /// For each angular frequency `w`, the sums over the rows `fit` of `left sin(w t)`,
 /// `left cos(w t)`, `sin^2` and `cos^2`. The phasor `e^{i w t}` is rotated from row to row
 /// (the rows are mostly evenly spaced: the step's rotation is recomputed only when it
-/// changes), and set afresh every 256 rows against rounding.
+/// changes by more than rounding), and set afresh every 256 rows against rounding.
 fn projections(
     w: &[f64; LANES],
     fit: &[usize],
@@ -286,8 +286,11 @@ fn projections(
                     phasor[l] = (w[l] * t(i)).sin_cos();
                 }
             } else {
+                // Steps of a uniform record differ in their last bits (the times' rounding,
+                // ~1e-12 of a step at 100 s): those share a rotation, off by at most 2e-7
+                // rad over the 256 rows.
                 let dt = t(i) - t(fit[k - 1]);
-                if dt != step {
+                if (dt - step).abs() > 1e-9 * dt.abs() || step.is_nan() {
                     step = dt;
                     for l in 0..LANES {
                         rotation[l] = (w[l] * dt).sin_cos();
