@@ -95,9 +95,13 @@ pub fn low_pass(x: &[f64], cutoff_hz: f64, rate_hz: f64) -> Vec<f64> {
 /// after another allocates once.
 pub fn low_pass_into(x: &[f64], cutoff_hz: f64, rate_hz: f64, out: &mut Vec<f64>) {
     let n = x.len();
+    let pad = pad_samples(n, cutoff_hz, rate_hz);
     out.clear();
-    out.resize(padded_len(n, cutoff_hz, rate_hz), 0.0);
-    filter_padded([x], cutoff_hz, rate_hz, out.as_chunks_mut::<1>().0);
+    out.reserve(n + 2 * pad);
+    out.extend((0..pad).map(|k| 2.0 * x[0] - x[pad - k]));
+    out.extend_from_slice(x);
+    out.extend((0..pad).map(|k| 2.0 * x[n - 1] - x[n - 2 - k]));
+    zero_phase(out.as_chunks_mut::<1>().0, pad, cutoff_hz, rate_hz);
     out.truncate(n);
 }
 
@@ -112,19 +116,17 @@ pub fn low_pass_pair_into(
     out: &mut Vec<[f64; 2]>,
 ) {
     assert_eq!(x.len(), y.len(), "a pair of series of one length");
+    let pad = pad_samples(x.len(), cutoff_hz, rate_hz);
     out.clear();
-    out.resize(padded_len(x.len(), cutoff_hz, rate_hz), [0.0; 2]);
-    filter_padded([x, y], cutoff_hz, rate_hz, out);
+    out.reserve(x.len() + 2 * pad);
+    out.extend(padded(x, y, pad));
+    zero_phase(out, pad, cutoff_hz, rate_hz);
     out.truncate(x.len());
 }
 
-/// Samples added at each end before filtering a record of `n`: an edge's worth (the start
-/// from a steady state of the first padded value has died away by the first sample kept),
-/// none for a record of fewer than 3 samples, which is returned as it is.
-fn padded_len(n: usize, cutoff_hz: f64, rate_hz: f64) -> usize {
-    n + 2 * pad_samples(n, cutoff_hz, rate_hz)
-}
-
+/// Samples added at each end of a record of `n` before filtering: an edge's worth (the
+/// start from a steady state of the first padded value has died away by the first sample
+/// kept); none for a record of fewer than 3 samples, which is returned as it is.
 fn pad_samples(n: usize, cutoff_hz: f64, rate_hz: f64) -> usize {
     if n < 3 {
         0
@@ -133,34 +135,27 @@ fn pad_samples(n: usize, cutoff_hz: f64, rate_hz: f64) -> usize {
     }
 }
 
-/// The `L` series `x` through the zero-phase filter into the first `n` rows of `out`
-/// ([`padded_len`] rows): padded at both ends by their odd reflections, forwards, then
-/// backwards over the forward pass's output.
-fn filter_padded<const L: usize>(
-    x: [&[f64]; L],
-    cutoff_hz: f64,
-    rate_hz: f64,
-    out: &mut [[f64; L]],
-) {
-    let n = x[0].len();
-    let pad = pad_samples(n, cutoff_hz, rate_hz);
-    let lanes = |f: &dyn Fn(&[f64]) -> f64| -> [f64; L] { std::array::from_fn(|l| f(x[l])) };
-    for (k, o) in out[..pad].iter_mut().enumerate() {
-        *o = lanes(&|x| 2.0 * x[0] - x[pad - k]);
-    }
-    for (i, o) in out[pad..pad + n].iter_mut().enumerate() {
-        *o = lanes(&|x| x[i]);
-    }
-    for (k, o) in out[pad + n..].iter_mut().enumerate() {
-        *o = lanes(&|x| 2.0 * x[n - 1] - x[n - 2 - k]);
-    }
-    if n < 3 {
+/// The series `x` and `y` side by side, each extended at both ends by `pad` samples of its
+/// odd reflection about its end values, as [`low_pass_into`] extends one.
+fn padded(x: &[f64], y: &[f64], pad: usize) -> impl Iterator<Item = [f64; 2]> {
+    let n = x.len();
+    let start = (0..pad).map(move |k| [2.0 * x[0] - x[pad - k], 2.0 * y[0] - y[pad - k]]);
+    let middle = x.iter().zip(y).map(|(a, b)| [*a, *b]);
+    let end = (0..pad).map(move |k| [2.0 * x[n - 1] - x[n - 2 - k], 2.0 * y[n - 1] - y[n - 2 - k]]);
+    start.chain(middle).chain(end)
+}
+
+/// The padded series in `out` through the zero-phase filter, forwards then backwards over
+/// the forward pass's output, the result moved to the front (`pad` samples were added at
+/// each end; none: the record is left as it is).
+fn zero_phase<const L: usize>(out: &mut [[f64; L]], pad: usize, cutoff_hz: f64, rate_hz: f64) {
+    if pad == 0 {
         return;
     }
     let sections = butterworth4(cutoff_hz, rate_hz);
     cascade(&sections, out.iter_mut());
     cascade(&sections, out.iter_mut().rev());
-    out.copy_within(pad..pad + n, 0);
+    out.copy_within(pad..out.len() - pad, 0);
 }
 
 /// The derivative of `x` sampled at times `t_s`: central differences inside, one-sided at

@@ -713,40 +713,54 @@ fn setting_columns(effect: Effect) -> usize {
     }
 }
 
-/// `sin(k q)` and `cos(k q)` along a smooth `q` into `sin` and `cos`: each row's phasor is the previous one
-/// turned by `k (q_i - q_{i-1})`, an angle small enough on most rows for a series to the
-/// 9th power (error below 1e-15 under 0.2 rad); set afresh every 64 rows and wherever the
-/// step is larger, so rounding cannot pile up.
+/// `sin(k q)` and `cos(k q)` along a smooth `q` into `sin` and `cos`: each row's phasor is
+/// the previous one turned by `k (q_i - q_{i-1})`, an angle small enough on most rows for a
+/// series to the 9th power (error below 1e-15 under 0.2 rad); set afresh every 64 rows and
+/// wherever the step is larger, so rounding cannot pile up. Each turn waits for the one
+/// before: the blocks of 64 rows of the first half and of the second are turned side by
+/// side.
 fn sin_cos_along(q: &[f64], k: f64, sin: &mut [f64], cos: &mut [f64]) {
-    let (mut s, mut c) = (0.0, 1.0);
-    for (i, v) in q.iter().enumerate() {
-        let turn = if i > 0 {
-            k * (v - q[i - 1])
-        } else {
-            f64::INFINITY
-        };
-        if i % 64 == 0 || turn.abs() > 0.2 {
-            (s, c) = (k * v).sin_cos();
-        } else {
-            // Multiplied by the series' reciprocal factorial ratios: a division each would
-            // cost several times the rest of the row.
-            const SIN: [f64; 4] = [1.0 / 6.0, 1.0 / 20.0, 1.0 / 42.0, 1.0 / 72.0];
-            const COS: [f64; 5] = [0.5, 1.0 / 12.0, 1.0 / 30.0, 1.0 / 56.0, 1.0 / 90.0];
-            let t2 = turn * turn;
-            let ds = turn
-                * (1.0
-                    - t2 * SIN[0]
-                        * (1.0 - t2 * SIN[1] * (1.0 - t2 * SIN[2] * (1.0 - t2 * SIN[3]))));
-            let dc = 1.0
-                - t2 * COS[0]
-                    * (1.0
-                        - t2 * COS[1]
-                            * (1.0 - t2 * COS[2] * (1.0 - t2 * COS[3] * (1.0 - t2 * COS[4]))));
-            (s, c) = (s * dc + c * ds, c * dc - s * ds);
+    const BLOCK: usize = 64;
+    let blocks = q.len().div_ceil(BLOCK);
+    let half = blocks.div_ceil(2);
+    let mut phasors = [(0.0, 1.0); 2];
+    for b in 0..half {
+        let starts = [b * BLOCK, (b + half) * BLOCK];
+        for j in 0..BLOCK {
+            for (phasor, start) in phasors.iter_mut().zip(starts) {
+                let i = start + j;
+                if i < q.len() {
+                    *phasor = turned(*phasor, q, i, k, j == 0);
+                    (sin[i], cos[i]) = *phasor;
+                }
+            }
         }
-        sin[i] = s;
-        cos[i] = c;
     }
+}
+
+/// The phasor `(sin, cos)` of `k q` at row `i` from that of row `i - 1` ([`sin_cos_along`]);
+/// computed afresh when `fresh`.
+#[inline(always)]
+fn turned((s, c): (f64, f64), q: &[f64], i: usize, k: f64, fresh: bool) -> (f64, f64) {
+    let turn = if fresh {
+        f64::INFINITY
+    } else {
+        k * (q[i] - q[i - 1])
+    };
+    if turn.abs() > 0.2 {
+        return (k * q[i]).sin_cos();
+    }
+    // Multiplied by the series' reciprocal factorial ratios: a division each would cost
+    // several times the rest of the row.
+    const SIN: [f64; 4] = [1.0 / 6.0, 1.0 / 20.0, 1.0 / 42.0, 1.0 / 72.0];
+    const COS: [f64; 5] = [0.5, 1.0 / 12.0, 1.0 / 30.0, 1.0 / 56.0, 1.0 / 90.0];
+    let t2 = turn * turn;
+    let ds = turn
+        * (1.0 - t2 * SIN[0] * (1.0 - t2 * SIN[1] * (1.0 - t2 * SIN[2] * (1.0 - t2 * SIN[3]))));
+    let dc = 1.0
+        - t2 * COS[0]
+            * (1.0 - t2 * COS[1] * (1.0 - t2 * COS[2] * (1.0 - t2 * COS[3] * (1.0 - t2 * COS[4]))));
+    (s * dc + c * ds, c * dc - s * ds)
 }
 
 /// Ripple wavenumbers `k` (per unit of position): from two periods over the fit part's
@@ -984,7 +998,25 @@ pub(crate) fn unphysical(
 
 #[cfg(test)]
 mod tests {
-    use super::saturating_tanh;
+    use super::{saturating_tanh, sin_cos_along};
+
+    #[test]
+    fn the_ripple_phasor_follows_sin_and_cos_of_k_q() {
+        // A smooth motion with a jump (set afresh there) and a length that is no whole
+        // number of blocks.
+        let q: Vec<f64> = (0..10_007)
+            .map(|i| 0.7 * (i as f64 * 1e-3).sin() + if i > 5000 { 0.3 } else { 0.0 })
+            .collect();
+        let (mut sin, mut cos) = (vec![0.0; q.len()], vec![0.0; q.len()]);
+        sin_cos_along(&q, 37.0, &mut sin, &mut cos);
+        for (i, v) in q.iter().enumerate() {
+            let (s, c) = (37.0 * v).sin_cos();
+            assert!(
+                (sin[i] - s).abs() < 1e-13 && (cos[i] - c).abs() < 1e-13,
+                "row {i}"
+            );
+        }
+    }
 
     #[test]
     fn the_saturating_tanh_is_the_library_tanh_to_rounding() {
