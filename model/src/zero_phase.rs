@@ -86,42 +86,51 @@ pub fn edge_samples(cutoff_hz: f64, rate_hz: f64) -> usize {
 /// `cutoff_hz`). `cutoff_hz` must lie below half of `rate_hz`; a record of fewer than 3
 /// samples is returned as it is.
 pub fn low_pass(x: &[f64], cutoff_hz: f64, rate_hz: f64) -> Vec<f64> {
+    let (n, pad) = (x.len(), pad_samples(x.len(), cutoff_hz, rate_hz));
     let mut out = Vec::new();
-    low_pass_into(x, cutoff_hz, rate_hz, &mut out);
+    low_pass_in(x, cutoff_hz, rate_hz, &mut out);
+    out.copy_within(pad..pad + n, 0);
+    out.truncate(n);
     out
 }
 
-/// [`low_pass`] into `out`, whose allocation is reused: a caller filtering many series one
-/// after another allocates once.
-pub fn low_pass_into(x: &[f64], cutoff_hz: f64, rate_hz: f64, out: &mut Vec<f64>) {
+/// [`low_pass`] of `x`, returned as a slice of `buffer`, which also holds the padding at
+/// either end: a caller filtering many series one after another allocates once, and the
+/// result is not copied to the buffer's front.
+pub fn low_pass_in<'b>(
+    x: &[f64],
+    cutoff_hz: f64,
+    rate_hz: f64,
+    buffer: &'b mut Vec<f64>,
+) -> &'b [f64] {
     let n = x.len();
     let pad = pad_samples(n, cutoff_hz, rate_hz);
-    out.clear();
-    out.reserve(n + 2 * pad);
-    out.extend((0..pad).map(|k| 2.0 * x[0] - x[pad - k]));
-    out.extend_from_slice(x);
-    out.extend((0..pad).map(|k| 2.0 * x[n - 1] - x[n - 2 - k]));
-    zero_phase(out.as_chunks_mut::<1>().0, pad, cutoff_hz, rate_hz);
-    out.truncate(n);
+    buffer.clear();
+    buffer.reserve(n + 2 * pad);
+    buffer.extend((0..pad).map(|k| 2.0 * x[0] - x[pad - k]));
+    buffer.extend_from_slice(x);
+    buffer.extend((0..pad).map(|k| 2.0 * x[n - 1] - x[n - 2 - k]));
+    zero_phase(buffer.as_chunks_mut::<1>().0, pad, cutoff_hz, rate_hz);
+    &buffer[pad..pad + n]
 }
 
-/// [`low_pass_into`] of two series of the same length at once, into `out` as pairs: the two
-/// recursions run side by side in one loop, about 1.75 times faster than one after the
-/// other, with the same values.
-pub fn low_pass_pair_into(
+/// [`low_pass_in`] of two series of the same length at once, as pairs: the two recursions
+/// run side by side in one loop, about 1.75 times faster than one after the other, with
+/// the same values.
+pub fn low_pass_pair_in<'b>(
     x: &[f64],
     y: &[f64],
     cutoff_hz: f64,
     rate_hz: f64,
-    out: &mut Vec<[f64; 2]>,
-) {
+    buffer: &'b mut Vec<[f64; 2]>,
+) -> &'b [[f64; 2]] {
     assert_eq!(x.len(), y.len(), "a pair of series of one length");
     let pad = pad_samples(x.len(), cutoff_hz, rate_hz);
-    out.clear();
-    out.reserve(x.len() + 2 * pad);
-    out.extend(padded(x, y, pad));
-    zero_phase(out, pad, cutoff_hz, rate_hz);
-    out.truncate(x.len());
+    buffer.clear();
+    buffer.reserve(x.len() + 2 * pad);
+    buffer.extend(padded(x, y, pad));
+    zero_phase(buffer, pad, cutoff_hz, rate_hz);
+    &buffer[pad..pad + x.len()]
 }
 
 /// Samples added at each end of a record of `n` before filtering: an edge's worth (the
@@ -146,8 +155,8 @@ fn padded(x: &[f64], y: &[f64], pad: usize) -> impl Iterator<Item = [f64; 2]> {
 }
 
 /// The padded series in `out` through the zero-phase filter, forwards then backwards over
-/// the forward pass's output, the result moved to the front (`pad` samples were added at
-/// each end; none: the record is left as it is).
+/// the forward pass's output (`pad` samples were added at each end; none: the record is
+/// left as it is).
 fn zero_phase<const L: usize>(out: &mut [[f64; L]], pad: usize, cutoff_hz: f64, rate_hz: f64) {
     if pad == 0 {
         return;
@@ -155,7 +164,6 @@ fn zero_phase<const L: usize>(out: &mut [[f64; L]], pad: usize, cutoff_hz: f64, 
     let sections = butterworth4(cutoff_hz, rate_hz);
     cascade(&sections, out.iter_mut());
     cascade(&sections, out.iter_mut().rev());
-    out.copy_within(pad..out.len() - pad, 0);
 }
 
 /// The derivative of `x` sampled at times `t_s`: central differences inside, one-sided at
@@ -196,8 +204,8 @@ mod tests {
                 .map(|i| (i as f64 * 0.37).sin() + 0.1 * i as f64)
                 .collect();
             let y: Vec<f64> = (0..n).map(|i| ((i * 7919) % 101) as f64 - 50.0).collect();
-            let mut pair = Vec::new();
-            low_pass_pair_into(&x, &y, 20.0, 1000.0, &mut pair);
+            let mut buffer = Vec::new();
+            let pair = low_pass_pair_in(&x, &y, 20.0, 1000.0, &mut buffer);
             let (fx, fy) = (low_pass(&x, 20.0, 1000.0), low_pass(&y, 20.0, 1000.0));
             assert_eq!(pair.len(), n);
             assert_eq!(pair.iter().map(|p| p[0]).collect::<Vec<_>>(), fx, "n {n}");

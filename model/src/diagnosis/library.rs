@@ -7,7 +7,7 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
 
 use crate::any_chain::AnyChain;
-use crate::zero_phase::{low_pass, low_pass_into, low_pass_pair_into};
+use crate::zero_phase::{low_pass, low_pass_in, low_pass_pair_in};
 
 use super::effect::Effect;
 use super::fit::{Model, Term, scored_rows};
@@ -326,7 +326,7 @@ impl<'a> Library<'a> {
         let mut pair = Vec::new();
         for two in todo.chunks_exact(2) {
             let [(a, x), (b, y)] = two else { continue };
-            low_pass_pair_into(x, y, fc, self.signals.rate_hz, &mut pair);
+            let pair = low_pass_pair_in(x, y, fc, self.signals.rate_hz, &mut pair);
             for (lane, effect) in [(0, a), (1, b)] {
                 let column = pair.iter().map(|p| p[lane]).collect();
                 let _ = self.filtered[effect.preference()].set(Ok(Arc::new(vec![column])));
@@ -525,13 +525,13 @@ impl<'a> Library<'a> {
                         }
                     }
                     if let [(v, _)] = pair {
-                        let [column, single] = raw;
-                        low_pass_into(column, fc, s.rate_hz, single);
+                        let [column, buffer] = raw;
+                        let single = low_pass_in(column, fc, s.rate_hz, buffer);
                         let at = |r: usize| single[r];
                         out[*v].push(sample(&at, mean(&at)));
                         continue;
                     }
-                    low_pass_pair_into(&raw[0], &raw[1], fc, s.rate_hz, filtered);
+                    let filtered = low_pass_pair_in(&raw[0], &raw[1], fc, s.rate_hz, filtered);
                     for (lane, &(v, _)) in pair.iter().enumerate() {
                         let at = |r: usize| filtered[r][lane];
                         out[v].push(sample(&at, mean(&at)));
