@@ -83,7 +83,7 @@ pub(crate) struct Library<'a> {
     /// The position's white-noise level, record by record, for the plays' corrections.
     position_noise: OnceLock<Vec<f64>>,
     /// The fit part's rows clear of the filter's edges.
-    kept_fit_rows: Vec<usize>,
+    kept_fit_rows: Arc<Vec<usize>>,
     /// The filtered columns of the effects without a setting, by [`Effect::preference`]:
     /// the same for every model they are added to, so filtered once.
     filtered: [OnceLock<Result<Columns, String>>; Effect::ALL.len()],
@@ -114,9 +114,21 @@ impl<'a> Library<'a> {
         chain: Option<&'a ChainModel>,
         pass: Arc<ChainPass>,
     ) -> Library<'a> {
-        let kept_fit_rows: Vec<usize> = (0..signals.holdout_from)
+        let kept_fit_rows = (0..signals.holdout_from)
             .filter(|&r| signals.is_kept(r))
             .collect();
+        Library::with_rows(signals, joint, chain, pass, Arc::new(kept_fit_rows))
+    }
+
+    /// [`Library::new`] with the fit part's kept rows given (those of signals with the same
+    /// records and edges).
+    fn with_rows(
+        signals: &Signals,
+        joint: usize,
+        chain: Option<&'a ChainModel>,
+        pass: Arc<ChainPass>,
+        kept_fit_rows: Arc<Vec<usize>>,
+    ) -> Library<'a> {
         let fit_rows = || kept_fit_rows.iter().copied();
         let (lo, hi) = fit_rows()
             .map(|r| signals.q[joint][r])
@@ -197,7 +209,13 @@ impl<'a> Library<'a> {
     /// new pass of Newton-Euler over every row for each play tried.
     fn corrected(&self, corrected: &Signals) -> Library<'a> {
         // The chain's columns are set below: no pass of Newton-Euler on the corrected motion.
-        let new = Library::new(corrected, self.joint, self.chain, Arc::default());
+        let new = Library::with_rows(
+            corrected,
+            self.joint,
+            self.chain,
+            Arc::default(),
+            Arc::clone(&self.kept_fit_rows),
+        );
         if let Some(Some([bare, unit])) = self.chain.map(|_| self.slopes()) {
             let j = self.joint;
             let moved = |c: &ChainSlopes| -> Vec<f64> {
