@@ -2,7 +2,6 @@
 //! nonlinear effect is tried at (a grid; the search keeps the one with the smallest fit
 //! error), and the physical meaning of the fitted coefficients.
 
-use std::cell::RefCell;
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
 
@@ -477,7 +476,7 @@ impl<'a> Library<'a> {
 
     /// [`Library::built`] at each of `values` on the rows a model delayed by `d` samples
     /// fits and scores. For one record, the columns are built and filtered two at a time in
-    /// buffers the thread keeps (so trying many settings does not allocate a full-rate
+    /// kept buffers ([`with_scratch`]: trying many settings does not allocate a full-rate
     /// column for each; a pair shares one pass of the filter) and sampled there.
     fn built_scored(
         &self,
@@ -486,10 +485,6 @@ impl<'a> Library<'a> {
         values: &[f64],
         d: usize,
     ) -> Result<Vec<Vec<Vec<f64>>>, String> {
-        thread_local! {
-            static RAW: RefCell<[Vec<f64>; 2]> = const { RefCell::new([Vec::new(), Vec::new()]) };
-            static FILTERED: RefCell<Vec<[f64; 2]>> = const { RefCell::new(Vec::new()) };
-        }
         let s = &self.signals;
         let (fit_rows, holdout_rows) = scored_rows(s, d);
         let sample = |c: &dyn Fn(usize) -> f64, mean: f64| -> Vec<f64> {
@@ -525,37 +520,35 @@ impl<'a> Library<'a> {
             .flat_map(|v| (0..count).map(move |c| (v, c)))
             .collect();
         let mut out: Vec<Vec<Vec<f64>>> = vec![Vec::with_capacity(count); values.len()];
-        RAW.with_borrow_mut(|raw| {
-            FILTERED.with_borrow_mut(|filtered| {
-                for pair in columns.chunks(2) {
-                    for (slot, &(v, c)) in pair.iter().enumerate() {
-                        if c == 0 {
-                            // Every row is written: the records cover them all.
-                            for r in &mut raw[slot..slot + count] {
-                                r.resize(s.len(), 0.0);
-                            }
-                            self.setting_columns_into(
-                                effect,
-                                model,
-                                values[v],
-                                &mut raw[slot..slot + count],
-                            );
+        with_scratch(|Scratch { raw, filtered }| {
+            for pair in columns.chunks(2) {
+                for (slot, &(v, c)) in pair.iter().enumerate() {
+                    if c == 0 {
+                        // Every row is written: the records cover them all.
+                        for r in &mut raw[slot..slot + count] {
+                            r.resize(s.len(), 0.0);
                         }
-                    }
-                    if let [(v, _)] = pair {
-                        let [column, buffer] = raw;
-                        let single = low_pass_in(column, fc, s.rate_hz, buffer);
-                        let at = |r: usize| single[r];
-                        out[*v].push(sample(&at, mean(&at)));
-                        continue;
-                    }
-                    let filtered = low_pass_pair_in(&raw[0], &raw[1], fc, s.rate_hz, filtered);
-                    for (lane, &(v, _)) in pair.iter().enumerate() {
-                        let at = |r: usize| filtered[r][lane];
-                        out[v].push(sample(&at, mean(&at)));
+                        self.setting_columns_into(
+                            effect,
+                            model,
+                            values[v],
+                            &mut raw[slot..slot + count],
+                        );
                     }
                 }
-            });
+                if let [(v, _)] = pair {
+                    let [column, buffer] = raw;
+                    let single = low_pass_in(column, fc, s.rate_hz, buffer);
+                    let at = |r: usize| single[r];
+                    out[*v].push(sample(&at, mean(&at)));
+                    continue;
+                }
+                let filtered = low_pass_pair_in(&raw[0], &raw[1], fc, s.rate_hz, filtered);
+                for (lane, &(v, _)) in pair.iter().enumerate() {
+                    let at = |r: usize| filtered[r][lane];
+                    out[v].push(sample(&at, mean(&at)));
+                }
+            }
         });
         Ok(out)
     }
@@ -708,6 +701,23 @@ fn remembered<K: std::hash::Hash + Eq>(
     let c = Arc::new(build()?);
     memory.lock().expect("unpoisoned").insert(key, c.clone());
     Ok(c)
+}
+
+/// Full-rate buffers for building and filtering a pair of columns.
+#[derive(Default)]
+struct Scratch {
+    raw: [Vec<f64>; 2],
+    filtered: Vec<[f64; 2]>,
+}
+
+/// `f` on a [`Scratch`] from a pool the process keeps: the buffers outlive the threads of a
+/// round (fresh ones for every setting tried cost more in page faults than the building).
+fn with_scratch<R>(f: impl FnOnce(&mut Scratch) -> R) -> R {
+    static POOL: Mutex<Vec<Scratch>> = Mutex::new(Vec::new());
+    let mut scratch = POOL.lock().expect("unpoisoned").pop().unwrap_or_default();
+    let out = f(&mut scratch);
+    POOL.lock().expect("unpoisoned").push(scratch);
+    out
 }
 
 /// `tanh x`, which is +-1 in f64 beyond |x| = 19.1: a Coulomb switch saturates on most rows.
