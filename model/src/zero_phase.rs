@@ -145,7 +145,7 @@ fn pad_samples(n: usize, cutoff_hz: f64, rate_hz: f64) -> usize {
 }
 
 /// The series `x` and `y` side by side, each extended at both ends by `pad` samples of its
-/// odd reflection about its end values, as [`low_pass_into`] extends one.
+/// odd reflection about its end values, as [`low_pass_in`] extends one.
 fn padded(x: &[f64], y: &[f64], pad: usize) -> impl Iterator<Item = [f64; 2]> {
     let n = x.len();
     let start = (0..pad).map(move |k| [2.0 * x[0] - x[pad - k], 2.0 * y[0] - y[pad - k]]);
