@@ -64,15 +64,45 @@ fn install_signal_handlers() -> std::io::Result<()> {
     Ok(())
 }
 
+/// Takes `interface` down at once (`SIOCSIFFLAGS` without `IFF_UP`), so that the peer has
+/// lost its carrier by the next frame it sends, as after a cable pull. `ip link set down`
+/// in a child process took longer than the master's `max_bad_cycles` cycles on a loaded
+/// machine, and the master then saw lost frames on a link that was still up.
 fn set_link_down(interface: &str) {
-    match std::process::Command::new("ip")
-        .args(["link", "set", "dev", interface, "down"])
-        .status()
-    {
-        Ok(status) if status.success() => {}
-        Ok(status) => eprintln!("exo-ecat-sim: ip link set dev {interface} down: {status}"),
-        Err(error) => eprintln!("exo-ecat-sim: running ip link set dev {interface} down: {error}"),
+    if let Err(error) = clear_up_flag(interface) {
+        eprintln!("exo-ecat-sim: taking {interface} down: {error}");
     }
+}
+
+fn clear_up_flag(interface: &str) -> std::io::Result<()> {
+    let name = interface.as_bytes();
+    if name.len() >= libc::IFNAMSIZ {
+        return Err(std::io::Error::from(std::io::ErrorKind::InvalidInput));
+    }
+    // SAFETY: a plain socket call; the descriptor is closed below.
+    let fd = unsafe { libc::socket(libc::AF_INET, libc::SOCK_DGRAM, 0) };
+    if fd < 0 {
+        return Err(std::io::Error::last_os_error());
+    }
+    // SAFETY: `ifreq` is plain data, valid all zero.
+    let mut request: libc::ifreq = unsafe { std::mem::zeroed() };
+    for (to, from) in request.ifr_name.iter_mut().zip(name) {
+        *to = *from as libc::c_char;
+    }
+    // SAFETY: `request` is an `ifreq` naming the interface; the calls read and write only
+    // it, and `ifru_flags` is the member SIOCGIFFLAGS fills.
+    let result = unsafe {
+        if libc::ioctl(fd, libc::SIOCGIFFLAGS, &raw mut request) < 0 {
+            -1
+        } else {
+            request.ifr_ifru.ifru_flags &= !(libc::IFF_UP as libc::c_short);
+            libc::ioctl(fd, libc::SIOCSIFFLAGS, &raw const request)
+        }
+    };
+    let error = (result < 0).then(std::io::Error::last_os_error);
+    // SAFETY: `fd` is ours and not used after.
+    unsafe { libc::close(fd) };
+    error.map_or(Ok(()), Err)
 }
 
 fn run(args: Args) -> Result<(), String> {
