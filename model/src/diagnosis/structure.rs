@@ -287,8 +287,8 @@ fn projections(
                 }
             } else {
                 // Steps of a uniform record differ in their last bits (the times' rounding,
-                // ~1e-12 of a step at 100 s): those share a rotation, off by at most 2e-7
-                // rad over the 256 rows.
+                // ~1e-12 of a step at 100 s): those share a rotation, off by at most 4e-7
+                // rad over the 256 rows at the highest frequency tried (50 Hz).
                 let dt = t(i) - t(fit[k - 1]);
                 if (dt - step).abs() > 1e-9 * dt.abs() || step.is_nan() {
                     step = dt;
