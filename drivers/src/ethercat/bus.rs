@@ -217,26 +217,16 @@ impl EtherCatBus {
             },
         );
         let mut io = FrameIo::new(tx, rx, socket);
-        let deadline = Instant::now() + Duration::from_nanos(segment.startup_timeout_ns);
-        let timeout = |stage| StartError::Timeout {
+        let stages = Stages {
             interface: interface.clone(),
-            stage,
             timeout_ms: segment.startup_timeout_ns / 1_000_000,
+            deadline: Instant::now() + Duration::from_nanos(segment.startup_timeout_ns),
         };
-        let failed = |stage, error: ethercrab::error::Error| StartError::Ethercrab {
-            interface: interface.clone(),
-            stage,
-            error: error.to_string(),
-        };
-
-        let stage = "scanning the segment";
-        let mut group = io
-            .drive(
-                main_device.init_single_group::<MAX_SUBDEVICES, MAX_PDI_BYTES>(ethercat_now),
-                deadline,
-            )
-            .ok_or_else(|| timeout(stage))?
-            .map_err(|e| failed(stage, e))?;
+        let mut group = stages.run(
+            &mut io,
+            "scanning the segment",
+            main_device.init_single_group::<MAX_SUBDEVICES, MAX_PDI_BYTES>(ethercat_now),
+        )?;
         check_identities(segment, &group, &main_device)?;
 
         let map = ProcessImageMap::new(segment);
@@ -247,42 +237,36 @@ impl EtherCatBus {
                     subdevice.set_dc_sync(DcSync::Sync0);
                 }
             }
-            let stage = "bringing the SubDevices to PRE-OP with process data";
-            let group = io
-                .drive(group.into_pre_op_pdi(&main_device), deadline)
-                .ok_or_else(|| timeout(stage))?
-                .map_err(|e| failed(stage, e))?;
-            let stage = "configuring SYNC0";
+            let group = stages.run(
+                &mut io,
+                "bringing the SubDevices to PRE-OP with process data",
+                group.into_pre_op_pdi(&main_device),
+            )?;
             let configuration = DcConfiguration {
                 start_delay: SYNC0_START_DELAY,
                 sync0_period,
                 sync0_shift: Duration::ZERO,
             };
-            let group = io
-                .drive(
-                    group.configure_dc_sync(&main_device, configuration),
-                    deadline,
-                )
-                .ok_or_else(|| timeout(stage))?
-                .map_err(|e| failed(stage, e))?;
-            let stage = "bringing the SubDevices to SAFE-OP";
-            let group = io
-                .drive(group.into_safe_op(&main_device), deadline)
-                .ok_or_else(|| timeout(stage))?
-                .map_err(|e| failed(stage, e))?;
-            let stage = "requesting OP";
-            let group = io
-                .drive(group.request_into_op(&main_device), deadline)
-                .ok_or_else(|| timeout(stage))?
-                .map_err(|e| failed(stage, e))?;
+            let group = stages.run(
+                &mut io,
+                "configuring SYNC0",
+                group.configure_dc_sync(&main_device, configuration),
+            )?;
+            let group = stages.run(
+                &mut io,
+                "bringing the SubDevices to SAFE-OP",
+                group.into_safe_op(&main_device),
+            )?;
+            let group = stages.run(
+                &mut io,
+                "requesting OP",
+                group.request_into_op(&main_device),
+            )?;
             // A DC SubDevice may wait for cyclic frames before it enters OP: cycle at the
             // rig's period until all are there.
-            let stage = "waiting for OP";
             loop {
-                let response = io
-                    .drive(group.tx_rx_dc(&main_device), deadline)
-                    .ok_or_else(|| timeout(stage))?
-                    .map_err(|e| failed(stage, e))?;
+                let response =
+                    stages.run(&mut io, "waiting for OP", group.tx_rx_dc(&main_device))?;
                 if response.all_op() {
                     break;
                 }
@@ -290,11 +274,11 @@ impl EtherCatBus {
             }
             Group::Dc(group)
         } else {
-            let stage = "bringing the SubDevices to OP";
-            let group = io
-                .drive(group.into_op(&main_device), deadline)
-                .ok_or_else(|| timeout(stage))?
-                .map_err(|e| failed(stage, e))?;
+            let group = stages.run(
+                &mut io,
+                "bringing the SubDevices to OP",
+                group.into_op(&main_device),
+            )?;
             Group::FreeRunning(group)
         };
         let mapped: Vec<(usize, usize)> = match &group {
@@ -550,5 +534,34 @@ impl Bus for EtherCatBus {
 
     fn deadline_correction_ns(&self) -> i64 {
         self.phase_lock.map_or(0, |lock| lock.correction_ns())
+    }
+}
+
+/// The start-up's stages, each driven to its end by one deadline for them all.
+struct Stages {
+    interface: String,
+    timeout_ms: u64,
+    deadline: Instant,
+}
+
+impl Stages {
+    /// `future` driven on `io`; its error, or the deadline passing, named by `stage`.
+    fn run<T>(
+        &self,
+        io: &mut FrameIo,
+        stage: &'static str,
+        future: impl Future<Output = Result<T, ethercrab::error::Error>>,
+    ) -> Result<T, StartError> {
+        io.drive(future, self.deadline)
+            .ok_or_else(|| StartError::Timeout {
+                interface: self.interface.clone(),
+                stage,
+                timeout_ms: self.timeout_ms,
+            })?
+            .map_err(|error| StartError::Ethercrab {
+                interface: self.interface.clone(),
+                stage,
+                error: error.to_string(),
+            })
     }
 }
