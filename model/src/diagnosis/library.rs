@@ -856,7 +856,8 @@ struct ChainSlopes {
 
 impl ChainSlopes {
     /// The torque at every row (`value`, from the chain's pass); the slopes, which vary as
-    /// smoothly as the motion, at every `signals.stride`-th row (the rows fitted) and linearly between.
+    /// smoothly as the motion, at every `signals.stride`-th row (the rows fitted) and
+    /// linearly between.
     fn of(signals: &Signals, joint: usize, chain: &AnyChain, value: Vec<f64>) -> ChainSlopes {
         let n = chain.len();
         let (mut q, mut dq, mut ddq) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
