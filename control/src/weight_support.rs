@@ -18,10 +18,11 @@
 //! - PI: `kp e + ki int e`, `e = tau_w - tau_i` (003 drops the D: "the derivative coefficient
 //!   generated instabilities").
 //!
-//! The feed-forward terms are what a residual analysis of recorded runs gives
-//! ([`fit_line`]): FFTF's the mean error of BC runs against `tau_w`, FFCM's the mean error
-//! of FFTF runs against `q`. They are learnt at full support and scaled with it: at
-//! `alpha = 0` every weight-support mode is `transparent`.
+//! The feed-forward terms are what the residual diagnosis of recorded runs gives
+//! (`exo_model::diagnosis::diagnose_support`, `exoctl model diagnose --support`): FFTF's the
+//! line of BC runs' error against `tau_w`, FFCM's the line of FFTF runs' error against `q`.
+//! They are learnt at full support and scaled with it: at `alpha = 0` every weight-support
+//! mode is `transparent`.
 //!
 //! Bumpless: on reset the integral starts at zero and the difference between the effort
 //! applied and the law's own is an offset that decays with [`BUMPLESS_DECAY_S`], 50 ms: a
@@ -58,25 +59,6 @@ pub(crate) const WEIGHT_SUPPORT_PARAMS: [ParamSpec; 3] = [
         max: 1.0,
     },
 ];
-
-/// Least-squares line `y = slope x + intercept` through the points; `None` for fewer than
-/// two points or no spread in `x`. What 003 sec. 2.2 fits its feed-forward terms with.
-pub fn fit_line(points: impl IntoIterator<Item = (f64, f64)>) -> Option<(f64, f64)> {
-    let (mut n, mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    for (x, y) in points {
-        n += 1.0;
-        sx += x;
-        sy += y;
-        sxx += x * x;
-        sxy += x * y;
-    }
-    let spread = n * sxx - sx * sx;
-    if n < 2.0 || spread.abs() <= 1e-12 * n * sxx.max(1e-300) {
-        return None;
-    }
-    let slope = (n * sxy - sx * sy) / spread;
-    Some((slope, (sy - slope * sx) / n))
-}
 
 /// The weight-support family on the rig's declared model and cuff sensors.
 #[derive(Debug, Clone)]
@@ -242,23 +224,5 @@ impl ControlLaw for WeightSupportLaw {
             1 => ws.ki_per_s = value,
             _ => ws.alpha = value,
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::fit_line;
-
-    #[test]
-    fn a_line_through_points_by_hand() {
-        // y = 2x - 1 with symmetric noise +-0.1 that cancels.
-        let points = [(0.0, -0.9), (1.0, 0.9), (2.0, 3.1), (3.0, 4.9)];
-        let (slope, intercept) = fit_line(points).expect("a line");
-        // Sums: n 4, sx 6, sy 8, sxx 14, sxy 0.9 + 6.2 + 14.7 = 21.8;
-        // slope = (4 * 21.8 - 48) / (56 - 36) = 1.96, intercept = (8 - 11.76) / 4 = -0.94.
-        assert!((slope - 1.96).abs() < 1e-12, "{slope}");
-        assert!((intercept + 0.94).abs() < 1e-12, "{intercept}");
-        assert_eq!(fit_line([(1.0, 2.0)]), None);
-        assert_eq!(fit_line([(1.0, 2.0), (1.0, 3.0)]), None);
     }
 }

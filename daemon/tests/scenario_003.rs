@@ -14,15 +14,19 @@
 //!
 //! The feed-forward terms are learnt as 003 learnt them, from the errors of recorded runs:
 //! FFTF's from a BC run (error against the theoretical torque, eq. 10), FFCM's from an FFTF
-//! run (error against the angle, eq. 11), each a least-squares line
-//! ([`exo_control::fit_line`]) added as it is. Then the three laws run the same movements.
+//! run (error against the angle, eq. 11), each the line of the residual diagnosis of the
+//! support error ([`exo_model::diagnosis::diagnose_support`], what `exoctl model diagnose
+//! --support` runs), fitted on the run's first 70 % and scored on the rest. Then the three
+//! laws run the same movements.
 
 mod common;
 
 use std::path::Path;
 
-use exo_control::fit_line;
 use exo_daemon::{Offline, RunLength};
+use exo_model::diagnosis::{
+    Preparation, SearchSettings, SupportRun, SupportSetpoint, SupportTerm, diagnose_support,
+};
 use exo_rig::{LawKind, Rig};
 
 const RUN_S: f64 = 30.0;
@@ -51,11 +55,12 @@ fn participant() -> Vec<String> {
     ]
 }
 
-/// One recorded run: per scored cycle, the angle and the support error `tau_w - tau_i`.
+/// One recorded run: per scored cycle, the time, the angle and the support given, and the
+/// support error `tau_w - tau_i`; with what the weight model asked.
 struct Recording {
-    q_rad: Vec<f64>,
-    target_nm: Vec<f64>,
+    run: SupportRun,
     error_nm: Vec<f64>,
+    setpoint: SupportSetpoint,
 }
 
 impl Recording {
@@ -83,9 +88,14 @@ fn record(law: LawKind, rig: &Rig) -> Recording {
     let mut offline = Offline::new(rig, law, RunLength::UntilSignal, &[]).expect("offline");
     let period_s = rig.period_ns as f64 * 1e-9;
     let mut recording = Recording {
-        q_rad: Vec::new(),
-        target_nm: Vec::new(),
+        run: SupportRun {
+            name: law.name().to_string(),
+            t_s: Vec::new(),
+            q_rad: Vec::new(),
+            support_nm: Vec::new(),
+        },
         error_nm: Vec::new(),
+        setpoint: SupportSetpoint::of(ws, lever_m, gravity),
     };
     for cycle in 0..(RUN_S / period_s).round() as u64 {
         let t_s = cycle as f64 * period_s;
@@ -99,47 +109,64 @@ fn record(law: LawKind, rig: &Rig) -> Recording {
         } else {
             ws.alpha * ws.weight_torque_nm(j.q_rad, lever_m, gravity)
         };
-        recording.q_rad.push(j.q_rad);
-        recording.target_nm.push(target);
+        recording.run.t_s.push(t_s);
+        recording.run.q_rad.push(j.q_rad);
         // The support given is the person's push with its sign turned.
+        recording.run.support_nm.push(-j.interaction_nm);
         recording.error_nm.push(target + j.interaction_nm);
     }
     recording
 }
 
-/// The feed-forward overrides a residual fit of `recording` gives: the error against the
-/// theoretical torque (FFTF) or against the angle (FFCM), added to what is there already.
+/// The feed-forward overrides the residual diagnosis of `recording` gives: its line against
+/// the theoretical torque (FFTF) or against the angle (FFCM), after what is there already
+/// (the recorded law did not add the term learnt).
 fn fit(recording: &Recording, against_angle: bool, before: &[String]) -> Vec<String> {
-    let xs = if against_angle {
-        &recording.q_rad
+    let term = if against_angle {
+        SupportTerm::Angle
     } else {
-        &recording.target_nm
+        SupportTerm::Theoretical
     };
-    let (slope, intercept) =
-        fit_line(xs.iter().copied().zip(recording.error_nm.iter().copied())).expect("a line");
+    let preparation = Preparation {
+        cutoff_hz: None,
+        holdout_fraction: 0.3,
+    };
+    let d = diagnose_support(
+        &recording.setpoint,
+        term,
+        &recording.run,
+        None,
+        preparation,
+        SearchSettings::default(),
+    )
+    .expect("a diagnosis");
+    let (slope, intercept) = (d.slope, d.intercept_nm);
     let mut sets = before.to_vec();
+    let ws = "joints[elbow].weight_support";
     if against_angle {
         let per_deg = slope.to_radians();
-        sets.push(format!(
-            "joints[elbow].weight_support.ff_position_nm_per_deg={per_deg}"
-        ));
-        sets.push(format!(
-            "joints[elbow].weight_support.ff_position_nm={intercept}"
-        ));
+        sets.push(format!("{ws}.ff_position_nm_per_deg={per_deg}"));
+        sets.push(format!("{ws}.ff_position_nm={intercept}"));
     } else {
-        sets.push(format!(
-            "joints[elbow].weight_support.ff_theoretical={slope}"
-        ));
-        sets.push(format!(
-            "joints[elbow].weight_support.ff_theoretical_nm={intercept}"
-        ));
+        sets.push(format!("{ws}.ff_theoretical={slope}"));
+        sets.push(format!("{ws}.ff_theoretical_nm={intercept}"));
     }
     let against = if against_angle {
         "q (per rad)"
     } else {
         "tau_w"
     };
-    println!("fit against {against}: slope {slope:.4}, intercept {intercept:.4} N m");
+    let found: Vec<&str> = d
+        .as_recorded
+        .found
+        .iter()
+        .map(|f| f.effect.name())
+        .collect();
+    println!(
+        "{}: line against {against}: slope {slope:.4}, intercept {intercept:.4} N m; held-out \
+         MAE {:.4} -> {:.4} N m; the error as recorded shows {found:?}",
+        recording.run.name, d.as_recorded.before.mae, d.with_term.before.mae
+    );
     sets
 }
 

@@ -10,6 +10,7 @@
 
 mod data;
 mod spec;
+mod support;
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -23,8 +24,10 @@ use serde_json::{Map, Value, json};
 
 use super::rejected;
 use super::report::{FoundEffectLine, ReportInput, ReportSeries, ReportSummary, write_report};
+use crate::args::parse_duration_ns;
 use crate::error::CtlError;
 use spec::Spec;
+use support::Term;
 
 /// `exoctl model diagnose` arguments.
 #[derive(Debug, Clone, PartialEq, Args)]
@@ -33,8 +36,22 @@ pub struct DiagnoseArgs {
     #[arg(long, value_name = "FILE.csv")]
     pub data: PathBuf,
     /// What to explain and the declared model (TOML; docs/diagnosis.md gives the keys).
-    #[arg(long, value_name = "SPEC.toml")]
-    pub spec: PathBuf,
+    #[arg(long, value_name = "SPEC.toml", required_unless_present = "support")]
+    pub spec: Option<PathBuf>,
+    /// Instead of a spec: the support error of a weight-support run of the --rig FILE, and
+    /// the feed-forward term it teaches (003 sec. 2.2): theoretical (FFTF) on a BC run,
+    /// angle (FFCM) on an FFTF run. Prints the rig-file lines.
+    #[arg(long, value_enum, value_name = "TERM", conflicts_with = "spec")]
+    pub support: Option<Term>,
+    /// With --support: the joint (default: the rig's only joint).
+    #[arg(long, requires = "support")]
+    pub joint: Option<String>,
+    /// With --support: skip each recording's first part (the settling), e.g. 3s.
+    #[arg(long, value_name = "DURATION", value_parser = parse_duration_ns, requires = "support")]
+    pub from: Option<u64>,
+    /// With --support: override a rig-file value, validated like the file (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE", requires = "support")]
+    pub overrides: Vec<String>,
     /// A second record to hold out (default: the last 30 % in time of --data).
     #[arg(long, value_name = "FILE2.csv")]
     pub validate: Option<PathBuf>,
@@ -46,13 +63,16 @@ pub struct DiagnoseArgs {
     pub report: Option<PathBuf>,
 }
 
-/// Runs the diagnosis.
+/// Runs the diagnosis; `rig_file` is the --rig FILE that --support reads.
 ///
 /// # Errors
 /// [`CtlError::Rejected`] for a spec, rig or data file at fault (naming it), and data that
 /// cannot carry a diagnosis.
-pub fn run(args: &DiagnoseArgs) -> Result<String, CtlError> {
-    let spec = Spec::read(&args.spec)?;
+pub fn run(rig_file: Option<&str>, args: &DiagnoseArgs) -> Result<String, CtlError> {
+    let Some(spec_file) = &args.spec else {
+        return run_support(rig_file, args);
+    };
+    let spec = Spec::read(spec_file)?;
     let chain = match &spec.rig {
         Some(path) => {
             let model = exo_rig::load_model_file(path)
@@ -114,6 +134,62 @@ pub fn run(args: &DiagnoseArgs) -> Result<String, CtlError> {
         return Ok(serde_json::to_string_pretty(&value).expect("JSON of numbers and strings"));
     }
     Ok(text(args, &spec, &d))
+}
+
+/// `--support`: the support error of a weight-support run, and the feed-forward lines.
+fn run_support(rig_file: Option<&str>, args: &DiagnoseArgs) -> Result<String, CtlError> {
+    let name = "exoctl model diagnose --support";
+    let rig_file = PathBuf::from(
+        rig_file.ok_or_else(|| rejected(format!("{name} needs --rig FILE (a rig file)")))?,
+    );
+    let rig = exo_rig::Rig::load(&rig_file, &args.overrides)
+        .map_err(|errors| rejected(errors.report(name, &rig_file)))?;
+    let term = args.support.expect("run_support runs with --support");
+    let from_s = args.from.unwrap_or(0) as f64 * 1e-9;
+    let s = support::run(
+        &rig,
+        &rig_file,
+        args.joint.as_deref(),
+        term,
+        &args.data,
+        args.validate.as_deref(),
+        from_s,
+    )?;
+    let d = &s.diagnosis;
+    if let Some(dir) = &args.report {
+        report(&dir.join("as_recorded"), args, &s.spec, 0, &d.as_recorded)?;
+        report(&dir.join("with_term"), args, &s.spec, 0, &d.with_term)?;
+    }
+    if args.json {
+        let value = json!({
+            "support": {
+                "term": format!("{term:?}").to_lowercase(),
+                "slope": number(d.slope),
+                "intercept_nm": number(d.intercept_nm),
+                "lines": s.lines,
+            },
+            "as_recorded": to_json(args, &s.spec, &d.as_recorded),
+            "with_term": to_json(args, &s.spec, &d.with_term),
+        });
+        return Ok(serde_json::to_string_pretty(&value).expect("JSON of numbers and strings"));
+    }
+    let indent = |text: String| -> String {
+        text.lines()
+            .map(|l| format!("  {l}"))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    let term_name = match term {
+        Term::Theoretical => "the theoretical term (FFTF, 003 eq. 10) declared",
+        Term::Angle => "the angle term (FFCM, 003 eq. 11) declared",
+    };
+    Ok(format!(
+        "{}\nthe error as recorded:\n{}\nwith {term_name}:\n{}\n{}",
+        s.header,
+        indent(text(args, &s.spec, &d.as_recorded)),
+        indent(text(args, &s.spec, &d.with_term)),
+        s.lines
+    ))
 }
 
 fn params_json(params: &[(String, f64)]) -> Value {

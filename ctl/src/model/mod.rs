@@ -3,7 +3,6 @@
 
 mod diagnose;
 mod excite;
-mod feedforward;
 mod identify;
 mod recording;
 mod report;
@@ -17,7 +16,6 @@ use exo_rig::Rig;
 
 pub use diagnose::DiagnoseArgs;
 pub use excite::ExciteArgs;
-pub use feedforward::FeedforwardArgs;
 pub use identify::IdentifyArgs;
 pub use torque_net::TorqueNetArgs;
 pub use weight::WeightArgs;
@@ -27,18 +25,16 @@ use crate::error::CtlError;
 /// `exoctl model` subcommands.
 #[derive(Debug, Subcommand)]
 pub enum ModelAction {
-    /// Fit a weight-support feed-forward term on a recorded run (003 sec. 2.2): the error
-    /// of a BC run against the theoretical torque gives FFTF's, the error of an FFTF run
-    /// against the angle gives FFCM's. Prints the rig-file lines to add.
-    Feedforward(FeedforwardArgs),
     /// Train the joint-torque networks of impedance-aan (002 sec. 3.2) on recorded runs in
     /// free motion (Levenberg-Marquardt). Prints each joint's [joints.impedance.torque_net]
     /// with the fit on the runs and on --validate.
     TorqueNet(TorqueNetArgs),
     /// Fit a declared model to measured data, test its held-out residual, name the effects
     /// it lacks from a library (inertia, gravity, friction, misalignment, delay ...), refit
-    /// and report the error before and after (003 sec. 2.2). --rig is not used: the spec
-    /// names its rig or model file.
+    /// and report the error before and after (003 sec. 2.2). With --spec, --rig is not
+    /// used: the spec names its rig or model file. With --support, the support error of a
+    /// weight-support run of the --rig FILE, and the feed-forward lines it teaches: FFTF's
+    /// on a BC run, FFCM's on an FFTF run.
     Diagnose(DiagnoseArgs),
     /// Design an excitation trajectory for rigid-body identification (001 sec. 2.2.3): a
     /// Fourier series per joint within the limits, of small condition number. Writes the
@@ -56,7 +52,6 @@ pub enum ModelAction {
 impl ModelAction {
     fn name(&self) -> &'static str {
         match self {
-            ModelAction::Feedforward(_) => "exoctl model feedforward",
             ModelAction::TorqueNet(_) => "exoctl model torque-net",
             ModelAction::Diagnose(_) => "exoctl model diagnose",
             ModelAction::Excite(_) => "exoctl model excite",
@@ -67,7 +62,6 @@ impl ModelAction {
 
     fn overrides(&self) -> &[String] {
         match self {
-            ModelAction::Feedforward(args) => &args.overrides,
             ModelAction::TorqueNet(args) => &args.overrides,
             ModelAction::Diagnose(_) => &[],
             ModelAction::Excite(args) => &args.overrides,
@@ -108,7 +102,7 @@ impl JointChoice<'_> {
 /// A missing or rejected rig file, and what the subcommand refuses.
 pub fn run(rig_file: Option<String>, action: &ModelAction) -> Result<String, CtlError> {
     if let ModelAction::Diagnose(args) = action {
-        return diagnose::run(args);
+        return diagnose::run(rig_file.as_deref(), args);
     }
     let name = action.name();
     let rig_file = PathBuf::from(
@@ -117,9 +111,8 @@ pub fn run(rig_file: Option<String>, action: &ModelAction) -> Result<String, Ctl
     let rig = Rig::load(&rig_file, action.overrides())
         .map_err(|errors| rejected(errors.report(name, &rig_file)))?;
     match action {
-        ModelAction::Feedforward(args) => feedforward::run(&rig, args),
         ModelAction::TorqueNet(args) => torque_net::run(&rig, args),
-        ModelAction::Diagnose(args) => diagnose::run(args),
+        ModelAction::Diagnose(args) => diagnose::run(Some(&rig_file.display().to_string()), args),
         ModelAction::Excite(args) => excite::run(&rig, args),
         ModelAction::Identify(args) => identify::run(&rig, args),
         ModelAction::Weight(args) => weight::run(&rig, args),

@@ -27,11 +27,13 @@ mod library;
 mod search;
 mod signals;
 mod structure;
+mod support;
 
 pub use effect::Effect;
 pub use library::ChainModel;
 pub use signals::{Preparation, Record};
 pub use structure::{EXPLAINED, ResidualTests, Variable};
+pub use support::{SupportDiagnosis, SupportRun, SupportSetpoint, SupportTerm, diagnose_support};
 
 use fit::{Fitted, Model, Term, fit, mean_abs, predict, rms};
 use library::{ChainPass, Library, parameters};
@@ -54,6 +56,12 @@ pub struct SearchSettings {
     pub max_delay_s: f64,
     /// Level of the Ljung-Box whiteness test of the verdict (0.01).
     pub whiteness_level: f64,
+    /// The held part of the declared model is the setpoint a control loop drove the target
+    /// towards (a weight-support law's model torque, 003_52d394c4a6614df2.txt sec. 2.2), not
+    /// a model of the target's physics (false). The residual is then the loop's error, whose
+    /// terms have no physical sign: a loop can lag an acceleration, or fall short of its
+    /// setpoint by more than the setpoint, so no sign check applies.
+    pub held_is_setpoint: bool,
 }
 
 impl Default for SearchSettings {
@@ -63,6 +71,7 @@ impl Default for SearchSettings {
             significance: 0.01,
             max_delay_s: 0.2,
             whiteness_level: 0.01,
+            held_is_setpoint: false,
         }
     }
 }

@@ -12,7 +12,9 @@
 //!    the number of settings tried in the round (Bonferroni), so a grid of 40 ripple
 //!    wavenumbers pays for its 40 chances;
 //! 4. its coefficients are physical (positive friction, inertia and mass; a misalignment
-//!    under 60 degrees; a delay of the target behind the model).
+//!    under 60 degrees; a delay of the target behind the model). A loop's error against its
+//!    setpoint has no physical signs: with [`SearchSettings::held_is_setpoint`] only the
+//!    delay's direction is checked.
 //!
 //! The qualifying effect with the largest gain is accepted, unless one earlier in
 //! [`Effect::ALL`] explains the held-out data as well (a Diebold-Mariano test cannot tell
@@ -494,7 +496,7 @@ fn judge(
         ))
     } else if !lags {
         Some("the target would lead the model, not lag it".into())
-    } else if e.effect == Effect::TimeDelay {
+    } else if e.effect == Effect::TimeDelay || settings.held_is_setpoint {
         None
     } else {
         let (coefficients, _) = added_term(e);

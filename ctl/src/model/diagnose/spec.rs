@@ -21,6 +21,7 @@
 //! significance = 0.01
 //! max_delay_s = 0.2
 //! whiteness_level = 0.01
+//! held_is_setpoint = false          # the [fixed] part is a loop's setpoint (a gain of any sign)
 //! ```
 //!
 //! Paths are relative to the spec file. Every error names the file and the key.
@@ -87,6 +88,11 @@ impl Reader<'_> {
             return Err(self.bad(key, format!("must be in [{lo}, {hi}] (got {v})")));
         }
         Ok(v)
+    }
+
+    fn boolean(&self, key: &str, item: &Item) -> Result<bool, CtlError> {
+        item.as_bool()
+            .ok_or_else(|| self.bad(key, "must be true or false"))
     }
 
     fn effect(&self, key: &str, name: &str) -> Result<Effect, CtlError> {
@@ -288,6 +294,7 @@ impl Spec {
                     "significance",
                     "max_delay_s",
                     "whiteness_level",
+                    "held_is_setpoint",
                 ],
             )?;
             let read = |key: &str, lo: f64, hi: f64, default: f64| -> Result<f64, CtlError> {
@@ -301,6 +308,9 @@ impl Spec {
             search.significance = read("significance", 1e-12, 0.5, search.significance)?;
             search.max_delay_s = read("max_delay_s", 0.0, 10.0, search.max_delay_s)?;
             search.whiteness_level = read("whiteness_level", 1e-12, 0.5, search.whiteness_level)?;
+            if let Some(item) = table.get("held_is_setpoint") {
+                search.held_is_setpoint = r.boolean("search.held_is_setpoint", item)?;
+            }
         }
         Ok(Spec {
             file,
@@ -341,6 +351,7 @@ q = ["q1", "q2"]
 dq = ["dq1", "dq2"]
 [search]
 min_holdout_gain = 0.05
+held_is_setpoint = true
 "#,
         )
         .unwrap();
@@ -353,6 +364,8 @@ min_holdout_gain = 0.05
         assert_eq!(s.cutoff_hz, Some(15.0));
         assert_eq!(s.search.min_holdout_gain, 0.05);
         assert_eq!(s.search.significance, 0.01);
+        assert!(s.search.held_is_setpoint);
+        assert!(!parse("target = \"f\"").unwrap().search.held_is_setpoint);
     }
 
     #[test]
@@ -366,6 +379,11 @@ min_holdout_gain = 0.05
         );
         let err = parse("target = \"f\"\n[search]\nsignificance = 2").unwrap_err();
         assert!(err.contains("search.significance: must be in"), "{err}");
+        let err = parse("target = \"f\"\n[search]\nheld_is_setpoint = 1").unwrap_err();
+        assert!(
+            err.contains("search.held_is_setpoint: must be true or false"),
+            "{err}"
+        );
         let err =
             parse("target = \"f\"\ndeclared = [\"gravity\"]\n[fixed]\nspring = 1").unwrap_err();
         assert!(

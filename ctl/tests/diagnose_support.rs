@@ -1,6 +1,7 @@
-//! `exoctl model feedforward`: 003's learning of the weight-support feed-forward, on
-//! recordings that `exoctl sim run` writes of `able-elbow` with a participant making reaches
-//! and a drive whose cables pull back like a spring that the model lacks.
+//! `exoctl model diagnose --support`: 003's learning of the weight-support feed-forward
+//! from the residual diagnosis of recorded runs, on recordings that `exoctl sim run` writes
+//! of `able-elbow` with a participant making reaches and a drive whose cables pull back like
+//! a spring that the model lacks.
 
 use std::process::Command;
 
@@ -70,64 +71,79 @@ fn record(law: &str, extra: &[String], tag: &str) -> std::path::PathBuf {
     out
 }
 
-/// `exoctl model feedforward` of `term` on `recording`: its stdout.
-fn fit(recording: &std::path::Path, term: &str, extra: &[String]) -> String {
+/// `exoctl model diagnose --support term` on `recording`: the rig-file lines it prints
+/// (from the `# add to` line on) and all it printed.
+fn fit(recording: &std::path::Path, term: &str, extra: &[String]) -> (String, String) {
     let mut a = args(&[
         "--rig",
         &rig(),
         "model",
-        "feedforward",
-        "--term",
+        "diagnose",
+        "--support",
         term,
         "--from",
         "3s",
     ]);
-    a.extend(["--recording".to_string(), recording.display().to_string()]);
+    a.extend(["--data".to_string(), recording.display().to_string()]);
     a.extend(participant());
     a.extend(extra.iter().cloned());
-    exoctl(&a)
+    let out = exoctl(&a);
+    let at = out.find("# add to").expect("the rig-file lines");
+    (out[at..].to_string(), out)
 }
 
 /// The `key = value` lines of a fit as `--set joints[elbow].weight_support.key=value`, and
-/// the MAE its source line reports.
-fn as_overrides(fit: &str) -> (Vec<String>, f64) {
+/// the held-out MAE of the run as recorded and with the term, as its source line reports.
+fn as_overrides(fit: &str) -> (Vec<String>, f64, f64) {
     let mut sets = Vec::new();
-    let mut mae = f64::NAN;
+    let mut mae = (f64::NAN, f64::NAN);
     for line in fit.lines().filter(|l| !l.starts_with('#')) {
         let (key, value) = line.split_once(" = ").expect("key = value");
         if key == "feedforward_source" {
-            let at = value.find("MAE ").expect("the MAE in the source") + 4;
-            mae = value[at..].split(' ').next().unwrap().parse().unwrap();
+            let at = value.find("held-out MAE ").expect("the MAE in the source") + 13;
+            let mut numbers = value[at..].split(' ');
+            mae.0 = numbers.next().unwrap().parse().unwrap();
+            assert_eq!(numbers.next(), Some("->"), "{value}");
+            mae.1 = numbers.next().unwrap().parse().unwrap();
         } else {
             sets.push("--set".to_string());
             sets.push(format!("joints[elbow].weight_support.{key}={value}"));
         }
     }
-    (sets, mae)
+    (sets, mae.0, mae.1)
 }
 
 #[test]
-fn fitted_feed_forward_lowers_the_error_of_the_next_run() {
+fn the_diagnosed_feed_forward_lowers_the_error_of_the_next_run() {
     let bc = record("weight-support-bc", &[], "bc");
-    let fftf_fit = fit(&bc, "theoretical", &[]);
-    println!("{fftf_fit}");
+    let (fftf_fit, printed) = fit(&bc, "theoretical", &[]);
+    println!("{printed}");
+    // The diagnosis of the error as recorded, then with the term declared.
+    assert!(printed.contains("the error as recorded:"), "{printed}");
+    assert!(
+        printed.contains("declared: gravity, misalignment, gain, offset"),
+        "{printed}"
+    );
     assert!(fftf_fit.starts_with("# add to [joints.weight_support] of joint elbow\n"));
     assert!(fftf_fit.contains("feedforward_source = \""), "{fftf_fit}");
-    let (fftf_sets, bc_mae) = as_overrides(&fftf_fit);
+    assert!(fftf_fit.contains("(weight-support-bc, 3.0-"), "{fftf_fit}");
+    let (fftf_sets, bc_mae, bc_with_term) = as_overrides(&fftf_fit);
     assert_eq!(fftf_sets.len(), 4, "two keys: {fftf_sets:?}");
+    // The term lowers the held-out error of the run it was learnt on.
+    assert!(bc_with_term < 0.85 * bc_mae, "{bc_mae} -> {bc_with_term}");
 
     let fftf = record("weight-support-fftf", &fftf_sets, "fftf");
-    let ffcm_fit = fit(&fftf, "angle", &fftf_sets);
-    println!("{ffcm_fit}");
-    let (ffcm_sets, fftf_mae) = as_overrides(&ffcm_fit);
+    let (ffcm_fit, printed) = fit(&fftf, "angle", &fftf_sets);
+    println!("{printed}");
+    let (ffcm_sets, fftf_mae, _) = as_overrides(&ffcm_fit);
     assert!(ffcm_fit.contains("ff_position_nm_per_deg = "), "{ffcm_fit}");
 
     let mut both = fftf_sets.clone();
     both.extend(ffcm_sets);
     let ffcm = record("weight-support-ffcm", &both, "ffcm");
-    // A fit on the FFCM run reports that run's MAE.
-    let (_, ffcm_mae) = as_overrides(&fit(&ffcm, "angle", &both));
-    println!("MAE: bc {bc_mae} fftf {fftf_mae} ffcm {ffcm_mae} N m");
+    // A diagnosis of the FFCM run reports that run's held-out MAE.
+    let (_, ffcm_mae, _) = as_overrides(&fit(&ffcm, "angle", &both).0);
+    println!("held-out MAE: bc {bc_mae} fftf {fftf_mae} ffcm {ffcm_mae} N m");
     assert!(fftf_mae < 0.85 * bc_mae, "bc {bc_mae} fftf {fftf_mae}");
     assert!(
         ffcm_mae < 0.85 * fftf_mae,
@@ -146,18 +162,18 @@ fn a_recording_without_weight_support_rows_is_refused() {
             "--rig",
             &rig(),
             "model",
-            "feedforward",
-            "--term",
+            "diagnose",
+            "--support",
             "angle",
         ]))
-        .arg("--recording")
+        .arg("--data")
         .arg(&transparent)
         .output()
         .expect("exoctl runs");
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert_eq!(output.status.code(), Some(2), "{stderr}");
     assert!(
-        stderr.contains("0 enabled weight-support rows from 0 s"),
+        stderr.contains("no rows enabled under a weight-support mode (bc, fftf, ffcm) from 0 s"),
         "{stderr}"
     );
     let _ = std::fs::remove_file(transparent);
