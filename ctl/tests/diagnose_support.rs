@@ -133,6 +133,29 @@ fn the_diagnosed_feed_forward_lowers_the_error_of_the_next_run() {
     assert!(bc_with_term < 0.85 * bc_mae, "{bc_mae} -> {bc_with_term}");
 
     let fftf = record("weight-support-fftf", &fftf_sets, "fftf");
+    // A run of another mode is not held out: its support holds the term already.
+    let mixed = Command::new(env!("CARGO_BIN_EXE_exoctl"))
+        .args(args(&[
+            "--rig",
+            &rig(),
+            "model",
+            "diagnose",
+            "--support",
+            "theoretical",
+        ]))
+        .arg("--data")
+        .arg(&bc)
+        .arg("--validate")
+        .arg(&fftf)
+        .args(participant())
+        .output()
+        .expect("exoctl runs");
+    let stderr = String::from_utf8_lossy(&mixed.stderr);
+    assert_eq!(mixed.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("recorded under weight-support-fftf, --data under weight-support-bc"),
+        "{stderr}"
+    );
     let (ffcm_fit, printed) = fit(&fftf, "angle", &fftf_sets);
     println!("{printed}");
     let (ffcm_sets, fftf_mae, _) = as_overrides(&ffcm_fit);

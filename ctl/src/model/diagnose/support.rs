@@ -158,6 +158,18 @@ pub fn run(
     let held_out = validate
         .map(|path| read_run(rig, joint, path, from_s))
         .transpose()?;
+    if let (Some(v), Some(path)) = (&held_out, validate)
+        && v.law != fit.law
+    {
+        // The term the recorded mode adds is in the support given: the two runs' errors
+        // are not the same error.
+        return Err(rejected(format!(
+            "--validate {}: recorded under {}, --data under {}: hold out a run of the same mode",
+            path.display(),
+            v.law.name(),
+            fit.law.name()
+        )));
+    }
     let support_term = match term {
         Term::Theoretical => SupportTerm::Theoretical,
         Term::Angle => SupportTerm::Angle,
