@@ -22,6 +22,26 @@ fn args(list: &[&str]) -> Vec<String> {
     list.iter().map(|s| s.to_string()).collect()
 }
 
+/// `exoctl --rig able-elbow model diagnose --support term` with `more` arguments, which
+/// must be refused (exit code 2): its stderr.
+fn refused(term: &str, more: &[String]) -> String {
+    let output = Command::new(env!("CARGO_BIN_EXE_exoctl"))
+        .args(args(&[
+            "--rig",
+            &rig(),
+            "model",
+            "diagnose",
+            "--support",
+            term,
+        ]))
+        .args(more)
+        .output()
+        .expect("exoctl runs");
+    let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
+    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    stderr
+}
+
 /// The participant and the undeclared cable spring, as `--set` pairs.
 fn participant() -> Vec<String> {
     let h = "sim.joints[elbow].human";
@@ -134,24 +154,10 @@ fn the_diagnosed_feed_forward_lowers_the_error_of_the_next_run() {
 
     let fftf = record("weight-support-fftf", &fftf_sets, "fftf");
     // A run of another mode is not held out: its support holds the term already.
-    let mixed = Command::new(env!("CARGO_BIN_EXE_exoctl"))
-        .args(args(&[
-            "--rig",
-            &rig(),
-            "model",
-            "diagnose",
-            "--support",
-            "theoretical",
-        ]))
-        .arg("--data")
-        .arg(&bc)
-        .arg("--validate")
-        .arg(&fftf)
-        .args(participant())
-        .output()
-        .expect("exoctl runs");
-    let stderr = String::from_utf8_lossy(&mixed.stderr);
-    assert_eq!(mixed.status.code(), Some(2), "{stderr}");
+    let mut more = args(&["--data", &bc.display().to_string()]);
+    more.extend(args(&["--validate", &fftf.display().to_string()]));
+    more.extend(participant());
+    let stderr = refused("theoretical", &more);
     assert!(
         stderr.contains("recorded under weight-support-fftf, --data under weight-support-bc"),
         "{stderr}"
@@ -180,21 +186,10 @@ fn the_diagnosed_feed_forward_lowers_the_error_of_the_next_run() {
 #[test]
 fn a_recording_without_weight_support_rows_is_refused() {
     let transparent = record("transparent", &[], "tr");
-    let output = Command::new(env!("CARGO_BIN_EXE_exoctl"))
-        .args(args(&[
-            "--rig",
-            &rig(),
-            "model",
-            "diagnose",
-            "--support",
-            "angle",
-        ]))
-        .arg("--data")
-        .arg(&transparent)
-        .output()
-        .expect("exoctl runs");
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    let stderr = refused(
+        "angle",
+        &args(&["--data", &transparent.display().to_string()]),
+    );
     assert!(
         stderr.contains("no rows enabled under a weight-support mode (bc, fftf, ffcm) from 0 s"),
         "{stderr}"
