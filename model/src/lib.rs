@@ -45,6 +45,7 @@ pub mod regressor;
 pub mod residual;
 pub mod rigs;
 mod split_mix;
+pub mod tanh;
 pub mod torque_net;
 pub mod triangular;
 pub mod zero_phase;

@@ -6,6 +6,7 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
 
 use crate::any_chain::AnyChain;
+use crate::tanh::saturating_tanh;
 use crate::zero_phase::{low_pass, low_pass_in, low_pass_pair_in};
 
 use super::effect::Effect;
@@ -720,18 +721,6 @@ fn with_scratch<R>(f: impl FnOnce(&mut Scratch) -> R) -> R {
     out
 }
 
-/// `tanh x`, which is +-1 in f64 beyond |x| = 19.1: a Coulomb switch saturates on most rows.
-/// Inside, `(1 - e^-2|x|) / (1 + e^-2|x|)` with its sign: one `exp`, about half the cost of
-/// the library's `tanh`, and within 3e-16 of it (absolute: a column's scale is 1).
-fn saturating_tanh(x: f64) -> f64 {
-    if x.abs() > 20.0 {
-        x.signum()
-    } else {
-        let t = (-2.0 * x.abs()).exp();
-        ((1.0 - t) / (1.0 + t)).copysign(x)
-    }
-}
-
 /// How many columns an effect with a setting has.
 fn setting_columns(effect: Effect) -> usize {
     if effect == Effect::PositionRipple {
@@ -1027,7 +1016,7 @@ pub(crate) fn unphysical(
 
 #[cfg(test)]
 mod tests {
-    use super::{saturating_tanh, sin_cos_along};
+    use super::sin_cos_along;
 
     #[test]
     fn the_ripple_phasor_follows_sin_and_cos_of_k_q() {
@@ -1045,22 +1034,5 @@ mod tests {
                 "row {i}"
             );
         }
-    }
-
-    #[test]
-    fn the_saturating_tanh_is_the_library_tanh_to_rounding() {
-        let mut worst: f64 = 0.0;
-        for i in -30_000..=30_000 {
-            let x = f64::from(i) * 1e-3;
-            worst = worst.max((saturating_tanh(x) - x.tanh()).abs());
-        }
-        for x in [1e-300, 1e-12, -1e-8, 0.0] {
-            worst = worst.max((saturating_tanh(x) - x.tanh()).abs());
-        }
-        assert!(worst <= 3e-16, "{worst:e}");
-        assert_eq!(saturating_tanh(0.0), 0.0);
-        assert_eq!(saturating_tanh(25.0), 1.0);
-        assert_eq!(saturating_tanh(-25.0), -1.0);
-        assert!(saturating_tanh(f64::NAN).is_nan());
     }
 }
