@@ -7,6 +7,12 @@
 //! {..}, "residual": {"verdict", "ljung_box_p", "depends_on", ..}, "candidates": [..],
 //! "preparation": {..}}`. Errors are held-out errors in the target's unit (SI), `nrmse` is
 //! `rmse / rms(target)` on the same samples; `params` are SI.
+//!
+//! With `--support` (a weight-support run of the `--rig` file, [`support`]) it is
+//! `{"support": {"term", "slope", "intercept_nm", "lines"}, "as_recorded": {..},
+//! "with_term": {..}}`, each diagnosis as above. `slope` and `intercept_nm` are the fitted
+//! line to add at full support (`slope` a ratio for `theoretical`, N m/rad for `angle`);
+//! `lines` are the rig-file lines printed, which add it to the term the run already had.
 
 mod data;
 mod spec;

@@ -112,7 +112,7 @@ pub fn run(rig_file: Option<String>, action: &ModelAction) -> Result<String, Ctl
         .map_err(|errors| rejected(errors.report(name, &rig_file)))?;
     match action {
         ModelAction::TorqueNet(args) => torque_net::run(&rig, args),
-        ModelAction::Diagnose(args) => diagnose::run(Some(&rig_file.display().to_string()), args),
+        ModelAction::Diagnose(args) => diagnose::run(rig_file.to_str(), args),
         ModelAction::Excite(args) => excite::run(&rig, args),
         ModelAction::Identify(args) => identify::run(&rig, args),
         ModelAction::Weight(args) => weight::run(&rig, args),

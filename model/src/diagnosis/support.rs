@@ -85,11 +85,17 @@ impl SupportSetpoint {
             alpha: ws.alpha,
         }
     }
+
+    /// What turns the joint's angle into the segment's angle from the horizontal, `q_h = q
+    /// + offset - 90 deg`, the angle of the library's `gravity` and `spring` columns, rad.
+    fn horizontal_offset_rad(&self) -> f64 {
+        self.angle_offset_rad - std::f64::consts::FRAC_PI_2
+    }
 }
 
 impl SupportRun {
     fn record(&self, setpoint: &SupportSetpoint) -> Record {
-        let to_horizontal = setpoint.angle_offset_rad - std::f64::consts::FRAC_PI_2;
+        let to_horizontal = setpoint.horizontal_offset_rad();
         Record {
             name: self.name.clone(),
             t_s: self.t_s.clone(),
@@ -182,7 +188,7 @@ pub fn diagnose_support(
         SupportTerm::Theoretical => (-c_line, -c_offset / alpha),
         SupportTerm::Angle => {
             // The spring's column is the angle from the horizontal.
-            let to_horizontal = setpoint.angle_offset_rad - std::f64::consts::FRAC_PI_2;
+            let to_horizontal = setpoint.horizontal_offset_rad();
             (
                 -c_line / alpha,
                 -(c_offset + c_line * to_horizontal) / alpha,
