@@ -22,18 +22,16 @@ fn args(list: &[&str]) -> Vec<String> {
     list.iter().map(|s| s.to_string()).collect()
 }
 
+/// `--rig able-elbow model diagnose --support term`.
+fn support(term: &str) -> Vec<String> {
+    args(&["--rig", &rig(), "model", "diagnose", "--support", term])
+}
+
 /// `exoctl --rig able-elbow model diagnose --support term` with `more` arguments, which
 /// must be refused (exit code 2): its stderr.
 fn refused(term: &str, more: &[String]) -> String {
     let output = Command::new(env!("CARGO_BIN_EXE_exoctl"))
-        .args(args(&[
-            "--rig",
-            &rig(),
-            "model",
-            "diagnose",
-            "--support",
-            term,
-        ]))
+        .args(support(term))
         .args(more)
         .output()
         .expect("exoctl runs");
@@ -94,16 +92,8 @@ fn record(law: &str, extra: &[String], tag: &str) -> std::path::PathBuf {
 /// `exoctl model diagnose --support term` on `recording`: the rig-file lines it prints
 /// (from the `# add to` line on) and all it printed.
 fn fit(recording: &std::path::Path, term: &str, extra: &[String]) -> (String, String) {
-    let mut a = args(&[
-        "--rig",
-        &rig(),
-        "model",
-        "diagnose",
-        "--support",
-        term,
-        "--from",
-        "3s",
-    ]);
+    let mut a = support(term);
+    a.extend(args(&["--from", "3s"]));
     a.extend(["--data".to_string(), recording.display().to_string()]);
     a.extend(participant());
     a.extend(extra.iter().cloned());
