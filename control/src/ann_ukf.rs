@@ -71,7 +71,7 @@
 
 use exo_model::tanh::saturating_tanh;
 use exo_rig::{Actuator, AnnUkfSettings, HiddenInit, LawKind, MAX_JOINTS, Rig};
-use nalgebra::{DMatrix, SMatrix, SVector};
+use nalgebra::{Cholesky, DMatrix, SMatrix, SVector};
 
 use crate::law::{ControlLaw, LawInput, LawOutput, ParamSpec};
 
@@ -337,8 +337,6 @@ struct Ukf<const N: usize> {
     kappa: f64,
     numerical_resets: u64,
     gain: SVector<f64, N>,
-    /// The sigma points' root of the last update, kept so that no step copies it.
-    root: SMatrix<f64, N, N>,
 }
 
 impl<const N: usize> Ukf<N> {
@@ -362,7 +360,6 @@ impl<const N: usize> Ukf<N> {
             kappa: cfg.kappa,
             numerical_resets: 0,
             gain: SVector::zeros(),
-            root: SMatrix::zeros(),
         };
         ukf.configure(cfg);
         ukf.p = SMatrix::from_diagonal(&ukf.p0);
@@ -455,27 +452,27 @@ impl<const N: usize> Ukf<N> {
         }
     }
 
-    /// Lower Cholesky factor of `(n + kappa) P` into `root`, with a jitter retry and a reset
-    /// of `P`.
-    fn sigma_root(&mut self) {
+    /// Lower Cholesky factor of `(n + kappa) P`, with a jitter retry and a reset of `P`.
+    fn sigma_root(&mut self) -> SMatrix<f64, N, N> {
         let scale = N as f64 + self.kappa;
-        if cholesky_into(&self.p, scale, &mut self.root) {
-            return;
+        if let Some(c) = Cholesky::new(self.p * scale) {
+            return c.unpack();
         }
         let mean_diag = (self.p.trace() / N as f64).abs().max(1e-12);
         let jitter = 1e-9 * mean_diag;
         for i in 0..N {
             self.p[(i, i)] += jitter;
         }
-        if cholesky_into(&self.p, scale, &mut self.root) {
-            return;
+        if let Some(c) = Cholesky::new(self.p * scale) {
+            return c.unpack();
         }
         self.numerical_resets += 1;
         self.p = SMatrix::from_diagonal(&(self.p0 + self.q));
-        self.root.fill(0.0);
+        let mut l = SMatrix::<f64, N, N>::zeros();
         for i in 0..N {
-            self.root[(i, i)] = (scale * self.p[(i, i)]).sqrt();
+            l[(i, i)] = (scale * self.p[(i, i)]).sqrt();
         }
+        l
     }
 
     /// Measurement update with the innovation `innovation_v` (V), eq. (6)-(8).
@@ -489,8 +486,7 @@ impl<const N: usize> Ukf<N> {
         gain_max: f64,
     ) -> bool {
         // 000_e3691d2c67c97e6f.txt eq. (4): sigma points X, X +- sqrt((n + kappa) P)_i.
-        self.sigma_root();
-        let l = &self.root;
+        let l = self.sigma_root();
         let scale = N as f64 + self.kappa;
         let w0 = self.kappa / scale;
         let wi = 0.5 / scale;
@@ -588,38 +584,6 @@ fn nn<const N: usize>(input: &[f64; INPUTS], w: &SVector<f64, N>) -> f64 {
             w[B0 + j] * activation(z)
         })
         .sum()
-}
-
-/// The lower Cholesky factor of `scale p` into `l` (zero above the diagonal); false when
-/// `scale p` is not positive definite. In place, for the fixed size: no copy of `p` and none
-/// of the factor.
-fn cholesky_into<const N: usize>(
-    p: &SMatrix<f64, N, N>,
-    scale: f64,
-    l: &mut SMatrix<f64, N, N>,
-) -> bool {
-    for j in 0..N {
-        let mut d = scale * p[(j, j)];
-        for k in 0..j {
-            d -= l[(j, k)] * l[(j, k)];
-        }
-        if !(d > 0.0 && d.is_finite()) {
-            return false;
-        }
-        let l_jj = d.sqrt();
-        for i in 0..j {
-            l[(i, j)] = 0.0;
-        }
-        l[(j, j)] = l_jj;
-        for i in j + 1..N {
-            let mut v = scale * p[(i, j)];
-            for k in 0..j {
-                v -= l[(i, k)] * l[(j, k)];
-            }
-            l[(i, j)] = v / l_jj;
-        }
-    }
-    true
 }
 
 /// Whether every value is finite: `v * 0` is 0 for a finite `v` and NaN otherwise, and the
@@ -1011,16 +975,8 @@ mod tests {
         let m = SMatrix::<f64, STATES, STATES>::from_fn(|i, j| ((i * 7 + j * 3) % 11) as f64 - 5.0);
         ukf.p = m * m.transpose() / 29.0 + SMatrix::identity() * 0.1;
         let p = ukf.p;
-        ukf.sigma_root();
-        let l = ukf.root;
+        let l = ukf.sigma_root();
         let scale = STATES as f64 + ukf.kappa;
-        // The in-place factor is the library's.
-        let library = nalgebra::Cholesky::new(p * scale).expect("SPD").unpack();
-        assert!(
-            (l - library).abs().max() < 1e-12,
-            "{}",
-            (l - library).abs().max()
-        );
         let (w0, wi) = (ukf.kappa / scale, 0.5 / scale);
         // Weights sum to 1.
         assert!((w0 + 2.0 * STATES as f64 * wi - 1.0).abs() < 1e-15);
@@ -1096,8 +1052,7 @@ mod tests {
     fn failing_cholesky_resets_p_and_counts() {
         let mut ukf = Ukf::<STATES_NO_XI>::new(&AnnUkfConfig::spread_hidden_weights(false));
         ukf.p[(3, 3)] = -1.0;
-        ukf.sigma_root();
-        let l = ukf.root;
+        let l = ukf.sigma_root();
         assert_eq!(ukf.numerical_resets, 1);
         assert_eq!(ukf.p[(3, 3)], 1.0 + 0.001);
         let scale = STATES_NO_XI as f64 + ukf.kappa;
@@ -1140,7 +1095,7 @@ mod tests {
         assert!((rho(&ukf.p) - rho(&predicted)).abs() < 1e-14);
         // Untouched entries stay as they were.
         assert_eq!(ukf.p[(1, 1)], 1.001);
-        assert!(nalgebra::Cholesky::new(ukf.p).is_some());
+        assert!(Cholesky::new(ukf.p).is_some());
     }
 
     #[test]

@@ -33,5 +33,5 @@ pub use table::{ReferenceTable, TableError};
 pub use task_space::{Circle, TaskError, TaskSampling, TaskTrajectory};
 pub use trajectory::{Trajectory, TrajectorySpec, TrajectorySpecError};
 pub use velocity::VelocityFilter;
-pub use weight_support::WeightSupportLaw;
+pub use weight_support::{FeedForwardTerms, WeightSupportLaw};
 pub use zero_force::ZeroForceLaw;

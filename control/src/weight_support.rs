@@ -35,6 +35,28 @@ use exo_rig::{LawKind, MAX_JOINTS, Rig, WeightSupport};
 use crate::declared::{DeclaredDynamics, Vector, positions_and_velocities};
 use crate::law::{ControlLaw, FaultLatch, LawInput, LawOutput, ParamSpec, clamp_with_windup};
 
+/// Which of 003's feed-forward terms a weight-support mode adds to its command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FeedForwardTerms {
+    /// FFTF's, in the asked support (eq. 10).
+    pub theoretical: bool,
+    /// FFCM's, in the angle (eq. 11).
+    pub angle: bool,
+}
+
+impl FeedForwardTerms {
+    /// The terms of `kind`: FFTF adds the first, FFCM both (eq. 12), the others none.
+    pub fn of(kind: LawKind) -> FeedForwardTerms {
+        FeedForwardTerms {
+            theoretical: matches!(
+                kind,
+                LawKind::WeightSupportFftf | LawKind::WeightSupportFfcm
+            ),
+            angle: kind == LawKind::WeightSupportFfcm,
+        }
+    }
+}
+
 /// Time constant of the bumpless offset, s.
 pub const BUMPLESS_DECAY_S: f64 = 0.05;
 
@@ -135,13 +157,15 @@ impl WeightSupportLaw {
     /// The feed-forward of eq. (10)-(11) on joint `j` at `q_rad` for the target `tau_w`.
     fn feed_forward_nm(&self, j: usize, q_rad: f64, target_nm: f64) -> f64 {
         let ws = &self.settings[j];
-        let theoretical = ws.ff_theoretical * target_nm + ws.alpha * ws.ff_theoretical_nm;
-        let position = ws.alpha * (ws.ff_position_nm_per_rad * q_rad + ws.ff_position_nm);
-        match self.kind {
-            LawKind::WeightSupportFftf => theoretical,
-            LawKind::WeightSupportFfcm => theoretical + position,
-            _ => 0.0,
+        let terms = FeedForwardTerms::of(self.kind);
+        let mut nm = 0.0;
+        if terms.theoretical {
+            nm += ws.ff_theoretical * target_nm + ws.alpha * ws.ff_theoretical_nm;
         }
+        if terms.angle {
+            nm += ws.alpha * (ws.ff_position_nm_per_rad * q_rad + ws.ff_position_nm);
+        }
+        nm
     }
 
     /// The command before the bumpless offset and the clamp, with `compensation` the model's

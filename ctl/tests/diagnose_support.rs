@@ -5,18 +5,9 @@
 
 use std::process::Command;
 
-fn exoctl(args: &[String]) -> String {
-    let output = Command::new(env!("CARGO_BIN_EXE_exoctl"))
-        .args(args)
-        .output()
-        .expect("exoctl runs");
-    assert!(
-        output.status.success(),
-        "exoctl {args:?}: {}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    String::from_utf8_lossy(&output.stdout).into_owned()
-}
+mod offline;
+
+use offline::exoctl;
 
 fn args(list: &[&str]) -> Vec<String> {
     list.iter().map(|s| s.to_string()).collect()

@@ -8,18 +8,9 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn exoctl(args: &[String]) -> String {
-    let output = Command::new(env!("CARGO_BIN_EXE_exoctl"))
-        .args(args)
-        .output()
-        .expect("exoctl runs");
-    assert!(
-        output.status.success(),
-        "exoctl {args:?}: {}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    String::from_utf8_lossy(&output.stdout).into_owned()
-}
+mod offline;
+
+use offline::exoctl;
 
 fn rig() -> String {
     format!(

@@ -3,8 +3,8 @@
 //! learnt term is that line, in the rig file's units, with the sign the law adds.
 
 use exo_model::diagnosis::{
-    DiagnosisError, Preparation, SearchSettings, SupportRun, SupportSetpoint, SupportTerm,
-    diagnose_support,
+    DiagnosisError, Preparation, SearchSettings, SupportDiagnosis, SupportRun, SupportSetpoint,
+    SupportTerm, diagnose_support,
 };
 
 const SETPOINT: SupportSetpoint = SupportSetpoint {
@@ -54,19 +54,23 @@ fn run(shortfall: impl Fn(f64) -> f64) -> SupportRun {
     }
 }
 
-#[test]
-fn the_theoretical_term_is_the_line_of_the_error_in_the_asked_support() {
-    // The error is 0.4 tau_w - 0.3 N m at alpha 0.6: FFTF adds 0.4 tau_w + alpha (-0.5).
-    let r = run(|q| 0.4 * asked(q) - 0.3);
-    let d = diagnose_support(
+/// What `diagnose_support` learns of `term` on `run` at [`SETPOINT`].
+fn learn(term: SupportTerm, run: &SupportRun) -> SupportDiagnosis {
+    diagnose_support(
         &SETPOINT,
-        SupportTerm::Theoretical,
-        &r,
+        term,
+        run,
         None,
         PREPARATION,
         SearchSettings::default(),
     )
-    .expect("a diagnosis");
+    .expect("a diagnosis")
+}
+
+#[test]
+fn the_theoretical_term_is_the_line_of_the_error_in_the_asked_support() {
+    // The error is 0.4 tau_w - 0.3 N m at alpha 0.6: FFTF adds 0.4 tau_w + alpha (-0.5).
+    let d = learn(SupportTerm::Theoretical, &run(|q| 0.4 * asked(q) - 0.3));
     assert!((d.slope - 0.4).abs() < 2e-3, "slope {}", d.slope);
     assert!(
         (d.intercept_nm + 0.5).abs() < 2e-3,
@@ -81,16 +85,10 @@ fn the_theoretical_term_is_the_line_of_the_error_in_the_asked_support() {
 #[test]
 fn the_angle_term_is_the_line_of_the_error_in_the_rigs_angle() {
     // The error is alpha (0.3 q + 0.1): FFCM adds alpha (0.3 q + 0.1).
-    let r = run(|q| SETPOINT.alpha * (0.3 * q + 0.1));
-    let d = diagnose_support(
-        &SETPOINT,
+    let d = learn(
         SupportTerm::Angle,
-        &r,
-        None,
-        PREPARATION,
-        SearchSettings::default(),
-    )
-    .expect("a diagnosis");
+        &run(|q| SETPOINT.alpha * (0.3 * q + 0.1)),
+    );
     assert!((d.slope - 0.3).abs() < 2e-3, "slope {}", d.slope);
     assert!(
         (d.intercept_nm - 0.1).abs() < 2e-3,

@@ -1326,8 +1326,13 @@ impl WeightSupport {
     /// `l m_eq g sin(q + offset + phi) / cos(phi)`, N m in `+q` on the person.
     pub fn weight_torque_nm(&self, q_rad: f64, lever_m: f64, gravity_m_s2: f64) -> f64 {
         let phi = self.misalignment_rad;
-        lever_m * self.m_eq_kg * gravity_m_s2 * (q_rad + self.angle_offset_rad + phi).sin()
+        self.moment_nm(lever_m, gravity_m_s2) * (q_rad + self.angle_offset_rad + phi).sin()
             / phi.cos()
+    }
+
+    /// `l m_eq g`, the weight model's moment (full support, no misalignment), N m.
+    pub fn moment_nm(&self, lever_m: f64, gravity_m_s2: f64) -> f64 {
+        lever_m * self.m_eq_kg * gravity_m_s2
     }
 }
 

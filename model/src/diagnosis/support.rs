@@ -65,8 +65,6 @@ pub struct SupportDiagnosis {
     pub as_recorded: Diagnosis,
     /// With the term declared: the held-out error with it in `before`, what is left after it.
     pub with_term: Diagnosis,
-    /// The term learnt.
-    pub term: SupportTerm,
     /// The line to add to the command, in the rig file's units at full support: `K_FF,tau`
     /// (a ratio, multiplying the asked support, which holds `alpha`) or `K_FF,q` (N m/rad).
     pub slope: f64,
@@ -79,7 +77,7 @@ impl SupportSetpoint {
     /// `gravity_m_s2`, at its `alpha`.
     pub fn of(ws: &WeightSupport, lever_m: f64, gravity_m_s2: f64) -> SupportSetpoint {
         SupportSetpoint {
-            moment_nm: lever_m * ws.m_eq_kg * gravity_m_s2,
+            moment_nm: ws.moment_nm(lever_m, gravity_m_s2),
             misalignment_rad: ws.misalignment_rad,
             angle_offset_rad: ws.angle_offset_rad,
             alpha: ws.alpha,
@@ -198,7 +196,6 @@ pub fn diagnose_support(
     Ok(SupportDiagnosis {
         as_recorded,
         with_term,
-        term,
         slope,
         intercept_nm,
     })

@@ -13,11 +13,12 @@
 use std::path::Path;
 
 use clap::ValueEnum;
+use exo_control::FeedForwardTerms;
 use exo_model::diagnosis::{
     Effect, Preparation, SearchSettings, SupportDiagnosis, SupportRun, SupportSetpoint,
     SupportTerm, diagnose_support,
 };
-use exo_rig::{LawKind, Rig, WeightSupport};
+use exo_rig::{LawKind, Rig};
 
 use super::super::recording::Recording;
 use super::super::{JointChoice, rejected};
@@ -33,12 +34,18 @@ pub enum Term {
     Angle,
 }
 
-/// A run read from a recording, and what it was recorded under.
+/// A run read from a recording, and the mode it was recorded under.
 struct Read {
     run: SupportRun,
     law: LawKind,
-    from_s: f64,
-    to_s: f64,
+}
+
+impl Read {
+    /// Its first and last time, s.
+    fn span_s(&self) -> (f64, f64) {
+        let t = &self.run.t_s;
+        (t[0], t[t.len() - 1])
+    }
 }
 
 /// The longest stretch of `joint`'s rows enabled under one weight-support mode from
@@ -53,23 +60,22 @@ fn read_run(rig: &Rig, joint: usize, path: &Path, from_s: f64) -> Result<Read, C
     );
     let q = recording.column(&format!("{name}.q_deg"))?;
     let push = recording.column(&format!("{name}.interaction_nm"))?;
-    let mut best: Option<Read> = None;
-    let mut current: Option<Read> = None;
+    let mut stretches: Vec<Read> = Vec::new();
+    let mut open = false;
     for row in recording.rows() {
         let t_s = row.number(t)?;
-        let law = LawKind::from_name(row.text(mode))
-            .filter(|law| law.is_weight_support() && *law != LawKind::Transparent);
-        let usable = law.filter(|_| row.text(state) == "enabled" && t_s >= from_s);
-        let continues = matches!((&current, usable), (Some(c), Some(l)) if c.law == l);
-        if !continues {
-            if let Some(done) = current.take()
-                && best
-                    .as_ref()
-                    .is_none_or(|b| b.run.t_s.len() < done.run.t_s.len())
-            {
-                best = Some(done);
-            }
-            current = usable.map(|law| Read {
+        let usable = LawKind::from_name(row.text(mode)).filter(|law| {
+            law.is_weight_support()
+                && *law != LawKind::Transparent
+                && row.text(state) == "enabled"
+                && t_s >= from_s
+        });
+        let Some(law) = usable else {
+            open = false;
+            continue;
+        };
+        if !(open && stretches.last().is_some_and(|s| s.law == law)) {
+            stretches.push(Read {
                 run: SupportRun {
                     name: recording.file().to_string(),
                     t_s: Vec::new(),
@@ -77,42 +83,25 @@ fn read_run(rig: &Rig, joint: usize, path: &Path, from_s: f64) -> Result<Read, C
                     support_nm: Vec::new(),
                 },
                 law,
-                from_s: t_s,
-                to_s: t_s,
             });
         }
-        if let Some(c) = current.as_mut() {
-            c.run.t_s.push(t_s);
-            c.run.q_rad.push(row.number(q)?.to_radians());
-            c.run.support_nm.push(-row.number(push)?);
-            c.to_s = t_s;
-        }
+        open = true;
+        let run = &mut stretches.last_mut().expect("pushed above").run;
+        run.t_s.push(t_s);
+        run.q_rad.push(row.number(q)?.to_radians());
+        run.support_nm.push(-row.number(push)?);
     }
-    if let Some(done) = current
-        && best
-            .as_ref()
-            .is_none_or(|b| b.run.t_s.len() < done.run.t_s.len())
-    {
-        best = Some(done);
-    }
-    best.ok_or_else(|| {
-        rejected(format!(
-            "{}: no rows enabled under a weight-support mode (bc, fftf, ffcm) from {from_s} s",
-            recording.file()
-        ))
-    })
-}
-
-/// The feed-forward the recorded `law` added on `ws`: (theoretical slope, its N m), (angle
-/// slope N m/rad, its N m).
-fn active_terms(law: LawKind, ws: &WeightSupport) -> ((f64, f64), (f64, f64)) {
-    let theoretical = (ws.ff_theoretical, ws.ff_theoretical_nm);
-    let angle = (ws.ff_position_nm_per_rad, ws.ff_position_nm);
-    match law {
-        LawKind::WeightSupportFftf => (theoretical, (0.0, 0.0)),
-        LawKind::WeightSupportFfcm => (theoretical, angle),
-        _ => ((0.0, 0.0), (0.0, 0.0)),
-    }
+    // The longest; the first of equals.
+    stretches
+        .into_iter()
+        .rev()
+        .max_by_key(|s| s.run.t_s.len())
+        .ok_or_else(|| {
+            rejected(format!(
+                "{}: no rows enabled under a weight-support mode (bc, fftf, ffcm) from {from_s} s",
+                recording.file()
+            ))
+        })
 }
 
 /// What the support mode prints, with the labels the diagnosis's own printers use.
@@ -188,37 +177,52 @@ pub fn run(
     )
     .map_err(|e| rejected(format!("exoctl model diagnose --support: {e}")))?;
 
-    let (theoretical, angle) = active_terms(fit.law, ws);
+    // The recorded mode's own term is in the support given: the printed term adds to it.
+    let recorded = FeedForwardTerms::of(fit.law);
     let (slope, intercept_nm) = (diagnosis.slope, diagnosis.intercept_nm);
     let keys = match term {
-        Term::Theoretical => format!(
-            "ff_theoretical = {:.6}\nff_theoretical_nm = {:.6}",
-            theoretical.0 + slope,
-            theoretical.1 + intercept_nm
-        ),
-        Term::Angle => format!(
-            "ff_position_nm_per_deg = {:.6}\nff_position_nm = {:.6}",
-            (angle.0 + slope).to_radians(),
-            angle.1 + intercept_nm
-        ),
+        Term::Theoretical => {
+            let (k, nm) = if recorded.theoretical {
+                (ws.ff_theoretical, ws.ff_theoretical_nm)
+            } else {
+                (0.0, 0.0)
+            };
+            format!(
+                "ff_theoretical = {:.6}\nff_theoretical_nm = {:.6}",
+                k + slope,
+                nm + intercept_nm
+            )
+        }
+        Term::Angle => {
+            let (k, nm) = if recorded.angle {
+                (ws.ff_position_nm_per_rad, ws.ff_position_nm)
+            } else {
+                (0.0, 0.0)
+            };
+            format!(
+                "ff_position_nm_per_deg = {:.6}\nff_position_nm = {:.6}",
+                (k + slope).to_radians(),
+                nm + intercept_nm
+            )
+        }
     };
     let (before, with) = (&diagnosis.as_recorded.before, &diagnosis.with_term.before);
     let validated = match (&held_out, validate) {
-        (Some(v), Some(path)) => format!(
-            "held out: {} ({}, {:.1}-{:.1} s)",
-            path.display(),
-            v.law.name(),
-            v.from_s,
-            v.to_s
-        ),
+        (Some(v), Some(path)) => {
+            let (from, to) = v.span_s();
+            format!(
+                "held out: {} ({}, {from:.1}-{to:.1} s)",
+                path.display(),
+                v.law.name()
+            )
+        }
         _ => "held out: its last 30 %".to_string(),
     };
+    let (from, to) = fit.span_s();
     let source = format!(
-        "{} ({}, {:.1}-{:.1} s, alpha {}; {validated}): held-out MAE {:.4} -> {:.4} N m",
+        "{} ({}, {from:.1}-{to:.1} s, alpha {}; {validated}): held-out MAE {:.4} -> {:.4} N m",
         data.display(),
         fit.law.name(),
-        fit.from_s,
-        fit.to_s,
         ws.alpha,
         before.mae,
         with.mae
@@ -237,13 +241,11 @@ pub fn run(
         j.name
     );
     let header = format!(
-        "support error of joint {} in {} under {}, {:.1}-{:.1} s (the support given, -{}.interaction_nm, \
-         against the weight model's at alpha {}); {validated}",
+        "support error of joint {} in {} under {}, {from:.1}-{to:.1} s (the support given, \
+         -{}.interaction_nm, against the weight model's at alpha {}); {validated}",
         j.name,
         data.display(),
         fit.law.name(),
-        fit.from_s,
-        fit.to_s,
         j.name,
         ws.alpha
     );
