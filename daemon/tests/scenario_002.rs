@@ -11,12 +11,14 @@
 //! (`config/rigs/gait-2dof-pam.toml`, `[joints.impedance]`).
 //!
 //! Measured (the tests print them):
-//! - the networks predict an unseen free-motion run with RMSE 0.022 N m (hip and knee);
-//! - the 5 kg dumbbell's moment (1.08 N m RMS) is estimated with RMSE 0.53 N m: 002's
-//!   0.26 is not met. The network is asked about the loaded gait, which the tracking
-//!   follows further off at the hip than the unloaded one it was trained on, and a joint's
-//!   network sees only its own joint's motion;
-//! - against the bands, impedance mode raises the largest compliance by 30 % (hip) and
+//! - trained on three free-motion runs (the gait at 0.9, 1.0 and 1.1 times its amplitude),
+//!   the networks predict an unseen free-motion run with RMSE 0.075 N m (hip) and 0.031 N m
+//!   (knee);
+//! - a 5 kg dumbbell's moment (1.08 N m RMS) is estimated with RMSE 0.21 N m (002: 0.26).
+//!   Trained on the 1.0 run alone, the hip network fits it to 0.02 N m but puts the dumbbell
+//!   0.46 N m off: the loaded gait is tracked 1.7 deg off the free one, and one gait is a
+//!   single closed curve in (q, dq, ddq), off which a network fitted on it is free;
+//! - against the bands, impedance mode raises the largest compliance by 29 % (hip) and
 //!   14 % (knee) with the tracking error nearly unchanged (hip 2.9 -> 3.0, knee 1.7 -> 1.8
 //!   deg RMS). Table 3's impedance-mode errors (1.8 and 2.9 deg RMS) hold at the knee, not
 //!   at the hip, where the bands' torque is not in the model. Without the bands the
@@ -31,16 +33,28 @@ use exo_control::{EstimatorFilter, RecordedCycle, training_examples};
 use exo_daemon::{Offline, RunLength};
 use exo_ipc::StateSample;
 use exo_model::torque_net::{self, TorqueExample, TrainSettings};
-use exo_rig::{LawKind, Rig};
+use exo_rig::{LawKind, Rig, TorqueNetWeights};
 
 const SETTLE_S: f64 = 4.0;
 const RUN_S: f64 = 34.0;
 
-/// The gait as `--traj` specs.
-const GAIT: [&str; 2] = [
-    "sine:joint=hip,amp_deg=14.5,offset_deg=2.5,freq_hz=0.5",
-    "sine:joint=knee,amp_deg=12,offset_deg=18,freq_hz=0.5,phase_deg=-90",
-];
+/// The gait as `--traj` specs, its amplitudes scaled by `scale`.
+fn gait(scale: f64) -> [String; 2] {
+    [
+        format!(
+            "sine:joint=hip,amp_deg={},offset_deg=2.5,freq_hz=0.5",
+            14.5 * scale
+        ),
+        format!(
+            "sine:joint=knee,amp_deg={},offset_deg=18,freq_hz=0.5,phase_deg=-90",
+            12.0 * scale
+        ),
+    ]
+}
+
+/// The amplitude scales of the free-motion runs the networks learn from (the rig file's
+/// networks were trained on the same three).
+const TRAINING_SCALES: [f64; 3] = [0.9, 1.0, 1.1];
 
 fn rig(sets: &[&str]) -> Rig {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/rigs/gait-2dof-pam.toml");
@@ -48,10 +62,12 @@ fn rig(sets: &[&str]) -> Rig {
     Rig::load(&path, &sets).expect("gait-2dof-pam.toml with the test's overrides")
 }
 
-/// `law` on `rig` following the gait for [`RUN_S`]; every sample from [`SETTLE_S`] on.
-/// Panics on any stop.
-fn run(rig: &Rig, law: LawKind) -> Vec<StateSample> {
-    let mut offline = Offline::new(rig, law, RunLength::UntilSignal, &GAIT).expect("offline");
+/// `law` on `rig` following the gait (amplitudes times `scale`) for [`RUN_S`]; every
+/// sample from [`SETTLE_S`] on. Panics on any stop.
+fn run_scaled(rig: &Rig, law: LawKind, scale: f64) -> Vec<StateSample> {
+    let gait = gait(scale);
+    let specs = [gait[0].as_str(), gait[1].as_str()];
+    let mut offline = Offline::new(rig, law, RunLength::UntilSignal, &specs).expect("offline");
     let period_s = rig.period_ns as f64 * 1e-9;
     let mut samples = Vec::new();
     for cycle in 0..(RUN_S / period_s).round() as u64 {
@@ -62,6 +78,28 @@ fn run(rig: &Rig, law: LawKind) -> Vec<StateSample> {
         }
     }
     samples
+}
+
+/// [`run_scaled`] on the gait itself.
+fn run(rig: &Rig, law: LawKind) -> Vec<StateSample> {
+    run_scaled(rig, law, 1.0)
+}
+
+/// Each joint's network trained on free motion: the gait at [`TRAINING_SCALES`] tracked in
+/// tracking mode with nobody in the orthosis.
+fn networks_trained_on_free_motion() -> Vec<torque_net::TrainedNet> {
+    let rig = rig(&TRACKING_MODE);
+    let runs: Vec<Vec<StateSample>> = TRAINING_SCALES
+        .iter()
+        .map(|&scale| run_scaled(&rig, LawKind::ImpedanceAan, scale))
+        .collect();
+    (0..rig.joints.len())
+        .map(|j| {
+            let pooled: Vec<TorqueExample> =
+                runs.iter().flat_map(|r| examples(&rig, j, r)).collect();
+            torque_net::train(&pooled, TrainSettings::default()).expect("trains")
+        })
+        .collect()
 }
 
 /// What a run teaches joint `j`'s network (every sample usable: the run is recorded after
@@ -93,20 +131,18 @@ const TRACKING_MODE: [&str; 2] = [
     "joints[knee].impedance.ku_kpa_per_nm=0",
 ];
 
-/// Acceptance 2, first part: trained on a free-motion run (the gait tracked with nobody in
-/// the orthosis), each joint's network predicts the muscles' torque of another (the
-/// simulator's noise drawn anew) with RMSE < 0.2 N m, and so do the networks the rig file
-/// ships.
+/// Acceptance 2, first part: trained on free motion (the gait at three amplitudes, tracked
+/// with nobody in the orthosis), each joint's network predicts the muscles' torque of an
+/// unseen run of the gait (the simulator's noise drawn anew) with RMSE < 0.2 N m, and so do
+/// the networks the rig file ships.
 #[test]
 fn the_torque_networks_predict_unseen_free_motion_within_0_2_nm() {
-    let rig = rig(&TRACKING_MODE);
-    let training = run(&rig, LawKind::ImpedanceAan);
+    let networks = networks_trained_on_free_motion();
     let mut unseen_sets = TRACKING_MODE.to_vec();
     unseen_sets.push("sim.seed=7");
-    let unseen = run(&self::rig(&unseen_sets), LawKind::ImpedanceAan);
-    for (j, joint) in rig.joints.iter().enumerate() {
-        let net = torque_net::train(&examples(&rig, j, &training), TrainSettings::default())
-            .expect("trains");
+    let rig = rig(&unseen_sets);
+    let unseen = run(&rig, LawKind::ImpedanceAan);
+    for ((j, joint), net) in rig.joints.iter().enumerate().zip(&networks) {
         let held_out = examples(&rig, j, &unseen);
         let rmse = torque_net::rmse(&net.weights, &held_out);
         let shipped = &joint
@@ -133,23 +169,28 @@ fn the_torque_networks_predict_unseen_free_motion_within_0_2_nm() {
     }
 }
 
-/// Acceptance 2, second part (002 sec. 3.3, Fig. 7): a 5 kg dumbbell at the hip's centre
-/// of mass (l_c1 = 0.2 m on the thigh) under the 0.5 Hz gait, `impedance-aan` in tracking
-/// mode (`ku = 0`): its estimate of the external torque against the dumbbell's moment,
-/// `-m g l sin(q) - m l^2 ddq` (weight and inertia of a point mass) at the estimator's
-/// filtered motion, the motion the estimate is made at. 002 reaches 0.26 N m RMSE; this
-/// rig 0.53 (module doc), which the test holds it to (0.6), with the moment twice the
-/// error.
-#[test]
-fn a_dumbbells_moment_is_estimated() {
-    let mut sets = TRACKING_MODE.to_vec();
-    sets.extend([
-        "sim.joints[hip].payload.mass_kg=5",
-        "sim.joints[hip].payload.position_mm=[200,0,0]",
-    ]);
-    let rig = rig(&sets);
+/// A dumbbell of `mass_kg` at the hip's centre of mass (l_c1 = 0.2 m on the thigh) under
+/// the 0.5 Hz gait, `impedance-aan` in tracking mode (`ku = 0`) with the hip network
+/// `hip_net` (the rig file's when `None`): the RMSE of its estimate of the external torque
+/// against the dumbbell's moment, `-m g l sin(q) - m l^2 ddq` (weight and inertia of a point
+/// mass) at the estimator's filtered motion, the motion the estimate is made at; the
+/// moment's RMS; and the RMS of the knee's estimate, N m.
+fn dumbbell_estimate(mass_kg: f64, hip_net: Option<TorqueNetWeights>) -> (f64, f64, f64) {
+    let mut sets: Vec<String> = TRACKING_MODE.iter().map(|s| s.to_string()).collect();
+    sets.push(format!("sim.joints[hip].payload.mass_kg={mass_kg}"));
+    sets.push("sim.joints[hip].payload.position_mm=[200,0,0]".into());
+    let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
+    let mut rig = rig(&sets);
+    if let Some(weights) = hip_net {
+        rig.joints[0]
+            .impedance
+            .as_mut()
+            .expect("impedance")
+            .torque_net
+            .weights = weights;
+    }
     let samples = run(&rig, LawKind::ImpedanceAan);
-    let (m, l, g) = (5.0, 0.2, 9.81);
+    let (l, g) = (0.2, 9.81);
     let dt = rig.period_ns as f64 * 1e-9;
     let hip = rig.joints[0].impedance.as_ref().expect("impedance");
     let mut filter = EstimatorFilter::new(hip.filter_hz, dt, samples[0].joints()[0].q_rad, 0.0);
@@ -158,27 +199,46 @@ fn a_dumbbells_moment_is_estimated() {
     for (i, s) in samples.iter().enumerate() {
         let f = filter.step(s.joints()[0].q_rad, 0.0, dt);
         let (q, ddq) = (f.x[0].to_radians(), f.x[2].to_radians());
-        let moment = -m * g * l * q.sin() - m * l * l * ddq;
+        let moment = -mass_kg * g * l * q.sin() - mass_kg * l * l * ddq;
         // The first second lets the test's filter settle as the law's did.
         if i as f64 * dt >= 1.0 {
             errors.push(s.joints()[0].human_torque_nm - moment);
             moments.push(moment);
         }
     }
-    let rmse = rms(errors.iter().copied());
-    let signal = rms(moments.iter().copied());
     let knee = rms(samples.iter().map(|s| s.joints()[1].human_torque_nm));
-    println!(
-        "dumbbell moment RMS {signal:.3} N m, estimate RMSE {rmse:.3} N m; knee estimate RMS \
-         {knee:.3} N m"
-    );
-    assert!(rmse < 0.65, "hip: RMSE {rmse} N m");
-    assert!(
-        signal > 1.6 * rmse,
-        "the dumbbell's moment is {signal} N m RMS"
-    );
-    // The dumbbell hangs on the thigh: the knee sees little of it.
-    assert!(knee < 0.2, "knee: {knee} N m");
+    (
+        rms(errors.iter().copied()),
+        rms(moments.iter().copied()),
+        knee,
+    )
+}
+
+/// Acceptance 2, second part (002 sec. 3.3, Fig. 7): with a 5 kg dumbbell at the hip's
+/// centre of mass, the estimate of the external torque has RMSE < 0.26 N m against the
+/// dumbbell's moment, from the networks this test trains on free motion and from the ones
+/// the rig file ships; at 2.5 and 7.5 kg the error stays under 30 % of the moment. The
+/// dumbbell hangs on the thigh: the knee's estimate stays small.
+#[test]
+fn a_dumbbells_moment_is_estimated() {
+    let trained = networks_trained_on_free_motion()[0].weights;
+    for (what, hip_net) in [("trained here", Some(trained)), ("shipped", None)] {
+        for mass_kg in [2.5, 5.0, 7.5] {
+            let (rmse, signal, knee) = dumbbell_estimate(mass_kg, hip_net);
+            println!(
+                "{what}: {mass_kg} kg dumbbell moment RMS {signal:.3} N m, estimate RMSE \
+                 {rmse:.3} N m; knee estimate RMS {knee:.3} N m"
+            );
+            if mass_kg == 5.0 {
+                assert!(rmse < 0.26, "{what}, 5 kg: RMSE {rmse} N m");
+            }
+            assert!(
+                rmse < 0.3 * signal,
+                "{what}, {mass_kg} kg: {rmse} of {signal} N m"
+            );
+            assert!(knee < 0.2, "{what}, {mass_kg} kg: knee {knee} N m");
+        }
+    }
 }
 
 /// The largest compliance a run published on joint `j`, and its tracking errors (max and

@@ -61,8 +61,11 @@ pub struct TrainSettings {
 
 impl Default for TrainSettings {
     fn default() -> Self {
+        // Measured on three pooled free-motion runs of the gait orthosis (17697 examples):
+        // four starts ended at 0.119, 0.105 or 0.087 N m by seed, eight and sixteen at
+        // 0.087 from every seed tried. A fit that depends on the seed is not a fit.
         TrainSettings {
-            restarts: 4,
+            restarts: 8,
             seed: 1,
             lm: LmSettings {
                 max_iterations: 300,

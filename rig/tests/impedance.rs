@@ -35,7 +35,7 @@ fn the_gait_rig_reads_into_si() {
     assert!((i.feedforward_lead_s - 0.060).abs() < 1e-15);
     assert_eq!(i.k0_n_per_m, 0.0);
     assert!((i.k1_n_per_m_per_pa - 0.037).abs() < 1e-15); // 3.70 N/mm per 100 kPa
-    assert!(i.torque_net.source.starts_with("gait-free-0.5hz.csv"));
+    assert!(i.torque_net.source.starts_with("gait-free-0.9.csv"));
     assert_ne!(i.torque_net.weights, TorqueNetWeights::PUBLISHED_HIP);
 }
 
