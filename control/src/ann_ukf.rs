@@ -70,7 +70,7 @@
 //! * A non-finite input or result keeps the previous command and latches a fault flag.
 
 use exo_model::tanh::saturating_tanh;
-use exo_rig::{Actuator, AnnUkfSettings, HiddenInit, LawKind, MAX_JOINTS, Rig};
+use exo_rig::{AnnUkfSettings, HiddenInit, LawKind, MAX_JOINTS, Rig};
 use nalgebra::{Cholesky, DMatrix, SMatrix, SVector};
 
 use crate::law::{ControlLaw, LawInput, LawOutput, ParamSpec};
@@ -843,8 +843,8 @@ pub const ANN_UKF_PARAMS: [ParamSpec; 6] = [
 /// The active neural network law: one [`AnnUkfAxis`] per joint. Angles are converted
 /// rad -> deg for the network, the command V -> effort with each joint's
 /// `pressure_max_pa / command_max_v` (60000 Pa/V for a VPPM-6L: 10 V -> 0.6 MPa), then clamped
-/// to the actuator's range. Meant for valve joints; a torque joint maps `[0, u_max]` V onto
-/// `[0, torque_max]` N m.
+/// to the actuator's range. Valve joints only: [`crate::build_law`] refuses other rigs
+/// ([`LawKind::unmet_need`]).
 ///
 /// The modes `ann-ukf` and `ann-ukf-noxi` ([`ControlLaw`]); the parameters come from the rig
 /// file's `[control.ann_ukf]`.
@@ -872,12 +872,10 @@ impl AnnUkfLaw {
         let mut effort_per_v = [0.0; MAX_JOINTS];
         let mut effort_range = [(0.0, 0.0); MAX_JOINTS];
         for (j, joint) in rig.joints.iter().enumerate().take(MAX_JOINTS) {
-            effort_per_v[j] = match &joint.actuator {
-                Actuator::TorqueDrive(d) => d.torque_max_nm / cfg.u_max,
-                other => other
-                    .valve()
-                    .map_or(0.0, |v| v.pressure_max_pa / v.command_max_v),
-            };
+            effort_per_v[j] = joint
+                .actuator
+                .valve()
+                .map_or(0.0, |v| v.pressure_max_pa / v.command_max_v);
             effort_range[j] = joint.actuator.effort_range();
         }
         AnnUkfLaw {

@@ -224,7 +224,8 @@ pub fn law_params(kind: LawKind) -> &'static [ParamSpec] {
 /// Whether law `kind` can run on `rig` ([`LawKind::unmet_need`] says why not): the PD family
 /// needs the rig's declared model (`[model]`), the zero-force laws that and a torque drive
 /// with a torque sensor on every joint, the weight-support laws a torque drive, a cuff
-/// sensor and `[joints.weight_support]` on every joint; the others run on every rig.
+/// sensor and `[joints.weight_support]` on every joint, the ANN laws a single muscle's
+/// valve on every joint; `pid` runs on every rig.
 pub fn law_available(kind: LawKind, rig: &Rig) -> bool {
     kind.unmet_need(rig).is_none()
 }
@@ -234,6 +235,7 @@ pub fn law_available(kind: LawKind, rig: &Rig) -> bool {
 pub fn build_law(kind: LawKind, rig: &Rig) -> Option<Box<dyn ControlLaw>> {
     Some(match kind {
         LawKind::Pid => Box::new(PidLaw::new(rig)),
+        LawKind::AnnUkf | LawKind::AnnUkfNoXi if !law_available(kind, rig) => return None,
         LawKind::AnnUkf => Box::new(crate::ann_ukf::AnnUkfLaw::new(rig, true)),
         LawKind::AnnUkfNoXi => Box::new(crate::ann_ukf::AnnUkfLaw::new(rig, false)),
         LawKind::Pd | LawKind::PdGravity | LawKind::PdRobust | LawKind::PdAdaptiveGravity => {

@@ -343,3 +343,31 @@ fn the_pam_rig_files_carry_the_rig_default() {
         AnnUkfConfig::paper(true)
     );
 }
+
+/// 000's network learns a single muscle's valve voltage: the law is offered on valve rigs,
+/// and refused elsewhere with the joint and the actuator kind it needs named.
+#[test]
+fn the_ann_laws_run_on_valve_rigs_only() {
+    let rig = |file: &str| {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../config/rigs")
+            .join(file);
+        exo_rig::Rig::load(&path, &[]).expect("rig file")
+    };
+    let valves = rig("upper-limb-pam-3dof.toml");
+    for kind in [exo_rig::LawKind::AnnUkf, exo_rig::LawKind::AnnUkfNoXi] {
+        assert!(exo_control::build_law(kind, &valves).is_some(), "{kind:?}");
+        for (file, joint) in [
+            ("upper-limb-5dof-torque.toml", "shoulder1"),
+            ("lift-3dof-pam.toml", "ankle"),
+        ] {
+            let other = rig(file);
+            let why = kind.unmet_need(&other).expect("refused");
+            assert!(
+                why.contains(&format!("joint '{joint}'")) && why.contains("\"pam_valve\""),
+                "{why}"
+            );
+            assert!(exo_control::build_law(kind, &other).is_none(), "{file}");
+        }
+    }
+}

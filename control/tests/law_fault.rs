@@ -92,13 +92,15 @@ fn check_fault(rig: &Rig, kind: LawKind, good: &LawInput, bad: &LawInput, joint:
 /// A non-finite angle on the last joint faults every law, on that joint (the model-based
 /// laws' results go non-finite on every joint, the fault names the input's); the flag stays
 /// up with good inputs again and goes with `reset`. Each law on the first shipped rig that
-/// runs it: the lift rig (with `[model]`), the 5-DOF torque arm (the zero-force laws), the
-/// ABLE elbow (the weight-support laws), the gait orthosis (impedance-aan).
+/// runs it: the lift rig (with `[model]`), the 3-DOF valve arm (the ANN laws), the 5-DOF
+/// torque arm (the zero-force laws), the ABLE elbow (the weight-support laws), the gait
+/// orthosis (impedance-aan).
 #[test]
 fn every_law_faults_on_a_non_finite_angle_until_reset() {
     assert!(counter_works(), "the counting allocator is installed");
     let rigs = [
         shipped("lift-3dof-pam.toml", &[]),
+        shipped("upper-limb-pam-3dof.toml", &[]),
         shipped("upper-limb-5dof-torque.toml", &[]),
         shipped("able-elbow.toml", &[]),
         shipped("gait-2dof-pam.toml", &[]),
@@ -145,7 +147,7 @@ fn the_pd_family_faults_on_a_non_finite_velocity() {
 /// PD family on the one-joint rod, whose model has no actuator map.)
 #[test]
 fn a_non_finite_reference_faults() {
-    let rig = shipped("lift-3dof-pam.toml", &[]);
+    let rig = shipped("upper-limb-pam-3dof.toml", &[]);
     let good = input(&rig, 0.05, 0.1);
     let mut bad = good;
     bad.reference[2].q_rad = f64::NAN;
@@ -189,7 +191,7 @@ fn ann_ukf_faults_on_a_non_finite_update_and_keeps_its_command() {
         &["control.ann_ukf.angle_scale_deg=1e-200"],
     );
     for kind in [LawKind::AnnUkf, LawKind::AnnUkfNoXi] {
-        let mut law = build_law(kind, &rig).expect("ann-ukf runs everywhere");
+        let mut law = build_law(kind, &rig).expect("ann-ukf on the valve rig");
         let input = input(&rig, 17f64.to_radians(), 18f64.to_radians());
         let mut applied = LawOutput::default();
         applied.effort[..3].copy_from_slice(&[150e3, 160e3, 170e3]);

@@ -276,12 +276,18 @@ fn the_pd_family_needs_a_model() {
         assert_eq!(build_law(kind, &rig).is_some(), runs, "{kind:?}");
     }
     // The rod has a model and a torque drive but no torque or cuff sensor: every law but the
-    // zero-force and weight-support ones, which need them, runs on it.
+    // zero-force and weight-support ones, which need them, and the valve and pair laws runs
+    // on it.
     let rig = rod(&[]);
     for kind in LawKind::ALL {
         let needs_sensor =
             kind.is_zero_force() || kind.is_weight_support() || kind == LawKind::ImpedanceAan;
-        assert_eq!(build_law(kind, &rig).is_some(), !needs_sensor, "{kind:?}");
+        let needs_valves = matches!(kind, LawKind::AnnUkf | LawKind::AnnUkfNoXi);
+        assert_eq!(
+            build_law(kind, &rig).is_some(),
+            !needs_sensor && !needs_valves,
+            "{kind:?}"
+        );
     }
 }
 

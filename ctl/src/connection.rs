@@ -151,13 +151,46 @@ impl Connection {
         }
     }
 
+    /// Sends `request` for a reply longer than a message holds and returns its whole text:
+    /// each reply's value is the byte the next page starts at (sent back as the request's
+    /// value), or negative after the last page.
+    ///
+    /// # Errors
+    /// As [`Connection::command`].
+    pub fn command_paged(
+        &self,
+        request: CommandRequest,
+        what: &'static str,
+    ) -> Result<String, CtlError> {
+        let mut text = String::new();
+        let mut from = 0.0;
+        loop {
+            let reply = self.command(
+                CommandRequest {
+                    value: from,
+                    ..request
+                },
+                what,
+            )?;
+            text.push_str(reply.text.as_str());
+            // After the last page (a negative or NaN value); a page that does not move on
+            // would be asked for again for ever.
+            let moves_on = reply.value.is_finite() && reply.value > from;
+            if !moves_on {
+                return Ok(text);
+            }
+            from = reply.value;
+        }
+    }
+
     /// Asks exod to describe the rig.
     ///
     /// # Errors
     /// As [`Connection::command`], plus [`CtlError::BadDescribe`].
     pub fn describe(&self) -> Result<Describe, CtlError> {
-        let reply = self.command(CommandRequest::new(CommandKind::Describe), "describe")?;
-        Describe::parse(reply.text.as_str())
+        Describe::parse(
+            &self.command_paged(CommandRequest::new(CommandKind::Describe), "describe")?,
+        )
     }
 }
 

@@ -73,6 +73,8 @@ enum Show {
     Text,
     /// The reply value (`param get`).
     Value,
+    /// A reply longer than one message, asked for page by page (`param list`).
+    Pages,
 }
 
 fn run(cli: Cli) -> Result<(), CtlError> {
@@ -196,7 +198,7 @@ fn run(cli: Cli) -> Result<(), CtlError> {
             ParamAction::List => (
                 CommandRequest::new(CommandKind::ListParams),
                 "param list",
-                Show::Text,
+                Show::Pages,
             ),
         },
         Command::Inject {
@@ -217,10 +219,19 @@ fn run(cli: Cli) -> Result<(), CtlError> {
         ),
     };
     let connection = Connection::open(rig, false)?;
-    let reply = connection.command(request, what)?;
     match show {
-        Show::Value => print(&format!("{}\n", reply.value)),
+        Show::Pages => {
+            let text = connection.command_paged(request, what)?;
+            let text = text.trim_end_matches('\n');
+            if text.is_empty() {
+                Ok(())
+            } else {
+                print(&format!("{text}\n"))
+            }
+        }
+        Show::Value => print(&format!("{}\n", connection.command(request, what)?.value)),
         Show::Text => {
+            let reply = connection.command(request, what)?;
             let text = reply.text.as_str();
             if text.is_empty() {
                 Ok(())

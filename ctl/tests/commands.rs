@@ -5,6 +5,9 @@ mod common;
 use common::{DESCRIBE, Fake, Handler, Publish, exoctl, exoctl_in, stderr, stdout, temp_dir};
 use exo_ipc::{CommandKind, CommandReply};
 
+/// The first page of the fake's parameter table.
+const FIRST_PAGE: &str = "pid.elbow.kp = 0.01 V/deg [0, 10]\npid.elbow.ki = 0.2 V/";
+
 /// Accepts `mode pid`, refuses other laws, answers parameters and lists; leaves `enable`
 /// unanswered when `mute_enable`.
 fn handler(mute_enable: bool) -> Handler {
@@ -19,9 +22,15 @@ fn handler(mute_enable: bool) -> Handler {
             CommandKind::Enable if mute_enable => return None,
             CommandKind::Enable => CommandReply::accepted("enabled"),
             CommandKind::ListModes => CommandReply::accepted("pid"),
-            CommandKind::ListParams => CommandReply::accepted(
-                "pid.elbow.kp = 0.01 V/deg [0, 10]\npid.elbow.ki = 0.2 V/(deg s) [0, 100]\n",
-            ),
+            // Two pages: each reply's value is the byte the next one starts at, -1 at the end.
+            CommandKind::ListParams if request.value == 0.0 => CommandReply {
+                value: FIRST_PAGE.len() as f64,
+                ..CommandReply::accepted(FIRST_PAGE)
+            },
+            CommandKind::ListParams => CommandReply {
+                value: -1.0,
+                ..CommandReply::accepted("(deg s) [0, 100]")
+            },
             CommandKind::ParamGet => CommandReply {
                 value: 0.0125,
                 ..CommandReply::accepted("")
@@ -93,13 +102,20 @@ fn lists_and_parameters() {
 
     let seen = fake.seen();
     assert_eq!(seen[0].kind, CommandKind::ListModes);
-    assert_eq!(seen[1].kind, CommandKind::ListParams);
     assert_eq!(
-        (seen[2].kind, seen[2].text.as_str()),
+        [(seen[1].kind, seen[1].value), (seen[2].kind, seen[2].value)],
+        [
+            (CommandKind::ListParams, 0.0),
+            (CommandKind::ListParams, FIRST_PAGE.len() as f64)
+        ],
+        "the list is asked for page by page: {seen:?}"
+    );
+    assert_eq!(
+        (seen[3].kind, seen[3].text.as_str()),
         (CommandKind::ParamGet, "pid.elbow.kp")
     );
     assert_eq!(
-        (seen[3].kind, seen[3].text.as_str(), seen[3].value),
+        (seen[4].kind, seen[4].text.as_str(), seen[4].value),
         (CommandKind::ParamSet, "pid.elbow.ki", -0.5)
     );
 }

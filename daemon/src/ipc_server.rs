@@ -10,7 +10,7 @@ use exo_control::{law_available, law_params};
 use exo_ipc::services::{self, Access, Ipc};
 use exo_ipc::{
     CommandKind, CommandReply, CommandRequest, Heartbeat, IpcError, LAYOUT_VERSION, StateSample,
-    StopCause, SupervisorCheck,
+    StopCause, SupervisorCheck, Text,
 };
 use exo_rig::{BusConfig, LawKind, Rig};
 use iceoryx2::port::publisher::Publisher;
@@ -145,9 +145,12 @@ impl IpcServer {
                 Err(refused) => Err(refused),
             },
             CommandKind::ParamSet => self.param_set(text, request.value),
-            CommandKind::ListModes => Ok(LawKind::ALL.map(LawKind::name).join(",")),
-            CommandKind::ListParams => self.list_params(),
-            CommandKind::Describe => Ok(self.describe.clone()),
+            CommandKind::ListModes => Ok(self.list_modes()),
+            CommandKind::ListParams => match self.list_params() {
+                Ok(table) => return page(&table, request.value),
+                Err(refused) => Err(refused),
+            },
+            CommandKind::Describe => return page(&self.describe, request.value),
             CommandKind::Inject => self.inject(text),
         };
         match result {
@@ -340,6 +343,27 @@ impl IpcServer {
         Ok(lines.join("\n"))
     }
 
+    /// Every law, one per line, with the active one and those this rig cannot run marked
+    /// (`exoctl mode NAME` says what such a law lacks).
+    fn list_modes(&self) -> String {
+        let active = self.latest.map(|sample| usize::from(sample.mode));
+        let lines: Vec<String> = LawKind::ALL
+            .iter()
+            .enumerate()
+            .map(|(index, law)| {
+                let note = if active == Some(index) {
+                    "active"
+                } else if law_available(*law, &self.rig) {
+                    ""
+                } else {
+                    "not on this rig"
+                };
+                format!("{:<22}{note}", law.name()).trim_end().to_string()
+            })
+            .collect();
+        lines.join("\n")
+    }
+
     fn list_params(&mut self) -> Result<String, Refused> {
         let mut lines = Vec::new();
         for (law, kind) in LawKind::ALL.iter().enumerate() {
@@ -462,6 +486,26 @@ impl IpcServer {
 /// A refused command's reason.
 struct Refused(String);
 
+/// One page of a reply longer than a message holds (a rig's parameter table, or its
+/// description with eight long joint names): the text from byte `from` (the request's
+/// value), as much as fits, cut at a character boundary; the reply's value is where the next
+/// page starts, or -1 after the last.
+fn page(text: &str, from: f64) -> CommandReply {
+    let mut start = if from.is_finite() && from > 0.0 {
+        (from as usize).min(text.len())
+    } else {
+        0
+    };
+    while !text.is_char_boundary(start) {
+        start -= 1;
+    }
+    let rest = Text::truncated(&text[start..]);
+    let end = start + rest.as_str().len();
+    let mut reply = CommandReply::accepted(rest.as_str());
+    reply.value = if end >= text.len() { -1.0 } else { end as f64 };
+    reply
+}
+
 /// The JSON answer to `Describe` (see `exo_ipc::CommandKind::Describe`).
 pub fn describe(rig: &Rig) -> String {
     let joints: Vec<_> = rig
@@ -484,4 +528,62 @@ pub fn describe(rig: &Rig) -> String {
         "supervisor_required": rig.supervisor.required,
     })
     .to_string()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use exo_ipc::TEXT_CAPACITY;
+
+    /// Pages, asked for as a client does, give back the text byte for byte, each page within
+    /// a message and cut at a character boundary, and the last says so.
+    #[test]
+    fn pages_reassemble_a_long_text() {
+        let text = format!("{}{}", "a".repeat(700), "é".repeat(1500));
+        let (mut whole, mut from, mut pages) = (String::new(), 0.0, 0);
+        loop {
+            let reply = page(&text, from);
+            assert!(reply.accepted);
+            assert!(reply.text.as_str().len() <= TEXT_CAPACITY);
+            whole.push_str(reply.text.as_str());
+            pages += 1;
+            if reply.value < 0.0 {
+                break;
+            }
+            assert!(reply.value > from, "page {pages} moves on");
+            from = reply.value;
+        }
+        assert_eq!(whole, text);
+        assert_eq!(pages, 4, "{} bytes", text.len());
+        // A short text is one page; an offset past the end or inside a character is safe.
+        assert_eq!(page("pid", 0.0).value, -1.0);
+        assert_eq!(page("pid", 10.0).text.as_str(), "");
+        assert_eq!(page("é", 1.0).text.as_str(), "é");
+    }
+
+    /// The description of a rig with eight joints with long names is longer than a message:
+    /// it is paged, not cut.
+    #[test]
+    fn eight_long_joint_names_do_not_fit_one_message() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../config/rigs/upper-limb-5dof-torque.toml");
+        let mut rig = Rig::load(&path, &[]).expect("rig file");
+        while rig.joints.len() < exo_ipc::MAX_JOINTS {
+            rig.joints.push(rig.joints[0].clone());
+        }
+        for (j, joint) in rig.joints.iter_mut().enumerate() {
+            joint.name = format!("shoulder_internal_external_rotation_{j}");
+        }
+        let text = describe(&rig);
+        assert!(text.len() > TEXT_CAPACITY, "{} bytes", text.len());
+        let first = page(&text, 0.0);
+        let second = page(&text, first.value);
+        assert_eq!(second.value, -1.0, "two pages");
+        let whole = format!("{}{}", first.text.as_str(), second.text.as_str());
+        let parsed: serde_json::Value = serde_json::from_str(&whole).expect("JSON");
+        assert_eq!(
+            parsed["joints"][7]["name"],
+            "shoulder_internal_external_rotation_7"
+        );
+    }
 }

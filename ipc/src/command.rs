@@ -26,11 +26,14 @@ pub enum CommandKind {
     ParamGet = 6,
     /// Write a parameter; `text` = `law.joint.name`, `value` = new value (SI).
     ParamSet = 7,
-    /// List the control laws; the reply's `text` holds them, comma-separated.
+    /// List the control laws; the reply's `text` holds them, one per line, each followed by
+    /// `active` or `not on this rig` where that applies.
     ListModes = 8,
-    /// List the parameters of every law with values, units and ranges, one per line.
+    /// List the parameters of every law with values, units and ranges, one per line. Paged:
+    /// `value` = the byte to start at; the reply's `value` is where the next page starts, or
+    /// -1 after the last.
     ListParams = 9,
-    /// Describe the rig; the reply's `text` is JSON:
+    /// Describe the rig, paged as `ListParams`; the text is JSON:
     /// `{"rig":..,"period_us":..,"laws":[..],"joints":[{"name":..,"actuator":"pam_valve"|"torque_drive",
     /// "min_deg":..,"max_deg":..}],"supervisor_required":..}`.
     Describe = 10,

@@ -356,6 +356,23 @@ impl LawKind {
                 }
             }
         }
+        if matches!(self, LawKind::AnnUkf | LawKind::AnnUkfNoXi) {
+            // 000's network learns one muscle's valve voltage against its angle; on a torque
+            // drive or a pair's pressure difference its output has no meaning.
+            if let Some(joint) = rig
+                .joints
+                .iter()
+                .find(|joint| !matches!(joint.actuator, Actuator::PamValve(_)))
+            {
+                return Some(format!(
+                    "law '{}' commands the valve of one muscle per joint in volts, and joint \
+                     '{}' in {file} has another actuator ([joints.actuator] kind = \
+                     \"pam_valve\")",
+                    self.name(),
+                    joint.name
+                ));
+            }
+        }
         if self == LawKind::ImpedanceAan {
             for joint in &rig.joints {
                 let needs = |what: &str, section: &str| {

@@ -16,14 +16,22 @@ const HEARTBEAT_TIMEOUT_MS: f64 = 200.0;
 /// exod and (optionally) the supervisor of one uniquely named virtual rig.
 struct System {
     name: String,
+    /// The shipped rig file, under `config/rigs`.
+    file: &'static str,
     overrides: Vec<String>,
     exod: Child,
     supervisor: Option<Child>,
 }
 
 impl System {
-    /// Starts exod (disabled, no trajectory) and waits until `exoctl status` answers.
+    /// Starts exod on the virtual elbow (disabled, no trajectory) and waits until `exoctl
+    /// status` answers.
     fn start(tag: &str, overrides: &[&str]) -> System {
+        System::start_on("virtual-elbow.toml", tag, overrides)
+    }
+
+    /// [`System::start`] on the shipped rig file `file`.
+    fn start_on(file: &'static str, tag: &str, overrides: &[&str]) -> System {
         let name = unique_rig_name(tag);
         // Parallel tests share two cores, and a process can be starved for tens of ms: the
         // timing watchdogs get room so that they only fire where a test means them to.
@@ -35,15 +43,14 @@ impl System {
         ];
         all.extend(overrides.iter().map(|o| o.to_string()));
         let mut exod = Command::new(binary("exod"));
-        exod.arg("--rig")
-            .arg(rig_file("virtual-elbow.toml"))
-            .arg("--quiet");
+        exod.arg("--rig").arg(rig_file(file)).arg("--quiet");
         for o in &all {
             exod.args(["--set", o]);
         }
         let exod = exod.stderr(Stdio::null()).spawn().expect("exod starts");
         let system = System {
             name,
+            file,
             overrides: all,
             exod,
             supervisor: None,
@@ -57,7 +64,7 @@ impl System {
     /// Starts the supervisor with the rig's overrides plus `extra` (its own limits).
     fn start_supervisor(&mut self, extra: &[&str]) {
         let mut supervisor = Command::new(binary("exo-supervisor"));
-        supervisor.arg("--rig").arg(rig_file("virtual-elbow.toml"));
+        supervisor.arg("--rig").arg(rig_file(self.file));
         for o in self
             .overrides
             .iter()
@@ -183,26 +190,34 @@ fn exoctl_drives_the_rig_and_every_refusal_says_why() {
          pd-adaptive-gravity, zero-force-pid, fuzzy-zero-force, transparent, weight-support-bc, \
          weight-support-fftf, weight-support-ffcm, impedance-aan)",
     );
+    // Every law, the active one and those the valve elbow (no [model], no pair) cannot run
+    // marked.
+    let modes = rig.ok(&["list-modes"]);
+    let modes: Vec<(&str, &str)> = modes
+        .lines()
+        .map(|line| {
+            line.split_once(' ')
+                .map_or((line, ""), |(n, m)| (n, m.trim()))
+        })
+        .collect();
+    let unavailable = "not on this rig";
     assert_eq!(
-        rig.ok(&["list-modes"])
-            .trim()
-            .split(',')
-            .collect::<Vec<_>>(),
+        modes,
         [
-            "pid",
-            "ann-ukf",
-            "ann-ukf-noxi",
-            "pd",
-            "pd-gravity",
-            "pd-robust",
-            "pd-adaptive-gravity",
-            "zero-force-pid",
-            "fuzzy-zero-force",
-            "transparent",
-            "weight-support-bc",
-            "weight-support-fftf",
-            "weight-support-ffcm",
-            "impedance-aan"
+            ("pid", "active"),
+            ("ann-ukf", ""),
+            ("ann-ukf-noxi", ""),
+            ("pd", unavailable),
+            ("pd-gravity", unavailable),
+            ("pd-robust", unavailable),
+            ("pd-adaptive-gravity", unavailable),
+            ("zero-force-pid", unavailable),
+            ("fuzzy-zero-force", unavailable),
+            ("transparent", unavailable),
+            ("weight-support-bc", unavailable),
+            ("weight-support-fftf", unavailable),
+            ("weight-support-ffcm", unavailable),
+            ("impedance-aan", unavailable),
         ]
     );
     rig.ok(&["mode", "ann-ukf"]);
@@ -290,6 +305,45 @@ fn exoctl_drives_the_rig_and_every_refusal_says_why() {
     });
     rig.ok(&["enable"]);
     assert_eq!(rig.status()["state"], "enabled");
+}
+
+/// The 5-DOF arm's parameter table (seven laws on five joints) is several times what one
+/// reply holds: `param list` gets it page by page, every line whole and none twice; and the
+/// ANN laws, which command valves, are refused there with the reason.
+#[test]
+fn a_long_parameter_table_is_listed_whole() {
+    let rig = System::start_on("upper-limb-5dof-torque.toml", "params", &[]);
+    let list = rig.ok(&["param", "list"]);
+    // A reply holds 1024 bytes of text.
+    assert!(list.len() > 4 * 1024, "{} bytes", list.len());
+    let mut names: Vec<&str> = list
+        .lines()
+        .map(|line| {
+            let (name, rest) = line.split_once(" = ").expect("name = value");
+            assert!(rest.ends_with(']'), "{line:?} is cut");
+            name
+        })
+        .collect();
+    let count = names.len();
+    names.sort_unstable();
+    names.dedup();
+    assert_eq!(names.len(), count, "a line listed twice");
+    // pid and fuzzy-zero-force: 5 and 3 parameters on each of the 5 joints.
+    assert_eq!(names.iter().filter(|n| n.starts_with("pid.")).count(), 25);
+    assert_eq!(
+        names
+            .iter()
+            .filter(|n| n.starts_with("fuzzy-zero-force."))
+            .count(),
+        15
+    );
+    assert!(names.contains(&"fuzzy-zero-force.wrist.kd_s"));
+    rig.refused(
+        &["mode", "ann-ukf"],
+        "law 'ann-ukf' commands the valve of one muscle per joint in volts, and joint \
+         'shoulder1'",
+    );
+    assert_eq!(rig.status()["mode"], "pid");
 }
 
 #[test]
