@@ -10,7 +10,7 @@ use exo_control::{law_available, law_params};
 use exo_ipc::services::{self, Access, Ipc};
 use exo_ipc::{
     CommandKind, CommandReply, CommandRequest, Heartbeat, IpcError, LAYOUT_VERSION, StateSample,
-    StopCause, SupervisorCheck, Text,
+    StopCause, StopState, SupervisorCheck, Text,
 };
 use exo_rig::{BusConfig, LawKind, Rig};
 use iceoryx2::port::publisher::Publisher;
@@ -197,13 +197,37 @@ impl IpcServer {
 
     fn mode(&mut self, name: &str) -> Result<String, Refused> {
         let Some(index) = LawKind::ALL.iter().position(|law| law.name() == name) else {
+            let close: Vec<&str> = LawKind::ALL
+                .iter()
+                .map(|law| law.name())
+                .filter(|law| !name.is_empty() && law.contains(name))
+                .collect();
+            let hint = match close.as_slice() {
+                [] => String::new(),
+                [one] => format!("did you mean {one}? "),
+                more => format!("did you mean one of {}? ", more.join(", ")),
+            };
             return Err(Refused(format!(
-                "unknown mode '{name}' (valid: {})",
+                "unknown mode '{name}' ({hint}valid: {})",
                 LawKind::ALL.map(LawKind::name).join(", ")
             )));
         };
+        let before = self.latest.map(|sample| (sample.mode, sample.stop_state));
         self.ask(Command::Mode(index))?;
-        Ok(format!("mode {name}"))
+        let Some((previous, state)) = before else {
+            return Ok(format!("mode {name}"));
+        };
+        let previous = LawKind::ALL
+            .get(usize::from(previous))
+            .map_or("?", |law| law.name());
+        let next = match state {
+            StopState::Enabled => "; driving the rig",
+            StopState::Disabled => "; the rig is disabled: exoctl enable lets it drive",
+            StopState::Stopping | StopState::Stopped => {
+                "; a stop is latched: exoctl reset, then exoctl enable"
+            }
+        };
+        Ok(format!("mode {name} (was {previous}){next}"))
     }
 
     fn stop(&mut self, cause: StopCause) -> Result<String, Refused> {

@@ -220,7 +220,14 @@ fn exoctl_drives_the_rig_and_every_refusal_says_why() {
             ("impedance-aan", unavailable),
         ]
     );
-    rig.ok(&["mode", "ann-ukf"]);
+    rig.refused(
+        &["mode", "ukf"],
+        "unknown mode 'ukf' (did you mean one of ann-ukf, ann-ukf-noxi? valid: pid,",
+    );
+    assert_eq!(
+        rig.ok(&["mode", "ann-ukf"]),
+        "mode ann-ukf (was pid); the rig is disabled: exoctl enable lets it drive\n"
+    );
     assert_eq!(rig.status()["mode"], "ann-ukf");
     rig.ok(&["mode", "pid"]);
     assert_eq!(rig.status()["mode"], "pid");
