@@ -64,7 +64,9 @@ use crate::filter::SecondOrderFilter;
 use crate::declared::{DeclaredDynamics, Vector, positions_and_velocities};
 
 use crate::fuzzy::FuzzyGainSchedule;
-use crate::law::{ControlLaw, FaultLatch, LawInput, LawOutput, ParamSpec, clamp_with_windup};
+use crate::law::{
+    ControlLaw, FaultLatch, JointReport, LawInput, LawOutput, ParamSpec, clamp_with_windup,
+};
 use crate::pd::BUMPLESS_DECAY_S;
 
 /// Parameters of both zero-force laws, per joint.
@@ -335,6 +337,15 @@ impl ControlLaw for ZeroForceLaw {
             0 => g.kp = value,
             1 => g.ki_per_s = value,
             _ => g.kd_s = value,
+        }
+    }
+
+    /// The interaction torque `e` the outer loop drives to zero: what the person puts on the
+    /// joint as the sensors and the model see it.
+    fn report(&self, joint: usize) -> JointReport {
+        JointReport {
+            human_torque_nm: self.interaction.get(joint).copied().unwrap_or(0.0),
+            compliance_rad_per_nm: 0.0,
         }
     }
 }

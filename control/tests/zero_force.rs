@@ -72,6 +72,8 @@ fn a_steady_push_is_assisted_kp_times_over_the_gravity_feed_forward() {
         "{:?}",
         zf.interaction_nm()
     );
+    // Published as the law's estimate of the person's torque (`exoctl status`: `human`).
+    assert!((zf.report(0).human_torque_nm - 1.5).abs() < 1e-9);
     assert!(
         (out.effort[0] - (g0(q) + 7.5)).abs() < 1e-6,
         "{}",

@@ -2,7 +2,8 @@
 //!
 //! ```text
 //! {"rig":"virtual-elbow","period_us":1000.0,"laws":["pid"],
-//!  "joints":[{"name":"elbow","actuator":"pam_valve","min_deg":0.0,"max_deg":90.0}],
+//!  "joints":[{"name":"elbow","actuator":"pam_valve","min_deg":0.0,"max_deg":90.0,
+//!              "cuff_sensor":false,"load_cells":false}],
 //!  "supervisor_required":false}
 //! ```
 //!
@@ -40,6 +41,12 @@ pub struct DescribedJoint {
     /// Upper position limit, deg (joint side).
     #[serde(default)]
     pub max_deg: Option<f64>,
+    /// Whether the joint has a force sensor at the cuff (`interaction_nm` means something).
+    #[serde(default)]
+    pub cuff_sensor: bool,
+    /// Whether the joint's muscles pull on load cells (`muscle_force_n` means something).
+    #[serde(default)]
+    pub load_cells: bool,
 }
 
 /// The actuator families of `exo_rig::Actuator`.

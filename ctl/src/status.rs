@@ -109,10 +109,16 @@ pub struct JointReport {
     /// Torque the person puts on the joint through the cuff, force times lever (0 without a
     /// cuff sensor), N m in `+q`.
     pub interaction_nm: f64,
+    /// Whether the joint has a cuff sensor (the text shows `-` for `interaction` without).
+    #[serde(skip)]
+    pub has_cuff_sensor: bool,
     /// Pull of the flexor on its load cell (0 without load cells), N.
     pub flexor_force_n: f64,
     /// Pull of the extensor on its load cell (0 without load cells), N.
     pub extensor_force_n: f64,
+    /// Whether the muscles have load cells (the text shows `-` for the forces without).
+    #[serde(skip)]
+    pub has_load_cells: bool,
     /// Nominal pressure `P0` of a pair in effect, the law's or the rig file's (0 for a joint
     /// that is not a pair), MPa.
     pub nominal_pressure_mpa: f64,
@@ -171,8 +177,10 @@ impl StatusReport {
                 effort_unit: d.actuator.effort_unit(),
                 pressure_mpa: j.pressure_pa / 1e6,
                 interaction_nm: j.interaction_nm,
+                has_cuff_sensor: d.cuff_sensor,
                 flexor_force_n: j.muscle_force_n[0],
                 extensor_force_n: j.muscle_force_n[1],
+                has_load_cells: d.load_cells,
                 nominal_pressure_mpa: j.nominal_pressure_pa / 1e6,
                 human_torque_nm: j.human_torque_nm,
                 compliance_rad_per_nm: j.compliance_rad_per_nm,
@@ -292,8 +300,17 @@ impl StatusReport {
                 ActuatorKind::TorqueDrive => format!("torque {:.2} N m", j.torque_nm),
             };
             let effort = format!("{:.3} {}", j.effort, j.effort_unit);
-            let interaction = format!("{:+.2} N m", j.interaction_nm);
-            let muscles = format!("{:.1}/{:.1} N", j.flexor_force_n, j.extensor_force_n);
+            // A sensor the joint does not have reads "-", not a zero.
+            let interaction = if j.has_cuff_sensor {
+                format!("{:+.2} N m", j.interaction_nm)
+            } else {
+                "-".into()
+            };
+            let muscles = if j.has_load_cells {
+                format!("{:.1}/{:.1} N", j.flexor_force_n, j.extensor_force_n)
+            } else {
+                "-".into()
+            };
             // What the law estimated and set, only where it says something.
             let mut law = String::new();
             if j.human_torque_nm != 0.0 {
@@ -382,7 +399,8 @@ mod tests {
     fn elbow_and_wrist() -> Describe {
         Describe::parse(
             r#"{"rig":"r","period_us":1000,"laws":["pid"],"supervisor_required":true,
-            "joints":[{"name":"elbow","actuator":"pam_valve"},{"name":"wrist","actuator":"torque_drive"}]}"#,
+            "joints":[{"name":"elbow","actuator":"pam_valve"},
+                      {"name":"wrist","actuator":"torque_drive","cuff_sensor":true}]}"#,
         )
         .unwrap()
     }
@@ -418,7 +436,7 @@ mod tests {
     fn hip() -> (Describe, StateSample) {
         let describe = Describe::parse(
             r#"{"rig":"gait","period_us":5000,"laws":["pid"],"supervisor_required":false,
-            "joints":[{"name":"hip","actuator":"pam_pair"}]}"#,
+            "joints":[{"name":"hip","actuator":"pam_pair","load_cells":true}]}"#,
         )
         .unwrap();
         let mut s = StateSample {
@@ -458,7 +476,7 @@ mod tests {
             .expect("hip row");
         assert!(
             row.ends_with(
-                "dp +0.020 MPa        0.025 MPa        +0.00 N m    412.5/98.6 N       \
+                "dp +0.020 MPa        0.025 MPa        -            412.5/98.6 N       \
                  human +1.25 N m  compliance 0.0500 rad/N m"
             ),
             "{row:?}"
@@ -473,7 +491,7 @@ mod tests {
             .find(|l| l.starts_with("hip"))
             .expect("hip row")
             .to_string();
-        assert!(row.ends_with("+0.00 N m    412.5/98.6 N"), "{row:?}");
+        assert!(row.ends_with("-            412.5/98.6 N"), "{row:?}");
         s.joints[0].compliance_rad_per_nm = 0.125;
         let text = StatusReport::new("gait", &describe, &s, 0)
             .unwrap()
@@ -509,7 +527,8 @@ mod tests {
         );
         assert!(text.contains("torque 2.00 N m"), "{text}");
         assert!(text.contains("p 0.112 MPa"), "{text}");
-        // The person's torque through the cuff ends each joint's row.
+        // The person's torque through the cuff, and the muscles' pulls, end each joint's
+        // row; a sensor the joint lacks reads "-".
         assert_eq!(r.joints[0].interaction_nm, 0.0);
         assert_eq!(r.joints[1].interaction_nm, -3.25);
         let wrist = text
@@ -517,7 +536,7 @@ mod tests {
             .find(|l| l.starts_with("wrist"))
             .expect("wrist row");
         assert!(
-            wrist.ends_with("-1.500 N m       -3.25 N m    0.0/0.0 N"),
+            wrist.ends_with("-1.500 N m       -3.25 N m    -"),
             "{wrist:?}"
         );
         let elbow = text
@@ -525,7 +544,7 @@ mod tests {
             .find(|l| l.starts_with("elbow"))
             .expect("elbow row");
         assert!(
-            elbow.ends_with("0.150 MPa        +0.00 N m    0.0/0.0 N"),
+            elbow.ends_with("0.150 MPa        -            -"),
             "{elbow:?}"
         );
         assert!(

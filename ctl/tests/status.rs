@@ -151,17 +151,17 @@ fn json_and_text_name_a_supervisor_stop_and_the_heartbeat_age() {
         elbow.contains(&format!("{:.2}", 0.5_f64.to_degrees())),
         "{elbow}"
     );
-    // The effort, the person's torque through the cuff (none on the valve joint), the
-    // muscles' pulls (no load cells) and, where the law reports them, its estimate of the
-    // person's torque and the compliance it sets.
+    // The effort, the person's torque through the cuff (no sensor on the valve joint: "-"),
+    // the muscles' pulls (no load cells: "-") and, where the law reports them, its estimate
+    // of the person's torque and the compliance it sets.
     assert!(
-        elbow.ends_with("0.250 MPa        +0.00 N m    0.0/0.0 N"),
+        elbow.ends_with("0.250 MPa        -            -"),
         "{elbow}"
     );
     let wrist = text.lines().find(|l| l.starts_with("wrist")).unwrap();
     assert!(
         wrist.ends_with(
-            "-1.500 N m       -0.75 N m    0.0/0.0 N          human +0.50 N m  \
+            "-1.500 N m       -0.75 N m    -                  human +0.50 N m  \
              compliance 0.0200 rad/N m"
         ),
         "{wrist}"

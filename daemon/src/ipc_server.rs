@@ -541,6 +541,8 @@ pub fn describe(rig: &Rig) -> String {
                 "actuator": joint.actuator.kind_name(),
                 "min_deg": joint.limits.min_rad.to_degrees(),
                 "max_deg": joint.limits.max_rad.to_degrees(),
+                "cuff_sensor": joint.cuff_sensor.is_some(),
+                "load_cells": joint.load_cells.is_some(),
             })
         })
         .collect();

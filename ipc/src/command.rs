@@ -34,8 +34,9 @@ pub enum CommandKind {
     /// -1 after the last.
     ListParams = 9,
     /// Describe the rig, paged as `ListParams`; the text is JSON:
-    /// `{"rig":..,"period_us":..,"laws":[..],"joints":[{"name":..,"actuator":"pam_valve"|"torque_drive",
-    /// "min_deg":..,"max_deg":..}],"supervisor_required":..}`.
+    /// `{"rig":..,"period_us":..,"laws":[..],"joints":[{"name":..,"actuator":"pam_valve"|
+    /// "torque_drive"|"pam_pair","min_deg":..,"max_deg":..,"cuff_sensor":..,"load_cells":..}],
+    /// "supervisor_required":..}`.
     Describe = 10,
     /// Simulator only: apply an external torque; `text` =
     /// `joint=NAME,torque_nm=X,duration_ms=T[,ramp_ms=R]` (built up linearly over R).

@@ -21,7 +21,7 @@ use iceoryx2::prelude::{Node, NodeBuilder, NodeName, SemanticString};
 use nix::time::{ClockId, clock_gettime};
 
 /// The describe text of the fake rig: a valve joint and a torque-drive joint, 1 kHz.
-pub const DESCRIBE: &str = r#"{"rig":"fake","period_us":1000.0,"laws":["pid"],"joints":[{"name":"elbow","actuator":"pam_valve","min_deg":0.0,"max_deg":90.0},{"name":"wrist","actuator":"torque_drive","min_deg":-45.0,"max_deg":45.0}],"supervisor_required":true}"#;
+pub const DESCRIBE: &str = r#"{"rig":"fake","period_us":1000.0,"laws":["pid"],"joints":[{"name":"elbow","actuator":"pam_valve","min_deg":0.0,"max_deg":90.0},{"name":"wrist","actuator":"torque_drive","min_deg":-45.0,"max_deg":45.0,"cuff_sensor":true}],"supervisor_required":true}"#;
 
 /// A rig name no other test (or process) uses.
 pub fn unique_rig() -> String {
