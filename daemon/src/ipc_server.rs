@@ -29,6 +29,9 @@ pub struct IpcServer {
     rig: Rig,
     link: Arc<RtLink>,
     describe: String,
+    /// The parameter table of the latest `ListParams` from its first page: the later pages
+    /// are cut from it, so that a listing is one moment's values, asked for once.
+    param_table: String,
     next_token: u64,
     latest: Option<StateSample>,
     published: u64,
@@ -65,6 +68,7 @@ impl IpcServer {
             .map_err(|e| busy("supervisor", &e))?;
         Ok(IpcServer {
             describe: describe(rig),
+            param_table: String::new(),
             rig: rig.clone(),
             link,
             next_token: 1,
@@ -146,10 +150,16 @@ impl IpcServer {
             },
             CommandKind::ParamSet => self.param_set(text, request.value),
             CommandKind::ListModes => Ok(self.list_modes()),
-            CommandKind::ListParams => match self.list_params() {
-                Ok(table) => return page(&table, request.value),
-                Err(refused) => Err(refused),
-            },
+            CommandKind::ListParams => {
+                let first_page = request.value.is_nan() || request.value <= 0.0;
+                if first_page || self.param_table.is_empty() {
+                    match self.list_params() {
+                        Ok(table) => self.param_table = table,
+                        Err(refused) => return CommandReply::refused(&refused.0),
+                    }
+                }
+                return page(&self.param_table, request.value);
+            }
             CommandKind::Describe => return page(&self.describe, request.value),
             CommandKind::Inject => self.inject(text),
         };
