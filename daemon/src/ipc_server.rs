@@ -142,7 +142,7 @@ impl IpcServer {
             CommandKind::Trajectory => self.trajectory(text),
             CommandKind::ParamGet => match self.param_get(text) {
                 Ok((value, unit)) => {
-                    let mut reply = CommandReply::accepted(&format!("{value} {unit}"));
+                    let mut reply = CommandReply::accepted(&with_unit(value, &unit));
                     reply.value = value;
                     return reply;
                 }
@@ -357,9 +357,10 @@ impl IpcServer {
             let (law, joint, param, unit) = self.resolve_param(full)?;
             let spec = law_params(LawKind::ALL[law])[param];
             if !spec.allows(value) {
+                let range = format!("[{}, {}]", spec.min, spec.max);
                 return Err(Refused(format!(
-                    "{full}: must be in [{}, {}] {unit} (got {value})",
-                    spec.min, spec.max
+                    "{full}: must be in {} (got {value})",
+                    with_unit(range, &unit)
                 )));
             }
             resolved.push((law, joint, param, unit));
@@ -372,7 +373,7 @@ impl IpcServer {
                 param,
                 value,
             })?;
-            lines.push(format!("{full} = {value} {unit}"));
+            lines.push(format!("{full} = {}", with_unit(value, &unit)));
         }
         Ok(lines.join("\n"))
     }
@@ -410,10 +411,11 @@ impl IpcServer {
                     let value = self.ask(Command::ParamGet { law, joint, param })?;
                     let unit = self.unit(joint, spec.unit);
                     lines.push(format!(
-                        "{}.{}.{} = {value} {unit} [{}, {}]",
+                        "{}.{}.{} = {} [{}, {}]",
                         kind.name(),
                         joint_name,
                         spec.name,
+                        with_unit(value, &unit),
                         spec.min,
                         spec.max
                     ));
@@ -520,6 +522,15 @@ impl IpcServer {
 /// A refused command's reason.
 struct Refused(String);
 
+/// `value unit`, or the value alone for a parameter without a unit (`alpha`).
+fn with_unit(value: impl std::fmt::Display, unit: &str) -> String {
+    if unit.is_empty() {
+        value.to_string()
+    } else {
+        format!("{value} {unit}")
+    }
+}
+
 /// One page of a reply longer than a message holds (a rig's parameter table, or its
 /// description with eight long joint names): the text from byte `from` (the request's
 /// value), as much as fits, cut at a character boundary; the reply's value is where the next
@@ -595,6 +606,14 @@ mod tests {
         assert_eq!(page("pid", 0.0).value, -1.0);
         assert_eq!(page("pid", 10.0).text.as_str(), "");
         assert_eq!(page("é", 1.0).text.as_str(), "é");
+    }
+
+    /// A parameter without a unit (`alpha`) reads `0.5`, not `0.5 ` with a space.
+    #[test]
+    fn a_value_without_a_unit_has_no_trailing_space() {
+        assert_eq!(with_unit(0.5, ""), "0.5");
+        assert_eq!(with_unit("[0, 1]", ""), "[0, 1]");
+        assert_eq!(with_unit(44.97, "N m/rad"), "44.97 N m/rad");
     }
 
     /// The description of a rig with eight joints with long names is longer than a message:
