@@ -34,6 +34,9 @@ pub struct IpcServer {
     param_table: String,
     next_token: u64,
     latest: Option<StateSample>,
+    /// The law of the latest accepted `Mode`. Only a command changes the mode, and the
+    /// samples that show the change may still be queued when the next command arrives.
+    switched_to: Option<LawKind>,
     published: u64,
     // Field order is drop order: ports before their node.
     publisher: Publisher<Ipc, StateSample, ()>,
@@ -73,6 +76,7 @@ impl IpcServer {
             link,
             next_token: 1,
             latest: None,
+            switched_to: None,
             published: 0,
             publisher,
             server,
@@ -222,14 +226,14 @@ impl IpcServer {
                 LawKind::ALL.map(LawKind::name).join(", ")
             )));
         };
-        let before = self.latest.map(|sample| (sample.mode, sample.stop_state));
+        let previous = self.active_law();
+        let state = self.latest.map(|sample| sample.stop_state);
         self.ask(Command::Mode(index))?;
-        let Some((previous, state)) = before else {
+        self.switched_to = Some(LawKind::ALL[index]);
+        let (Some(previous), Some(state)) = (previous, state) else {
             return Ok(format!("mode {name}"));
         };
-        let previous = LawKind::ALL
-            .get(usize::from(previous))
-            .map_or("?", |law| law.name());
+        let previous = previous.name();
         let next = match state {
             StopState::Enabled => "; driving the rig",
             StopState::Disabled => "; the rig is disabled: exoctl enable lets it drive",
@@ -257,7 +261,14 @@ impl IpcServer {
         let command =
             plan::reference_command(text, &self.rig).map_err(|e| Refused(e.to_string()))?;
         self.ask(command)?;
-        Ok(format!("following {text}"))
+        Ok(match self.active_law() {
+            Some(law) if !law.tracks_reference() => format!(
+                "following {text} (the active law {} follows the person, not the reference; \
+                 a tracking law follows it)",
+                law.name()
+            ),
+            _ => format!("following {text}"),
+        })
     }
 
     /// `law.joint.param` -> indices and the joint's unit for it.
@@ -298,6 +309,14 @@ impl IpcServer {
         unit.replace('E', self.rig.joints[joint].actuator.effort_unit())
     }
 
+    /// The law running now: the one last switched to, else the newest sample's.
+    fn active_law(&self) -> Option<LawKind> {
+        self.switched_to.or_else(|| {
+            self.latest
+                .and_then(|sample| LawKind::ALL.get(usize::from(sample.mode)).copied())
+        })
+    }
+
     /// The full names `law.joint.param` a name stands for: itself, or for a bare parameter
     /// name (`alpha`) that parameter of the active law on every joint.
     fn expand_param(&self, name: &str) -> Result<Vec<String>, Refused> {
@@ -305,11 +324,9 @@ impl IpcServer {
             return Ok(vec![name.to_string()]);
         }
         let law = self
-            .latest
-            .as_ref()
-            .and_then(|sample| LawKind::ALL.get(usize::from(sample.mode)))
+            .active_law()
             .ok_or_else(|| Refused(format!("{name}: no state from exod yet to tell the mode")))?;
-        let specs = law_params(*law);
+        let specs = law_params(law);
         if !specs.iter().any(|spec| spec.name == name) {
             let names: Vec<&str> = specs.iter().map(|spec| spec.name).collect();
             return Err(Refused(format!(
@@ -381,12 +398,11 @@ impl IpcServer {
     /// Every law, one per line, with the active one and those this rig cannot run marked
     /// (`exoctl mode NAME` says what such a law lacks).
     fn list_modes(&self) -> String {
-        let active = self.latest.map(|sample| usize::from(sample.mode));
+        let active = self.active_law();
         let lines: Vec<String> = LawKind::ALL
             .iter()
-            .enumerate()
-            .map(|(index, law)| {
-                let note = if active == Some(index) {
+            .map(|law| {
+                let note = if active == Some(*law) {
                     "active"
                 } else if law_available(*law, &self.rig) {
                     ""

@@ -228,6 +228,13 @@ fn exoctl_drives_the_rig_and_every_refusal_says_why() {
         rig.ok(&["mode", "ann-ukf"]),
         "mode ann-ukf (was pid); the rig is disabled: exoctl enable lets it drive\n"
     );
+    // At once, whether or not a sample has shown the switch yet: the new law is the active
+    // one, and a bare parameter name is its.
+    assert!(
+        rig.ok(&["list-modes"])
+            .contains("ann-ukf               active")
+    );
+    rig.ok(&["param", "get", "eta"]);
     assert_eq!(rig.status()["mode"], "ann-ukf");
     rig.ok(&["mode", "pid"]);
     assert_eq!(rig.status()["mode"], "pid");
