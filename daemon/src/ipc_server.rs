@@ -472,7 +472,21 @@ impl IpcServer {
                 "the supervisor holds a latched violation; reset the rig once it is gone".into()
             }
             Refusal::CausePresent(cause) => {
-                format!("the cause is still present ({})", self.cause_text(cause))
+                let mut text = format!("the cause is still present ({})", self.cause_text(cause));
+                if let (StopCause::JointLimit { joint }, BusConfig::Virtual) =
+                    (cause, &self.rig.bus)
+                    && let Some(joint) = self.rig.joints.get(usize::from(joint))
+                {
+                    // A limp simulated joint rests on its end stop, and nobody is there to
+                    // lift it.
+                    text.push_str(&format!(
+                        "; on the simulator, `exoctl inject --joint {} --torque-nm T \
+                         --duration-ms D` pushes it back inside, and enable works once it is \
+                         there and slow",
+                        joint.name
+                    ));
+                }
+                text
             }
             Refusal::NotSimulated => format!(
                 "rig '{}' runs on a real bus: injection is for the virtual bus only",
