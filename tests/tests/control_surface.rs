@@ -360,6 +360,39 @@ fn a_long_parameter_table_is_listed_whole() {
     assert_eq!(rig.status()["mode"], "pid");
 }
 
+/// The ABLE elbow's relaxed forearm, limp, comes to rest on its end stop below the joint's
+/// limit: enable is refused with the limit, and on the simulator with how to push it back.
+/// A push brings it inside, and enable then works.
+#[test]
+fn a_joint_resting_past_its_limit_is_refused_with_a_way_out() {
+    let rig = System::start_on("able-elbow.toml", "endstop", &[]);
+    rig.wait_for(Duration::from_secs(10), "the forearm rests", |s| {
+        let joint = &s.status()["joints"][0];
+        joint["q_deg"].as_f64().unwrap() < -90.0 && joint["dq_deg_s"].as_f64().unwrap().abs() < 1.0
+    });
+    rig.refused(
+        &["enable"],
+        "joint_limit on elbow at -95.94 deg, limits -85.94..39.53 deg, detected by exod); on \
+         the simulator, `exoctl inject --joint elbow --torque-nm T --duration-ms D` pushes it \
+         back inside",
+    );
+    rig.ok(&[
+        "inject",
+        "--joint",
+        "elbow",
+        "--torque-nm",
+        "3",
+        "--duration-ms",
+        "5000",
+        "--ramp-ms",
+        "500",
+    ]);
+    rig.wait_for(Duration::from_secs(10), "enable once inside", |s| {
+        s.exoctl(&["enable"]).status.success()
+    });
+    assert_eq!(rig.status()["state"], "enabled");
+}
+
 #[test]
 fn record_has_every_sample_while_another_client_watches() {
     let rig = System::start("record", &[]);
