@@ -136,6 +136,8 @@ impl IpcServer {
     }
 
     fn handle(&mut self, request: &CommandRequest) -> CommandReply {
+        // The newest state for what the command reads of it (the stop state, the mode).
+        self.publish_queued_samples();
         let text = request.text.as_str();
         let result = match request.kind {
             CommandKind::Mode => self.mode(text),
