@@ -275,34 +275,43 @@ impl IpcServer {
 
     /// `law.joint.param` -> indices and the joint's unit for it.
     fn resolve_param(&self, name: &str) -> Result<(usize, usize, usize, String), Refused> {
+        // Each refusal names the part that is wrong and lists what that part may be: the
+        // list of every full name would not fit a reply on a rig of several joints.
         let parts: Vec<&str> = name.split('.').collect();
-        let unknown = || {
-            let mut valid = Vec::new();
-            for law in LawKind::ALL {
-                for joint in &self.rig.joints {
-                    for spec in law_params(law) {
-                        valid.push(format!("{}.{}.{}", law.name(), joint.name, spec.name));
-                    }
-                }
-            }
-            Refused(format!(
-                "unknown parameter '{name}' (valid: {})",
-                valid.join(", ")
-            ))
-        };
         let [law, joint, param] = parts[..] else {
-            return Err(unknown());
+            return Err(Refused(format!(
+                "'{name}': a parameter is law.joint.name (e.g. pid.{}.kp), or a bare name of \
+                 the active law; exoctl param list lists them",
+                self.rig.joints.first().map_or("elbow", |j| j.name.as_str())
+            )));
         };
         let law_index = LawKind::ALL
             .iter()
             .position(|kind| kind.name() == law)
-            .ok_or_else(unknown)?;
-        let joint_index = self.rig.joint_index(joint).ok_or_else(unknown)?;
+            .ok_or_else(|| {
+                Refused(format!(
+                    "unknown parameter '{name}': no law '{law}' (laws: {})",
+                    LawKind::ALL.map(LawKind::name).join(", ")
+                ))
+            })?;
+        let joint_index = self.rig.joint_index(joint).ok_or_else(|| {
+            let joints: Vec<&str> = self.rig.joints.iter().map(|j| j.name.as_str()).collect();
+            Refused(format!(
+                "unknown parameter '{name}': no joint '{joint}' (joints: {})",
+                joints.join(", ")
+            ))
+        })?;
         let specs = law_params(LawKind::ALL[law_index]);
         let param_index = specs
             .iter()
             .position(|spec| spec.name == param)
-            .ok_or_else(unknown)?;
+            .ok_or_else(|| {
+                let names: Vec<&str> = specs.iter().map(|spec| spec.name).collect();
+                Refused(format!(
+                    "unknown parameter '{name}': {law} has no '{param}' (it has: {})",
+                    names.join(", ")
+                ))
+            })?;
         let unit = self.unit(joint_index, specs[param_index].unit);
         Ok((law_index, joint_index, param_index, unit))
     }

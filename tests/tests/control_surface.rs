@@ -279,9 +279,18 @@ fn exoctl_drives_the_rig_and_every_refusal_says_why() {
         &["param", "set", "pid.elbow.kp", "-1"],
         "pid.elbow.kp: must be in [0,",
     );
+    // A wrong name says which part is wrong and what that part may be.
     rig.refused(
         &["param", "get", "pid.knee.kp"],
-        "unknown parameter 'pid.knee.kp'",
+        "unknown parameter 'pid.knee.kp': no joint 'knee' (joints: elbow)",
+    );
+    rig.refused(
+        &["param", "get", "pid.elbow.kq"],
+        "unknown parameter 'pid.elbow.kq': pid has no 'kq' (it has: kp, ki, kd,",
+    );
+    rig.refused(
+        &["param", "get", "pdi.elbow.kp"],
+        "unknown parameter 'pdi.elbow.kp': no law 'pdi' (laws: pid, ann-ukf,",
     );
     assert!(
         rig.ok(&["param", "get", "pid.elbow.kp"])
