@@ -354,6 +354,7 @@ impl Cycle {
             let _ = self.link.replies.push(Reply {
                 token: request.token,
                 outcome,
+                sequence: self.sequence,
             });
         }
 

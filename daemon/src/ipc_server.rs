@@ -34,9 +34,6 @@ pub struct IpcServer {
     param_table: String,
     next_token: u64,
     latest: Option<StateSample>,
-    /// The law of the latest accepted `Mode`. Only a command changes the mode, and the
-    /// samples that show the change may still be queued when the next command arrives.
-    switched_to: Option<LawKind>,
     published: u64,
     // Field order is drop order: ports before their node.
     publisher: Publisher<Ipc, StateSample, ()>,
@@ -76,7 +73,6 @@ impl IpcServer {
             link,
             next_token: 1,
             latest: None,
-            switched_to: None,
             published: 0,
             publisher,
             server,
@@ -175,7 +171,9 @@ impl IpcServer {
         }
     }
 
-    /// Hands `command` to the RT thread and waits for its outcome, publishing meanwhile.
+    /// Hands `command` to the RT thread and waits for its outcome, publishing meanwhile,
+    /// until the sample of the cycle that applied it is published too: the next command
+    /// then reads the state this one left (the mode, the stop state).
     fn ask(&mut self, command: Command) -> Result<f64, Refused> {
         let token = self.next_token;
         self.next_token += 1;
@@ -183,23 +181,38 @@ impl IpcServer {
             return Err(Refused("the control loop's command queue is full".into()));
         }
         let started = Instant::now();
+        let mut answer = None;
         while started.elapsed() < RT_ANSWER_TIMEOUT {
             self.publish_queued_samples();
-            while let Some(reply) = self.link.replies.pop() {
-                if reply.token != token {
-                    continue;
+            while answer.is_none()
+                && let Some(reply) = self.link.replies.pop()
+            {
+                if reply.token == token {
+                    answer = Some(reply);
                 }
-                return match reply.outcome {
-                    Outcome::Done => Ok(0.0),
-                    Outcome::Value(value) => Ok(value),
-                    Outcome::Refused(refusal) => Err(Refused(self.refusal_text(refusal))),
-                };
+            }
+            if let Some(reply) = answer
+                && self.latest.is_some_and(|s| s.sequence >= reply.sequence)
+            {
+                return self.outcome(reply.outcome);
             }
             std::thread::sleep(Duration::from_micros(100));
         }
-        Err(Refused(
-            "the control loop did not answer (is it shutting down?)".into(),
-        ))
+        // A loop that answered and then stopped publishing (its run ended) still answered.
+        match answer {
+            Some(reply) => self.outcome(reply.outcome),
+            None => Err(Refused(
+                "the control loop did not answer (is it shutting down?)".into(),
+            )),
+        }
+    }
+
+    fn outcome(&self, outcome: Outcome) -> Result<f64, Refused> {
+        match outcome {
+            Outcome::Done => Ok(0.0),
+            Outcome::Value(value) => Ok(value),
+            Outcome::Refused(refusal) => Err(Refused(self.refusal_text(refusal))),
+        }
     }
 
     fn publish_queued_samples(&mut self) {
@@ -231,7 +244,6 @@ impl IpcServer {
         let previous = self.active_law();
         let state = self.latest.map(|sample| sample.stop_state);
         self.ask(Command::Mode(index))?;
-        self.switched_to = Some(LawKind::ALL[index]);
         let (Some(previous), Some(state)) = (previous, state) else {
             return Ok(format!("mode {name}"));
         };
@@ -320,12 +332,10 @@ impl IpcServer {
         unit.replace('E', self.rig.joints[joint].actuator.effort_unit())
     }
 
-    /// The law running now: the one last switched to, else the newest sample's.
+    /// The law running now, as the newest sample shows it.
     fn active_law(&self) -> Option<LawKind> {
-        self.switched_to.or_else(|| {
-            self.latest
-                .and_then(|sample| LawKind::ALL.get(usize::from(sample.mode)).copied())
-        })
+        self.latest
+            .and_then(|sample| LawKind::ALL.get(usize::from(sample.mode)).copied())
     }
 
     /// The full names `law.joint.param` a name stands for: itself, or for a bare parameter

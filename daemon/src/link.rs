@@ -114,6 +114,8 @@ pub struct Reply {
     pub token: u64,
     /// What happened.
     pub outcome: Outcome,
+    /// The cycle that applied it: its state sample is the first to show the result.
+    pub sequence: u64,
 }
 
 /// What exod knows of the supervisor, written by the IPC side, read by the RT thread.
