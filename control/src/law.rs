@@ -233,9 +233,11 @@ pub fn law_available(kind: LawKind, rig: &Rig) -> bool {
 /// Builds the law `kind` for `rig`, allocating everything it will need; `None` when the law
 /// cannot run on the rig ([`law_available`]).
 pub fn build_law(kind: LawKind, rig: &Rig) -> Option<Box<dyn ControlLaw>> {
+    if !law_available(kind, rig) {
+        return None;
+    }
     Some(match kind {
         LawKind::Pid => Box::new(PidLaw::new(rig)),
-        LawKind::AnnUkf | LawKind::AnnUkfNoXi if !law_available(kind, rig) => return None,
         LawKind::AnnUkf => Box::new(crate::ann_ukf::AnnUkfLaw::new(rig, true)),
         LawKind::AnnUkfNoXi => Box::new(crate::ann_ukf::AnnUkfLaw::new(rig, false)),
         LawKind::Pd | LawKind::PdGravity | LawKind::PdRobust | LawKind::PdAdaptiveGravity => {
