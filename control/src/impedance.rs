@@ -28,6 +28,11 @@
 //!    linear in pressure). The difference is kept inside what `P0` leaves both muscles. 002
 //!    tracks with an adaptive sliding-mode controller of an earlier paper (its ref. [30])
 //!    that it does not give.
+//! 6. **Learning**, on a periodic reference (a gait): a feed-forward learnt period by
+//!    period from the tracking error ([`crate::repetitive`], `learning_gain` and
+//!    `learning_lead_ms`), which takes up the loads the model does not know (elastic
+//!    bands, a limb) that the PID alone answers a loop delay late. It starts empty at
+//!    every reset.
 //!
 //! # Compliance
 //!
@@ -60,9 +65,10 @@ use crate::filter::SecondOrderFilter;
 use crate::law::{ControlLaw, FaultLatch, JointReport, LawInput, LawOutput, ParamSpec};
 use crate::pd::ActuatorModel;
 use crate::pid::{PID_PARAMS, PidLaw};
+use crate::repetitive::RepetitiveLearning;
 
 /// The law's own parameters, after the PID's.
-const OWN_PARAMS: [ParamSpec; 2] = [
+const OWN_PARAMS: [ParamSpec; 3] = [
     ParamSpec {
         name: "ku",
         unit: "Pa/(N m)",
@@ -75,10 +81,16 @@ const OWN_PARAMS: [ParamSpec; 2] = [
         min: 1.0,
         max: 1e7,
     },
+    ParamSpec {
+        name: "learning_gain",
+        unit: "",
+        min: 0.0,
+        max: 5.0,
+    },
 ];
 
-/// The PID's parameters, then `ku` and `min_nominal`.
-pub(crate) const IMPEDANCE_PARAMS: [ParamSpec; 7] = [
+/// The PID's parameters, then `ku`, `min_nominal` and `learning_gain`.
+pub(crate) const IMPEDANCE_PARAMS: [ParamSpec; 8] = [
     PID_PARAMS[0],
     PID_PARAMS[1],
     PID_PARAMS[2],
@@ -86,6 +98,7 @@ pub(crate) const IMPEDANCE_PARAMS: [ParamSpec; 7] = [
     PID_PARAMS[4],
     OWN_PARAMS[0],
     OWN_PARAMS[1],
+    OWN_PARAMS[2],
 ];
 
 /// Reference speed below which the direction of motion fades out of `M_assist`, rad/s: at
@@ -292,6 +305,7 @@ impl FeedForward {
 pub struct ImpedanceLaw {
     tracking: PidLaw,
     feed_forward: Option<FeedForward>,
+    learning: RepetitiveLearning,
     channels: Vec<Channel>,
     /// Time since the last reset, s (the rule's engagement).
     since_reset_s: f64,
@@ -341,6 +355,7 @@ impl ImpedanceLaw {
         Some(ImpedanceLaw {
             tracking: PidLaw::new(rig),
             feed_forward,
+            learning: RepetitiveLearning::new(channels.len(), dt_s),
             channels,
             since_reset_s: 0.0,
             fault: FaultLatch::default(),
@@ -376,6 +391,7 @@ impl ControlLaw for ImpedanceLaw {
             }
         }
         self.tracking.reset(input, &pid_now);
+        self.learning.clear();
         self.since_reset_s = 0.0;
         self.fault.clear();
     }
@@ -412,9 +428,18 @@ impl ControlLaw for ImpedanceLaw {
                 1.0
             };
             let nominal = c.nominal_pa + approach * (target - c.nominal_pa);
+            let reference = &input.reference[j];
+            let learnt = self.learning.step(
+                j,
+                reference.repetition,
+                reference.q_rad - state.q_rad,
+                c.settings.learning_gain * self.tracking.param(j, 0),
+                c.settings.learning_lead_s,
+                c.pressure_max_pa,
+            );
             // Both muscles keep a pressure in [0, max]: |dP| <= min(P0, max - P0).
             let room = nominal.min(c.pressure_max_pa - nominal).max(0.0);
-            let dp = (output.effort[j] + feed_forward).clamp(-room, room);
+            let dp = (output.effort[j] + feed_forward + learnt).clamp(-room, room);
             if !(nominal.is_finite() && human.is_finite()) {
                 self.fault.latch(j);
                 continue;
@@ -442,7 +467,8 @@ impl ControlLaw for ImpedanceLaw {
         match param.checked_sub(PID_PARAMS.len()) {
             None => self.tracking.param(joint, param),
             Some(0) => c.settings.ku_pa_per_nm,
-            Some(_) => c.settings.min_nominal_pa,
+            Some(1) => c.settings.min_nominal_pa,
+            Some(_) => c.settings.learning_gain,
         }
     }
 
@@ -451,7 +477,8 @@ impl ControlLaw for ImpedanceLaw {
         match param.checked_sub(PID_PARAMS.len()) {
             None => self.tracking.set_param(joint, param, value),
             Some(0) => c.settings.ku_pa_per_nm = value,
-            Some(_) => c.settings.min_nominal_pa = value,
+            Some(1) => c.settings.min_nominal_pa = value,
+            Some(_) => c.settings.learning_gain = value,
         }
     }
 

@@ -33,6 +33,32 @@ pub struct JointReference {
     pub q_rad: f64,
     /// Velocity, rad/s.
     pub dq_rad_s: f64,
+    /// Where a reference that repeats itself is in its period; `None` for one that does
+    /// not (a hold, a sweep, a table). What a law that learns a periodic motion indexes by.
+    pub repetition: Option<Repetition>,
+}
+
+/// The place of a periodic reference in its period.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Repetition {
+    /// The period, s.
+    pub period_s: f64,
+    /// Time since the present period began, in `[0, period_s)`, s.
+    pub at_s: f64,
+}
+
+impl Repetition {
+    /// The place at `t_s` since the start of a reference of frequency `frequency_hz`;
+    /// `None` for a frequency that is not positive and finite.
+    pub fn at(t_s: f64, frequency_hz: f64) -> Option<Repetition> {
+        (frequency_hz.is_finite() && frequency_hz > 0.0).then(|| {
+            let period_s = 1.0 / frequency_hz;
+            Repetition {
+                period_s,
+                at_s: t_s.rem_euclid(period_s),
+            }
+        })
+    }
 }
 
 /// What a law sees each cycle.

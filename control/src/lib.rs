@@ -13,6 +13,7 @@ pub mod law;
 pub mod metrics;
 pub mod pd;
 pub mod pid;
+pub mod repetitive;
 pub mod table;
 pub mod task_space;
 pub mod trajectory;
@@ -23,12 +24,13 @@ pub mod zero_force;
 pub use ann_ukf::{AnnUkfAxis, AnnUkfConfig, AnnUkfLaw};
 pub use impedance::{EstimatorFilter, ImpedanceLaw, RecordedCycle, training_examples};
 pub use law::{
-    ControlLaw, JointReference, JointReport, JointState, LawInput, LawOutput, ParamSpec, build_law,
-    law_available, law_params,
+    ControlLaw, JointReference, JointReport, JointState, LawInput, LawOutput, ParamSpec,
+    Repetition, build_law, law_available, law_params,
 };
 pub use metrics::TrackingMetrics;
 pub use pd::PdLaw;
 pub use pid::{Pid, PidLaw};
+pub use repetitive::RepetitiveLearning;
 pub use table::{ReferenceTable, TableError};
 pub use task_space::{Circle, TaskError, TaskSampling, TaskTrajectory};
 pub use trajectory::{Trajectory, TrajectorySpec, TrajectorySpecError};

@@ -97,12 +97,14 @@ impl ReferenceTable {
             return JointReference {
                 q_rad: self.q_rad[0][joint],
                 dq_rad_s: 0.0,
+                repetition: None,
             };
         }
         if t >= self.t_s[last] {
             return JointReference {
                 q_rad: self.q_rad[last][joint],
                 dq_rad_s: 0.0,
+                repetition: None,
             };
         }
         // First row with time > t; the segment is [upper - 1, upper].
@@ -113,6 +115,7 @@ impl ReferenceTable {
         JointReference {
             q_rad: q0 + slope * (t - t0),
             dq_rad_s: slope,
+            repetition: None,
         }
     }
 }

@@ -3,7 +3,7 @@
 
 use std::f64::consts::PI;
 
-use crate::law::JointReference;
+use crate::law::{JointReference, Repetition};
 
 /// A reference trajectory for one joint, SI. `t_s` counts from the trajectory's start.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -55,6 +55,7 @@ impl Trajectory {
             Trajectory::Hold { q_rad } => JointReference {
                 q_rad,
                 dq_rad_s: 0.0,
+                repetition: None,
             },
             Trajectory::Sine {
                 amplitude_rad,
@@ -66,6 +67,7 @@ impl Trajectory {
                 JointReference {
                     q_rad: offset_rad + amplitude_rad * (w * t_s + phase_rad).sin(),
                     dq_rad_s: amplitude_rad * w * (w * t_s + phase_rad).cos(),
+                    repetition: Repetition::at(t_s, frequency_hz),
                 }
             }
             Trajectory::Triangle {
@@ -85,6 +87,7 @@ impl Trajectory {
                 JointReference {
                     q_rad: offset_rad + amplitude_rad * unit,
                     dq_rad_s: sign * slope,
+                    repetition: Repetition::at(t_s, frequency_hz),
                 }
             }
             Trajectory::SweptSine {
@@ -107,6 +110,7 @@ impl Trajectory {
                 JointReference {
                     q_rad: offset_rad + amplitude_rad * phase.sin(),
                     dq_rad_s: amplitude_rad * 2.0 * PI * frequency * phase.cos(),
+                    repetition: None,
                 }
             }
         }

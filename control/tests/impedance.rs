@@ -9,7 +9,7 @@
 
 use std::path::Path;
 
-use exo_control::{ControlLaw, ImpedanceLaw, LawInput, LawOutput, build_law};
+use exo_control::{ControlLaw, ImpedanceLaw, LawInput, LawOutput, Repetition, build_law};
 use exo_rig::{LawKind, Rig, TorqueNetWeights};
 use exo_tests::alloc::{CountingAllocator, allocations_during, counter_works};
 
@@ -139,6 +139,45 @@ fn without_gain_it_is_the_pid_at_the_initial_stiffness() {
     }
 }
 
+/// The learnt feed-forward (`learning_gain` 1.2, `learning_lead_ms` 180 on the hip, kp
+/// 130 kPa/rad): the hip held 1 deg short of a reference that repeats every second. A
+/// cycle's error goes to the places 180 ms = 36 cycles earlier (+-5, weights summing to 1),
+/// so place 100 is taught by cycles 131-141 and reads, the next period (cycle 300),
+/// 1.2 * 130e3 * 1 deg = 2722.7 Pa more than the same law without learning. Without a
+/// repetition nothing is learnt.
+#[test]
+fn a_periodic_error_is_learnt_and_fed_forward_the_next_period() {
+    let learning = gait(&[]);
+    let without = gait(&[
+        "joints[hip].impedance.learning_gain=0",
+        "joints[knee].impedance.learning_gain=0",
+    ]);
+    for periodic in [true, false] {
+        let mut a = ImpedanceLaw::new(&learning).expect("runs");
+        let mut b = ImpedanceLaw::new(&without).expect("runs");
+        let mut x = input([500.0, 400.0], 0.0);
+        x.reference[0].q_rad = 11f64.to_radians();
+        let (mut out_a, mut out_b) = (LawOutput::default(), LawOutput::default());
+        a.reset(&x, &out_a);
+        b.reset(&x, &out_b);
+        for cycle in 0..=300 {
+            let t_s = cycle as f64 * x.dt_s;
+            x.reference[0].repetition = Repetition::at(t_s, 1.0).filter(|_| periodic);
+            a.step(&x, &mut out_a);
+            b.step(&x, &mut out_b);
+        }
+        let learnt = out_a.effort[0] - out_b.effort[0];
+        let expected = if periodic {
+            1.2 * 130e3 * 1f64.to_radians()
+        } else {
+            0.0
+        };
+        assert!((learnt - expected).abs() < 1e-6, "{learnt} vs {expected}");
+        // The knee has no error: nothing learnt there.
+        assert_eq!(out_a.effort[1], out_b.effort[1]);
+    }
+}
+
 #[test]
 fn reset_is_bumpless_and_steps_allocate_nothing() {
     assert!(counter_works());
@@ -154,8 +193,11 @@ fn reset_is_bumpless_and_steps_allocate_nothing() {
     assert!((out.effort[0] - 12e3).abs() < 1e-6, "{}", out.effort[0]);
     let p0 = out.nominal_pressure_pa[0].unwrap();
     assert!(P0_PA - p0 < 500.0, "{p0}");
+    // Learning on a periodic reference allocates nothing either.
+    let mut x = x;
     let allocations = allocations_during(|| {
-        for _ in 0..1000 {
+        for cycle in 0..1000 {
+            x.reference[0].repetition = Repetition::at(cycle as f64 * x.dt_s, 0.5);
             law.step(&x, &mut out);
         }
     });
@@ -172,7 +214,8 @@ fn reset_is_bumpless_and_steps_allocate_nothing() {
             "derivative_cutoff_hz",
             "bias",
             "ku",
-            "min_nominal"
+            "min_nominal",
+            "learning_gain"
         ]
     );
 }

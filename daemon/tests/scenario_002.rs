@@ -6,24 +6,24 @@
 //! The gait: the hip between -12 and +17 deg and the knee between 6 and 30 deg (002
 //! sec. 4.1's "-12/-17 deg" and "-29/-0 deg" in this rig's signs, the knee kept off its
 //! 0 deg limit), as sines a quarter cycle apart at 0.5 Hz (002 sec. 3.3), tracked by
-//! `impedance-aan`: the rig's PID and the declared model's inverse dynamics fed forward.
+//! `impedance-aan`: the rig's PID, the declared model's inverse dynamics fed forward, and
+//! the feed-forward it learns over the gait's periods (`learning_gain`).
 //! The rig file's networks were trained on such a run with nobody in the orthosis
 //! (`config/rigs/gait-2dof-pam.toml`, `[joints.impedance]`).
 //!
 //! Measured (the tests print them):
 //! - trained on three free-motion runs (the gait at 0.9, 1.0 and 1.1 times its amplitude),
-//!   the networks predict an unseen free-motion run with RMSE 0.075 N m (hip) and 0.031 N m
+//!   the networks predict an unseen free-motion run with RMSE 0.13 N m (hip) and 0.08 N m
 //!   (knee);
-//! - a 5 kg dumbbell's moment (1.08 N m RMS) is estimated with RMSE 0.21 N m (002: 0.26).
-//!   Trained on the 1.0 run alone, the hip network fits it to 0.02 N m but puts the dumbbell
-//!   0.46 N m off: the loaded gait is tracked 1.7 deg off the free one, and one gait is a
-//!   single closed curve in (q, dq, ddq), off which a network fitted on it is free;
-//! - against the bands, impedance mode raises the largest compliance by 29 % (hip) and
-//!   14 % (knee) with the tracking error nearly unchanged (hip 2.9 -> 3.0, knee 1.7 -> 1.8
-//!   deg RMS). Table 3's impedance-mode errors (1.8 and 2.9 deg RMS) hold at the knee, not
-//!   at the hip, where the bands' torque is not in the model. Without the bands the
-//!   tracking mode follows the gait within Table 3's (hip 1.6 deg RMS, 3.3 max; knee 1.1,
-//!   2.6).
+//! - a 5 kg dumbbell's moment (1.35 N m RMS) is estimated with RMSE 0.14-0.16 N m (002:
+//!   0.26). Without the learnt feed-forward it was 0.21: the loaded gait was tracked 1.7 deg
+//!   off the free one, and one gait is a single closed curve in (q, dq, ddq), off which a
+//!   network fitted on it is free. With it, loaded and free gaits both follow the reference;
+//! - against the bands, impedance mode raises the largest compliance by 37 % (hip) and
+//!   13 % (knee), and both joints stay inside Table 3's impedance-mode errors (hip 2.5 deg
+//!   max, 0.6 deg RMS against 3.6 and 1.8; knee 3.0 and 0.9 against 5.9 and 2.9). Without
+//!   the learnt feed-forward the PID answered the bands' torque a loop delay late, and the
+//!   hip's were 5.5 and 3.0.
 
 mod common;
 
@@ -241,6 +241,41 @@ fn a_dumbbells_moment_is_estimated() {
     }
 }
 
+/// Elastic bands on both joints (10 N m/rad), pulling the hip back towards -12 deg and the
+/// knee towards 6 deg: they help the motion back.
+const BANDS: [&str; 4] = [
+    "sim.joints[hip].band.stiffness_nm_per_rad=10",
+    "sim.joints[hip].band.rest_deg=-12",
+    "sim.joints[knee].band.stiffness_nm_per_rad=10",
+    "sim.joints[knee].band.rest_deg=6",
+];
+
+/// The learnt feed-forward is what takes up the bands' torque: in tracking mode against
+/// them, each joint's RMS tracking error with it is under two thirds of what it is with
+/// `learning_gain = 0` (measured from the fourth second: hip 0.57 against 2.87 deg, knee
+/// 0.87 against 1.68; the knee's learning is still converging there).
+#[test]
+fn the_learnt_feed_forward_takes_up_the_bands_torque() {
+    let mut learning = BANDS.to_vec();
+    learning.extend(TRACKING_MODE);
+    let mut without = learning.clone();
+    without.extend([
+        "joints[hip].impedance.learning_gain=0",
+        "joints[knee].impedance.learning_gain=0",
+    ]);
+    let with_learning = run(&rig(&learning), LawKind::ImpedanceAan);
+    let without_learning = run(&rig(&without), LawKind::ImpedanceAan);
+    for (j, name) in ["hip", "knee"].iter().enumerate() {
+        let (_, _, rmste_with) = table_3(&with_learning, j);
+        let (_, _, rmste_without) = table_3(&without_learning, j);
+        println!("{name}: RMSTE {rmste_with:.2} deg learning, {rmste_without:.2} deg without");
+        assert!(
+            rmste_with < 2.0 / 3.0 * rmste_without,
+            "{name}: {rmste_with} against {rmste_without} deg"
+        );
+    }
+}
+
 /// The largest compliance a run published on joint `j`, and its tracking errors (max and
 /// RMS, deg), Table 3's three rows.
 fn table_3(samples: &[StateSample], j: usize) -> (f64, f64, f64) {
@@ -259,25 +294,17 @@ fn table_3(samples: &[StateSample], j: usize) -> (f64, f64, f64) {
     (compliance, mte, rmste)
 }
 
-/// Acceptance 2, third part (002 sec. 4, Table 3): elastic bands on both joints (10 N m/rad,
-/// pulling the hip back towards -12 deg and the knee towards 6 deg) help the motion back.
-/// Against them, impedance mode lowers the nominal pressure and raises the joints' largest
+/// Acceptance 2, third part (002 sec. 4, Table 3): against the [`BANDS`], impedance mode lowers the nominal pressure and raises the joints' largest
 /// compliance over tracking mode (`ku = 0`, the same law at the initial pressure), and the
 /// tracking errors grow by no more than Table 3's (RMSTE 1.2 -> 1.8 deg hip, 1.8 -> 2.9 deg
-/// knee: at most 1.61 times). The knee's stay inside Table 3's impedance-mode figures
-/// (MTE 5.9, RMSTE 2.9 deg); the hip's do not (module doc).
+/// knee: at most 1.61 times) and stay inside Table 3's impedance-mode figures (hip MTE 3.6,
+/// RMSTE 1.8 deg; knee 5.9, 2.9), from the fourth second on.
 #[test]
 fn impedance_mode_raises_compliance_against_assisting_bands() {
-    let bands = [
-        "sim.joints[hip].band.stiffness_nm_per_rad=10",
-        "sim.joints[hip].band.rest_deg=-12",
-        "sim.joints[knee].band.stiffness_nm_per_rad=10",
-        "sim.joints[knee].band.rest_deg=6",
-    ];
-    let mut tracking_sets = bands.to_vec();
+    let mut tracking_sets = BANDS.to_vec();
     tracking_sets.extend(TRACKING_MODE);
     let tracking = run(&rig(&tracking_sets), LawKind::ImpedanceAan);
-    let impedance = run(&rig(&bands), LawKind::ImpedanceAan);
+    let impedance = run(&rig(&BANDS), LawKind::ImpedanceAan);
     for (j, name) in ["hip", "knee"].iter().enumerate() {
         let (c0, mte0, rmste0) = table_3(&tracking, j);
         let (c1, mte1, rmste1) = table_3(&impedance, j);
@@ -299,8 +326,14 @@ fn impedance_mode_raises_compliance_against_assisting_bands() {
             "{name}: RMSTE {rmste0} -> {rmste1}"
         );
         assert!(mte1 <= 1.64 * mte0, "{name}: MTE {mte0} -> {mte1}");
-        if *name == "knee" {
-            assert!(mte1 <= 5.9 && rmste1 <= 2.9, "knee: {mte1}, {rmste1} deg");
-        }
+        let (mte_max, rmste_max) = if *name == "hip" {
+            (3.6, 1.8)
+        } else {
+            (5.9, 2.9)
+        };
+        assert!(
+            mte1 <= mte_max && rmste1 <= rmste_max,
+            "{name}: MTE {mte1} deg, RMSTE {rmste1} deg (Table 3: {mte_max}, {rmste_max})"
+        );
     }
 }

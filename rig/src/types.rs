@@ -1422,6 +1422,13 @@ pub struct Impedance {
     /// (`feedforward_lead_ms`, [0, 500], default 0), s: the regulators' delay and time
     /// constant, which the pressure difference needs to arrive.
     pub feedforward_lead_s: f64,
+    /// Repetitive learning of the tracking's feed-forward on a periodic reference
+    /// (`learning_gain`, [0, 5], default 0: off): what one period of an error adds to the
+    /// learnt feed-forward, as a multiple of the PID's `kp`.
+    pub learning_gain: f64,
+    /// How far ahead of the error the learnt feed-forward is placed (`learning_lead_ms`,
+    /// [0, 1000], default 0), s: the tracking loop's lag at the gait's harmonics.
+    pub learning_lead_s: f64,
     /// Cut-off of the critically damped filter on the angle (which gives the estimator's
     /// velocity and acceleration) and on the PAM torque (`filter_hz`, [0.5, 50],
     /// default 5), Hz.

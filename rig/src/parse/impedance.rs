@@ -111,6 +111,14 @@ pub(crate) fn read_impedance(
         "ms",
         0.0,
     );
+    let learning_gain = t.opt_f64(issues, "learning_gain", Range::closed(0.0, 5.0), "", 0.0);
+    let learning_lead = t.opt_f64(
+        issues,
+        "learning_lead_ms",
+        Range::closed(0.0, 1000.0),
+        "ms",
+        0.0,
+    );
     let ku = t.opt_f64(
         issues,
         "ku_kpa_per_nm",
@@ -144,6 +152,8 @@ pub(crate) fn read_impedance(
         torque_net: torque_net?,
         filter_hz: filter?,
         feedforward_lead_s: lead? * 1e-3,
+        learning_gain: learning_gain?,
+        learning_lead_s: learning_lead? * 1e-3,
         ku_pa_per_nm: ku? * 1e3,
         min_nominal_pa: min_nominal? * 1e6,
         smoothing_s: smoothing?,
