@@ -19,7 +19,7 @@ use std::path::Path;
 use criterion::{Criterion, criterion_group, criterion_main};
 use exo_control::fuzzy::FuzzyGainSchedule;
 use exo_control::{
-    AnnUkfAxis, AnnUkfConfig, AnnUkfLaw, ControlLaw, LawInput, LawOutput, build_law,
+    AnnUkfAxis, AnnUkfConfig, AnnUkfLaw, ControlLaw, LawInput, LawOutput, Repetition, build_law,
 };
 use exo_rig::LawKind;
 
@@ -202,6 +202,8 @@ fn impedance(c: &mut Criterion) {
                 input.state[j].q_rad = 0.25 * (phase + j as f64).sin();
                 input.reference[j].q_rad = 0.25 * (phase + 0.1 + j as f64).sin();
                 input.reference[j].dq_rad_s = 0.8 * (phase + 0.1 + j as f64).cos();
+                // The gait repeats every 2 s: the learnt feed-forward runs too.
+                input.reference[j].repetition = Repetition::at((k % 400) as f64 * 5e-3, 0.5);
                 input.state[j].muscle_force_n = [600.0 + 50.0 * phase.sin(), 550.0];
             }
             law.step(black_box(&input), &mut output);

@@ -64,6 +64,8 @@ pub struct RepetitiveLearning {
     tracks: [Track; MAX_JOINTS],
     /// Half-width of the triangle, places.
     width: usize,
+    /// What is left of a fade after one step.
+    fade_per_step: f64,
 }
 
 impl RepetitiveLearning {
@@ -77,6 +79,7 @@ impl RepetitiveLearning {
             memory: vec![0.0; capacity * joint_count.min(MAX_JOINTS)],
             tracks: [Track::default(); MAX_JOINTS],
             width: (SMOOTHING_S / dt_s).round() as usize,
+            fade_per_step: (-dt_s / crate::pd::BUMPLESS_DECAY_S).exp(),
         }
     }
 
@@ -130,23 +133,23 @@ impl RepetitiveLearning {
             self.forget(j);
             self.tracks[j].len = len;
         }
-        let decay = (-self.dt_s / crate::pd::BUMPLESS_DECAY_S).exp();
         let fade = self.tracks[j].fade;
-        self.tracks[j].fade = fade * decay;
+        self.tracks[j].fade = fade * self.fade_per_step;
         self.tracks[j].last = place;
         let Some(i) = place else {
             self.tracks[j].applied = fade;
             return fade;
         };
         let memory = &mut self.memory[j * self.capacity..][..len];
-        let width = self.width as isize;
-        let weight = |k: isize| (width + 1 - k.abs()) as f64 / ((width + 1) * (width + 1)) as f64;
-        let at = |k: isize| (k.rem_euclid(len as isize)) as usize;
-        let lead = (lead_s / self.dt_s).round() as isize;
-        let target = i as isize - lead;
-        for k in -width..=width {
-            let slot = &mut memory[at(target + k)];
-            *slot = (*slot + gain_per_period * error * weight(k)).clamp(-limit, limit);
+        let width = self.width;
+        // The triangle's first place, i - lead - width, taken into [0, len).
+        let back = ((lead_s / self.dt_s).round().max(0.0) as usize + width) % len;
+        let mut slot = (i + len - back) % len;
+        let step = gain_per_period * error / ((width + 1) * (width + 1)) as f64;
+        for k in 0..=2 * width {
+            let weight = (width + 1 - k.abs_diff(width)) as f64;
+            memory[slot] = (memory[slot] + step * weight).clamp(-limit, limit);
+            slot = if slot + 1 == len { 0 } else { slot + 1 };
         }
         let applied = memory[i] + fade;
         memory[i] *= 1.0 - FORGET_PER_PERIOD;
