@@ -101,6 +101,11 @@ pub(crate) const IMPEDANCE_PARAMS: [ParamSpec; 8] = [
     OWN_PARAMS[2],
 ];
 
+/// The RMS tracking error a gait period may show above twice the lowest before the learnt
+/// feed-forward is taken for diverging, rad: half a degree, under the 1.2 deg RMS that 002
+/// Table 3 reports for tracking mode, and above a converged loop's 0.1-0.2 deg.
+const LEARNING_ERROR_FLOOR_RAD: f64 = 0.5 * core::f64::consts::PI / 180.0;
+
 /// Reference speed below which the direction of motion fades out of `M_assist`, rad/s: at
 /// the turning points of a gait cycle the reference stands still, and a sign there would
 /// flip the rule between help and hindrance from one cycle to the next.
@@ -355,7 +360,7 @@ impl ImpedanceLaw {
         Some(ImpedanceLaw {
             tracking: PidLaw::new(rig),
             feed_forward,
-            learning: RepetitiveLearning::new(channels.len(), dt_s),
+            learning: RepetitiveLearning::new(channels.len(), dt_s, LEARNING_ERROR_FLOOR_RAD),
             channels,
             since_reset_s: 0.0,
             fault: FaultLatch::default(),
