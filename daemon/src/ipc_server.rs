@@ -229,7 +229,7 @@ impl IpcServer {
             let close: Vec<&str> = LawKind::ALL
                 .iter()
                 .map(|law| law.name())
-                .filter(|law| !name.is_empty() && law.contains(name))
+                .filter(|law| !name.is_empty() && (law.contains(name) || typo_of(law, name)))
                 .collect();
             let hint = match close.as_slice() {
                 [] => String::new(),
@@ -628,10 +628,40 @@ pub fn describe(rig: &Rig) -> String {
     .to_string()
 }
 
+/// Whether `typed` is `name` with a typo: at most two letters inserted, dropped or changed
+/// (Levenshtein distance), and no more than a third of the name.
+fn typo_of(name: &str, typed: &str) -> bool {
+    let (a, b): (Vec<char>, Vec<char>) = (name.chars().collect(), typed.chars().collect());
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.iter().enumerate() {
+        let mut diagonal = row[0];
+        row[0] = i + 1;
+        for (j, cb) in b.iter().enumerate() {
+            let substitution = diagonal + usize::from(ca != cb);
+            diagonal = row[j + 1];
+            row[j + 1] = substitution.min(row[j] + 1).min(row[j + 1] + 1);
+        }
+    }
+    let distance = row[b.len()];
+    distance <= 2 && 3 * distance <= a.len()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use exo_ipc::TEXT_CAPACITY;
+
+    #[test]
+    fn typos_of_a_mode_name_are_recognised() {
+        assert!(typo_of("fuzzy-zero-force", "fuzy-zero-force")); // one dropped
+        assert!(typo_of("fuzzy-zero-force", "fuzzy-zreo-force")); // two changed
+        assert!(typo_of("fuzzy-zero-force", "fuzzy_zero_force"));
+        assert!(!typo_of("fuzzy-zero-force", "fuzzy-force")); // five dropped
+        assert!(typo_of("pid", "pd")); // one in three
+        assert!(!typo_of("pd", "pid")); // one in two: too much of the name
+        assert!(!typo_of("pd", "pi"));
+        assert!(typo_of("transparent", "transparant"));
+    }
 
     /// Pages, asked for as a client does, give back the text byte for byte, each page within
     /// a message and cut at a character boundary, and the last says so.

@@ -224,6 +224,10 @@ fn exoctl_drives_the_rig_and_every_refusal_says_why() {
         &["mode", "ukf"],
         "unknown mode 'ukf' (did you mean one of ann-ukf, ann-ukf-noxi? valid: pid,",
     );
+    rig.refused(
+        &["mode", "fuzy-zero-force"],
+        "unknown mode 'fuzy-zero-force' (did you mean fuzzy-zero-force? valid: pid,",
+    );
     assert_eq!(
         rig.ok(&["mode", "ann-ukf"]),
         "mode ann-ukf (was pid); the rig is disabled: exoctl enable lets it drive\n"
