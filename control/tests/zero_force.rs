@@ -219,4 +219,13 @@ fn the_laws_refuse_a_rig_without_the_sensor_they_need_and_say_which() {
         why.contains("torque sensor") && why.contains("joint 'ankle'"),
         "{why}"
     );
+    // The first need in full, then everything else the file lacks, by section, so that one
+    // edit can add it all.
+    assert!(
+        why.ends_with(
+            "; it also lacks [joints.actuator] kind = \"torque_drive\" on ankle, knee, hip; \
+             [joints.torque_sensor] on knee, hip"
+        ),
+        "{why}"
+    );
 }

@@ -325,107 +325,167 @@ impl LawKind {
         !self.is_zero_force() && !self.is_weight_support()
     }
 
-    /// What `rig` lacks for this law, said so that a person can fix the rig file (it names
-    /// the section, the joint and the sensor); `None` when the law can run.
+    /// What `rig` lacks for this law, said so that a person can fix the rig file: the first
+    /// need in full (it names the section, the joint and the sensor), then, when there are
+    /// more, the sections the rest are in, so that one edit of the file can add them all;
+    /// `None` when the law can run.
     pub fn unmet_need(self, rig: &Rig) -> Option<String> {
-        let file = rig.source.display();
-        if self.needs_model() && rig.model.is_none() {
-            return Some(format!(
-                "law '{}' needs the rig's declared model, and {file} has no [model] section \
-                 (the links, actuators and payload the law computes with)",
-                self.name()
-            ));
+        let needs = self.unmet_needs(rig);
+        let (first, rest) = needs.split_first()?;
+        let mut also: Vec<(&str, Vec<&str>)> = Vec::new();
+        for need in rest {
+            match also
+                .iter_mut()
+                .find(|(section, _)| *section == need.section)
+            {
+                Some((_, joints)) => joints.extend(need.joint),
+                None => also.push((need.section, need.joint.into_iter().collect())),
+            }
         }
-        if self.is_weight_support() {
-            for joint in &rig.joints {
+        if also.is_empty() {
+            return Some(first.message.clone());
+        }
+        let also: Vec<String> = also
+            .iter()
+            .map(|(section, joints)| match joints.as_slice() {
+                [] => section.to_string(),
+                joints => format!("{section} on {}", joints.join(", ")),
+            })
+            .collect();
+        Some(format!(
+            "{}; it also lacks {}",
+            first.message,
+            also.join("; ")
+        ))
+    }
+
+    /// Every need of [`Self::unmet_need`], in the order a person would fix them.
+    fn unmet_needs<'r>(self, rig: &'r Rig) -> Vec<Need<'r>> {
+        let file = rig.source.display();
+        let name = self.name();
+        let mut needs = Vec::new();
+        if self.needs_model() && rig.model.is_none() {
+            needs.push(Need {
+                message: format!(
+                    "law '{name}' needs the rig's declared model, and {file} has no [model] \
+                     section (the links, actuators and payload the law computes with)"
+                ),
+                section: "[model]",
+                joint: None,
+            });
+        }
+        for joint in &rig.joints {
+            let mut need = |section: &'static str, message: String| {
+                needs.push(Need {
+                    message,
+                    section,
+                    joint: Some(joint.name.as_str()),
+                })
+            };
+            let j = &joint.name;
+            if self.is_weight_support() {
                 if joint.cuff_sensor.is_none() {
-                    return Some(format!(
-                        "law '{}' needs a force sensor at the cuff of every joint, and joint \
-                         '{}' in {file} has none ([joints.cuff_sensor])",
-                        self.name(),
-                        joint.name
-                    ));
+                    need(
+                        "[joints.cuff_sensor]",
+                        format!(
+                            "law '{name}' needs a force sensor at the cuff of every joint, and \
+                             joint '{j}' in {file} has none ([joints.cuff_sensor])"
+                        ),
+                    );
                 }
                 if joint.weight_support.is_none() {
-                    return Some(format!(
-                        "law '{}' needs the person's weight model and gains of every joint, \
-                         and joint '{}' in {file} has none ([joints.weight_support])",
-                        self.name(),
-                        joint.name
-                    ));
+                    need(
+                        "[joints.weight_support]",
+                        format!(
+                            "law '{name}' needs the person's weight model and gains of every \
+                             joint, and joint '{j}' in {file} has none ([joints.weight_support])"
+                        ),
+                    );
                 }
             }
-        }
-        if matches!(self, LawKind::AnnUkf | LawKind::AnnUkfNoXi) {
             // 000's network learns one muscle's valve voltage against its angle; on a torque
             // drive or a pair's pressure difference its output has no meaning.
-            if let Some(joint) = rig
-                .joints
-                .iter()
-                .find(|joint| !matches!(joint.actuator, Actuator::PamValve(_)))
+            if matches!(self, LawKind::AnnUkf | LawKind::AnnUkfNoXi)
+                && !matches!(joint.actuator, Actuator::PamValve(_))
             {
-                return Some(format!(
-                    "law '{}' commands the valve of one muscle per joint in volts, and joint \
-                     '{}' in {file} has another actuator ([joints.actuator] kind = \
-                     \"pam_valve\")",
-                    self.name(),
-                    joint.name
-                ));
-            }
-        }
-        if self == LawKind::ImpedanceAan {
-            for joint in &rig.joints {
-                let needs = |what: &str, section: &str| {
+                need(
+                    "[joints.actuator] kind = \"pam_valve\"",
                     format!(
-                        "law '{}' needs {what} on every joint, and joint '{}' in {file} has \
-                         none ({section})",
-                        self.name(),
-                        joint.name
-                    )
-                };
-                if !matches!(joint.actuator, Actuator::PamPair(_)) {
-                    return Some(needs(
+                        "law '{name}' commands the valve of one muscle per joint in volts, and \
+                         joint '{j}' in {file} has another actuator ([joints.actuator] kind = \
+                         \"pam_valve\")"
+                    ),
+                );
+            }
+            if self == LawKind::ImpedanceAan {
+                let missing = [
+                    (
+                        !matches!(joint.actuator, Actuator::PamPair(_)),
                         "an antagonistic muscle pair",
                         "[joints.actuator] kind = \"pam_pair\"",
-                    ));
-                }
-                if joint.load_cells.is_none() {
-                    return Some(needs("load cells on the muscles", "[joints.load_cells]"));
-                }
-                if joint.pair_geometry.is_none() {
-                    return Some(needs("the muscles' geometry", "[joints.pair_geometry]"));
-                }
-                if joint.impedance.is_none() {
-                    return Some(needs(
+                    ),
+                    (
+                        joint.load_cells.is_none(),
+                        "load cells on the muscles",
+                        "[joints.load_cells]",
+                    ),
+                    (
+                        joint.pair_geometry.is_none(),
+                        "the muscles' geometry",
+                        "[joints.pair_geometry]",
+                    ),
+                    (
+                        joint.impedance.is_none(),
                         "a joint-torque estimator and impedance settings",
                         "[joints.impedance]",
-                    ));
+                    ),
+                ];
+                for (lacking, what, section) in missing {
+                    if lacking {
+                        need(
+                            section,
+                            format!(
+                                "law '{name}' needs {what} on every joint, and joint '{j}' in \
+                                 {file} has none ({section})"
+                            ),
+                        );
+                    }
                 }
             }
-        }
-        if self.is_zero_force() || self.is_weight_support() {
-            for joint in &rig.joints {
-                if joint.torque_sensor.is_none() && self.is_zero_force() {
-                    return Some(format!(
-                        "law '{}' needs a joint torque sensor on every joint, and joint '{}' \
-                         in {file} has none ([joints.torque_sensor])",
-                        self.name(),
-                        joint.name
-                    ));
-                }
-                if !matches!(joint.actuator, Actuator::TorqueDrive(_)) {
-                    return Some(format!(
-                        "law '{}' commands joint torque and needs a torque drive on every \
-                         joint, and joint '{}' in {file} has another actuator \
-                         ([joints.actuator] kind)",
-                        self.name(),
-                        joint.name
-                    ));
-                }
+            if self.is_zero_force() && joint.torque_sensor.is_none() {
+                need(
+                    "[joints.torque_sensor]",
+                    format!(
+                        "law '{name}' needs a joint torque sensor on every joint, and joint \
+                         '{j}' in {file} has none ([joints.torque_sensor])"
+                    ),
+                );
+            }
+            if (self.is_zero_force() || self.is_weight_support())
+                && !matches!(joint.actuator, Actuator::TorqueDrive(_))
+            {
+                need(
+                    "[joints.actuator] kind = \"torque_drive\"",
+                    format!(
+                        "law '{name}' commands joint torque and needs a torque drive on every \
+                         joint, and joint '{j}' in {file} has another actuator \
+                         ([joints.actuator] kind)"
+                    ),
+                );
             }
         }
-        None
+        needs
     }
+}
+
+/// One thing a law needs that a rig file lacks ([`LawKind::unmet_need`]).
+struct Need<'r> {
+    /// The whole sentence, naming the law, the file, the joint and the section.
+    message: String,
+    /// The section (or key) to add.
+    section: &'static str,
+    /// The joint that lacks it (`None` for the rig as a whole).
+    joint: Option<&'r str>,
 }
 
 /// What the actuators do when the rig stops (`[stop] behaviour`).
