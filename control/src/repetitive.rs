@@ -201,8 +201,7 @@ impl RepetitiveLearning {
                 (_, None) => false,
             };
         if !continues {
-            self.forget(j, 1.0);
-            self.tracks[j].len = len;
+            self.forget(j, len, 1.0);
         }
         let fade = self.tracks[j].fade;
         self.tracks[j].fade = fade * self.fade_per_step;
@@ -215,8 +214,7 @@ impl RepetitiveLearning {
         if last.is_some_and(|last| i < last) && track.close_period(self.error_floor) {
             // Diverging: start over from nothing, learning at half the gain.
             let scale = 0.5 * track.gain_scale;
-            self.forget(j, scale);
-            self.tracks[j].len = len;
+            self.forget(j, len, scale);
             self.tracks[j].last = Some(i);
             return self.tracks[j].fade;
         }
@@ -240,14 +238,14 @@ impl RepetitiveLearning {
         applied
     }
 
-    /// Clears joint `j`'s memory, to learn again with `gain_scale` of the gain; what it
-    /// applied last fades out.
-    fn forget(&mut self, j: usize, gain_scale: f64) {
+    /// Clears joint `j`'s memory, to learn `len` places again with `gain_scale` of the gain;
+    /// what it applied last fades out.
+    fn forget(&mut self, j: usize, len: usize, gain_scale: f64) {
         let track = &mut self.tracks[j];
         if track.len > 0 {
             self.memory[j * self.capacity..][..track.len].fill(0.0);
         }
-        *track = Track::new(0, gain_scale, track.applied);
+        *track = Track::new(len, gain_scale, track.applied);
     }
 }
 

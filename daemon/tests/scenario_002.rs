@@ -286,24 +286,20 @@ fn the_learnt_feed_forward_takes_up_the_bands_torque() {
 /// 0.09 knee) and no period's is larger than in the 30 s before.
 #[test]
 fn the_learnt_feed_forward_converges_and_holds() {
-    let samples = run_for(&rig(&BANDS), LawKind::ImpedanceAan, 1.0, 150.0);
-    let period_s = 2.0;
+    let rig = rig(&BANDS);
+    let samples = run_for(&rig, LawKind::ImpedanceAan, 1.0, 150.0);
+    // One gait period (2 s) of cycles per chunk; the last 30 s and the 30 s before.
+    let per_period = (2.0 / (rig.period_ns as f64 * 1e-9)).round() as usize;
+    let periods: Vec<&[StateSample]> = samples.chunks_exact(per_period).collect();
+    let (before, last) = periods[periods.len() - 30..].split_at(15);
     for (j, name) in ["hip", "knee"].iter().enumerate() {
-        let period_rms = |from_s: f64, to_s: f64| -> Vec<f64> {
-            let mut out = Vec::new();
-            let mut t = from_s;
-            while t + period_s <= to_s + 1e-9 {
-                let errors = samples.iter().filter(|s| {
-                    let at = s.sequence as f64 * 0.005;
-                    at >= t && at < t + period_s
-                });
-                out.push(rms(errors.map(|s| s.joints()[j].error_rad.to_degrees())));
-                t += period_s;
-            }
-            out
+        let period_rms = |periods: &[&[StateSample]]| -> Vec<f64> {
+            periods
+                .iter()
+                .map(|p| rms(p.iter().map(|s| s.joints()[j].error_rad.to_degrees())))
+                .collect()
         };
-        let before = period_rms(90.0, 120.0);
-        let last = period_rms(120.0, 150.0);
+        let (before, last) = (period_rms(before), period_rms(last));
         let whole_last = (last.iter().map(|r| r * r).sum::<f64>() / last.len() as f64).sqrt();
         let worst_before = before.iter().copied().fold(0.0, f64::max);
         let worst_last = last.iter().copied().fold(0.0, f64::max);
