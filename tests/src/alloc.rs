@@ -1,8 +1,9 @@
 //! A counting global allocator for the "allocates nothing" tests. Each test binary declares
 //!
-//! ```ignore
+//! ```
 //! #[global_allocator]
 //! static GLOBAL: exo_tests::alloc::CountingAllocator = exo_tests::alloc::CountingAllocator;
+//! # fn main() {}
 //! ```
 //!
 //! and measures with [`allocations_during`]. Both the switch and the count are per thread:
