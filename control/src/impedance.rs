@@ -453,6 +453,7 @@ impl ControlLaw for ImpedanceLaw {
             c.report = JointReport {
                 human_torque_nm: human,
                 compliance_rad_per_nm: c.compliance(state.q_rad, dp),
+                ..JointReport::default()
             };
             self.fault.put(&mut output.effort[j], j, dp);
             output.nominal_pressure_pa[j] = Some(nominal);

@@ -120,6 +120,10 @@ pub struct JointReport {
     /// The joint's compliance as the law sets it, rad/(N m) (0 for a law that does not
     /// set one).
     pub compliance_rad_per_nm: f64,
+    /// The proportional gain of the law's outer loop in this step, 1 (N m per N m of the
+    /// person's torque; the fuzzy schedule's for `fuzzy-zero-force`), 0 for a law without
+    /// one.
+    pub outer_loop_kp: f64,
 }
 
 /// The fault of a law ([`ControlLaw::fault`]): latched with the first joint at fault until
@@ -188,6 +192,18 @@ impl ParamSpec {
     /// Whether `value` is allowed (finite and inside the range; NaN is not).
     pub fn allows(&self, value: f64) -> bool {
         value.is_finite() && (self.min..=self.max).contains(&value)
+    }
+
+    /// The allowed range as an operator reads it: `in [min, max]`, or `>= min`, `<= max` and
+    /// `any` where a bound is only a guard against overflow (1e12 or beyond).
+    pub fn range_text(&self) -> String {
+        const UNBOUNDED: f64 = 1e12;
+        match (self.min <= -UNBOUNDED, self.max >= UNBOUNDED) {
+            (true, true) => "any".to_string(),
+            (false, true) => format!(">= {}", self.min),
+            (true, false) => format!("<= {}", self.max),
+            (false, false) => format!("in [{}, {}]", self.min, self.max),
+        }
     }
 }
 

@@ -340,12 +340,16 @@ impl ControlLaw for ZeroForceLaw {
         }
     }
 
-    /// The interaction torque `e` the outer loop drives to zero: what the person puts on the
-    /// joint as the sensors and the model see it.
+    /// The interaction torque `e` the outer loop drives to zero (what the person puts on the
+    /// joint as the sensors and the model see it), and the loop's `kp` in the last step.
     fn report(&self, joint: usize) -> JointReport {
+        if joint >= self.joint_count {
+            return JointReport::default();
+        }
         JointReport {
-            human_torque_nm: self.interaction.get(joint).copied().unwrap_or(0.0),
-            compliance_rad_per_nm: 0.0,
+            human_torque_nm: self.interaction[joint],
+            outer_loop_kp: self.gains_now[joint][0],
+            ..JointReport::default()
         }
     }
 }

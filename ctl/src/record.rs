@@ -40,7 +40,7 @@ const LAW_AND_LOAD_CELL_COLUMNS: [&str; 5] = [
 /// (`<joint>.interaction_nm`, the person's torque through the cuff) come after every other
 /// column, so that the columns older readers index by position keep their place; after them,
 /// for the same reason, each joint's muscle pulls, nominal pressure and law report
-/// ([`LAW_AND_LOAD_CELL_COLUMNS`]).
+/// ([`LAW_AND_LOAD_CELL_COLUMNS`]), then each joint's outer-loop gain.
 pub fn header(describe: &Describe) -> String {
     let mut columns: Vec<String> = ["sequence", "t_s", "mode", "state", "stop_cause"]
         .map(String::from)
@@ -80,6 +80,10 @@ pub fn header(describe: &Describe) -> String {
         for channel in LAW_AND_LOAD_CELL_COLUMNS {
             columns.push(format!("{}.{channel}", joint.name));
         }
+    }
+    // Layout v6, last for the same reason.
+    for joint in &describe.joints {
+        columns.push(format!("{}.outer_loop_kp", joint.name));
     }
     columns.join(",")
 }
@@ -218,6 +222,9 @@ impl<W: Write> Recorder<W> {
                 j.human_torque_nm,
                 j.compliance_rad_per_nm
             );
+        }
+        for j in sample.joints().iter().take(self.actuators.len()) {
+            let _ = write!(line, ",{}", j.outer_loop_kp);
         }
         line.push('\n');
         self.out.write_all(line.as_bytes())?;
@@ -424,7 +431,8 @@ mod tests {
              elbow.flexor_force_n,elbow.extensor_force_n,elbow.nominal_pressure_mpa,\
              elbow.human_torque_nm,elbow.compliance_rad_per_nm,\
              wrist.flexor_force_n,wrist.extensor_force_n,wrist.nominal_pressure_mpa,\
-             wrist.human_torque_nm,wrist.compliance_rad_per_nm"
+             wrist.human_torque_nm,wrist.compliance_rad_per_nm,\
+             elbow.outer_loop_kp,wrist.outer_loop_kp"
         );
     }
 
@@ -439,7 +447,7 @@ mod tests {
         assert_eq!(
             lines[1],
             "7,0,pid,enabled,none,180,0,0,0,0,0.2,0.15,0,0,0,0,0,1.25,12.5,3,2,0,,0,-0.75,\
-             0,0,0,0,0,0,0,0,0,0"
+             0,0,0,0,0,0,0,0,0,0,0,0"
         );
         assert!(lines[2].starts_with("8,0.001,"), "{}", lines[2]);
         let columns = lines[0].split(',').count();
@@ -462,7 +470,8 @@ mod tests {
                  hip.flexor_force_n,hip.extensor_force_n,hip.nominal_pressure_mpa,\
                  hip.human_torque_nm,hip.compliance_rad_per_nm,\
                  knee.flexor_force_n,knee.extensor_force_n,knee.nominal_pressure_mpa,\
-                 knee.human_torque_nm,knee.compliance_rad_per_nm"
+                 knee.human_torque_nm,knee.compliance_rad_per_nm,\
+                 hip.outer_loop_kp,knee.outer_loop_kp"
             ),
             "{head}"
         );
@@ -472,6 +481,7 @@ mod tests {
             nominal_pressure_pa: 300_000.0,
             human_torque_nm: 1.5,
             compliance_rad_per_nm: 0.05,
+            outer_loop_kp: 7.5,
             ..JointSample::default()
         };
         // The knee at the rig file's P0 under a law that reports nothing.
@@ -487,11 +497,12 @@ mod tests {
         let row: Vec<&str> = lines[1].split(',').collect();
         assert_eq!(row.len(), lines[0].split(',').count());
         assert_eq!(
-            row[row.len() - 12..],
+            row[row.len() - 14..],
             [
                 "0", "0", // interaction
                 "412.45", "98.55", "0.3", "1.5", "0.05", // hip
                 "120.45", "130.67", "0.25", "0", "0", // knee
+                "7.5", "0", // outer-loop gains
             ]
         );
     }

@@ -128,6 +128,9 @@ pub struct JointReport {
     /// The joint's compliance as the active law sets it (0 when it sets none or is not
     /// driving), rad/(N m).
     pub compliance_rad_per_nm: f64,
+    /// The proportional gain of the active law's outer loop (the fuzzy schedule's under
+    /// `fuzzy-zero-force`; 0 when it has none or is not driving), N m per N m.
+    pub outer_loop_kp: f64,
 }
 
 /// The law name of a sample's `mode` index (`LawKind::ALL` order).
@@ -184,6 +187,7 @@ impl StatusReport {
                 nominal_pressure_mpa: j.nominal_pressure_pa / 1e6,
                 human_torque_nm: j.human_torque_nm,
                 compliance_rad_per_nm: j.compliance_rad_per_nm,
+                outer_loop_kp: j.outer_loop_kp,
             })
             .collect();
         let stats = &sample.stats;
@@ -312,16 +316,17 @@ impl StatusReport {
                 "-".into()
             };
             // What the law estimated and set, only where it says something.
-            let mut law = String::new();
+            let mut law = Vec::new();
             if j.human_torque_nm != 0.0 {
-                let _ = write!(law, "human {:+.2} N m", j.human_torque_nm);
+                law.push(format!("human {:+.2} N m", j.human_torque_nm));
             }
             if j.compliance_rad_per_nm != 0.0 {
-                if !law.is_empty() {
-                    law.push_str("  ");
-                }
-                let _ = write!(law, "compliance {:.4} rad/N m", j.compliance_rad_per_nm);
+                law.push(format!("compliance {:.4} rad/N m", j.compliance_rad_per_nm));
             }
+            if j.outer_loop_kp != 0.0 {
+                law.push(format!("kp {:.2}", j.outer_loop_kp));
+            }
+            let law = law.join("  ");
             let row = format!(
                 "{:<12} {:>9.2} {:>9.2} {:>+8.2} {:>10.2}  {:<20} {:<16} {:<12} {:<18} {law}",
                 j.name,

@@ -16,7 +16,8 @@ const HEADER: &str = "sequence,t_s,mode,state,stop_cause,\
     elbow.flexor_force_n,elbow.extensor_force_n,elbow.nominal_pressure_mpa,\
     elbow.human_torque_nm,elbow.compliance_rad_per_nm,\
     wrist.flexor_force_n,wrist.extensor_force_n,wrist.nominal_pressure_mpa,\
-    wrist.human_torque_nm,wrist.compliance_rad_per_nm";
+    wrist.human_torque_nm,wrist.compliance_rad_per_nm,\
+    elbow.outer_loop_kp,wrist.outer_loop_kp";
 
 fn sequences(csv: &str) -> Vec<u64> {
     csv.lines()
@@ -74,7 +75,9 @@ fn one_second_at_1khz_is_exactly_1000_contiguous_rows() {
     assert_eq!(&first[23..25], ["0", "-0.75"]); // the person's torque through each cuff
     // Muscle pulls, P0 (MPa) and the law's report: no pair, the wrist's law reports.
     assert_eq!(&first[25..30], ["0", "0", "0", "0", "0"]);
-    assert_eq!(&first[30..], ["0", "0", "0", "0.5", "0.02"]);
+    assert_eq!(&first[30..35], ["0", "0", "0", "0.5", "0.02"]);
+    // The outer-loop gains: only the wrist's law has one.
+    assert_eq!(&first[35..], ["0", "7.5"]);
 
     assert_eq!(
         stdout(&out),

@@ -91,6 +91,8 @@ fn json_converts_units_and_names_an_exod_stop() {
     close(&elbow["compliance_rad_per_nm"], 0.0);
     close(&wrist["human_torque_nm"], 0.5);
     close(&wrist["compliance_rad_per_nm"], 0.02);
+    close(&elbow["outer_loop_kp"], 0.0);
+    close(&wrist["outer_loop_kp"], 7.5);
 
     // The joint names came from exod's Describe.
     assert!(
@@ -153,7 +155,7 @@ fn json_and_text_name_a_supervisor_stop_and_the_heartbeat_age() {
     );
     // The effort, the person's torque through the cuff (no sensor on the valve joint: "-"),
     // the muscles' pulls (no load cells: "-") and, where the law reports them, its estimate
-    // of the person's torque and the compliance it sets.
+    // of the person's torque, the compliance it sets and its outer loop's gain.
     assert!(
         elbow.ends_with("0.250 MPa        -            -"),
         "{elbow}"
@@ -162,7 +164,7 @@ fn json_and_text_name_a_supervisor_stop_and_the_heartbeat_age() {
     assert!(
         wrist.ends_with(
             "-1.500 N m       -0.75 N m    -                  human +0.50 N m  \
-             compliance 0.0200 rad/N m"
+             compliance 0.0200 rad/N m  kp 7.50"
         ),
         "{wrist}"
     );

@@ -675,6 +675,7 @@ impl Cycle {
                     .unwrap_or(0.0),
                 human_torque_nm: report.human_torque_nm,
                 compliance_rad_per_nm: report.compliance_rad_per_nm,
+                outer_loop_kp: report.outer_loop_kp,
             };
         }
         self.sample.layout_version = LAYOUT_VERSION;
@@ -1018,6 +1019,7 @@ mod tests {
                 self.report[j] = JointReport {
                     human_torque_nm: DISK_M * (flexor_n - extensor_n),
                     compliance_rad_per_nm: COMPLIANCE,
+                    outer_loop_kp: 0.0,
                 };
             }
         }

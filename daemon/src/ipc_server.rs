@@ -236,9 +236,14 @@ impl IpcServer {
                 [one] => format!("did you mean {one}? "),
                 more => format!("did you mean one of {}? ", more.join(", ")),
             };
+            let runnable: Vec<&str> = LawKind::ALL
+                .iter()
+                .filter(|law| law_available(**law, &self.rig))
+                .map(|law| law.name())
+                .collect();
             return Err(Refused(format!(
-                "unknown mode '{name}' ({hint}valid: {})",
-                LawKind::ALL.map(LawKind::name).join(", ")
+                "unknown mode '{name}' ({hint}this rig runs: {}; exoctl list-modes shows all)",
+                runnable.join(", ")
             )));
         };
         let previous = self.active_law();
@@ -247,7 +252,11 @@ impl IpcServer {
         let (Some(previous), Some(state)) = (previous, state) else {
             return Ok(format!("mode {name}"));
         };
-        let previous = previous.name();
+        let was = if previous.name() == name {
+            "already active".to_string()
+        } else {
+            format!("was {}", previous.name())
+        };
         let next = match state {
             StopState::Enabled => "; driving the rig",
             StopState::Disabled => "; the rig is disabled: exoctl enable lets it drive",
@@ -255,7 +264,7 @@ impl IpcServer {
                 "; a stop is latched: exoctl reset, then exoctl enable"
             }
         };
-        Ok(format!("mode {name} (was {previous}){next}"))
+        Ok(format!("mode {name} ({was}){next}"))
     }
 
     fn stop(&mut self, cause: StopCause) -> Result<String, Refused> {
@@ -395,10 +404,9 @@ impl IpcServer {
             let (law, joint, param, unit) = self.resolve_param(full)?;
             let spec = law_params(LawKind::ALL[law])[param];
             if !spec.allows(value) {
-                let range = format!("[{}, {}]", spec.min, spec.max);
                 return Err(Refused(format!(
-                    "{full}: must be in {} (got {value})",
-                    with_unit(range, &unit)
+                    "{full}: must be {} (got {value})",
+                    with_unit(spec.range_text(), &unit)
                 )));
             }
             resolved.push((law, joint, param, unit));
@@ -448,13 +456,12 @@ impl IpcServer {
                     let value = self.ask(Command::ParamGet { law, joint, param })?;
                     let unit = self.unit(joint, spec.unit);
                     lines.push(format!(
-                        "{}.{}.{} = {} [{}, {}]",
+                        "{}.{}.{} = {} ({})",
                         kind.name(),
                         joint_name,
                         spec.name,
                         with_unit(value, &unit),
-                        spec.min,
-                        spec.max
+                        spec.range_text()
                     ));
                 }
             }

@@ -177,11 +177,13 @@ impl ArmWeight {
     }
 }
 
-/// RMSE and MAE of the person's torque per joint, N m.
+/// RMSE and MAE of the person's torque per joint, N m, and the range of the outer loop's
+/// published `kp` over the scored span.
 #[derive(Debug, Clone, Copy)]
 struct Score {
     rmse: [f64; 4],
     mae: [f64; 4],
+    kp_range: [(f64, f64); 4],
 }
 
 /// `law` on the rig with `sets` for [`RUN_S`], enabled from the start (a law that follows
@@ -193,6 +195,7 @@ fn run(law: LawKind, sets: &[String], case: &str) -> Score {
     let arm = ArmWeight::of(&rig);
     let mut offline = Offline::new(&rig, law, RunLength::UntilSignal, &[]).expect("offline");
     let (mut squares, mut absolutes, mut n) = ([0.0; 4], [0.0; 4], 0.0);
+    let mut kp_range = [(f64::INFINITY, f64::NEG_INFINITY); 4];
     let period_s = rig.period_ns as f64 * 1e-9;
     let cycles = (RUN_S / period_s).round() as u64;
     let mut q = [0.0; MAX_JOINTS];
@@ -210,12 +213,15 @@ fn run(law: LawKind, sets: &[String], case: &str) -> Score {
             let spent = sample.joints()[j].interaction_nm - weight[j];
             squares[j] += spent * spent;
             absolutes[j] += spent.abs();
+            let kp = sample.joints()[j].outer_loop_kp;
+            kp_range[j] = (kp_range[j].0.min(kp), kp_range[j].1.max(kp));
         }
         n += 1.0;
     }
     Score {
         rmse: squares.map(|s| (s / n).sqrt()),
         mae: absolutes.map(|a| a / n),
+        kp_range,
     }
 }
 
@@ -262,6 +268,15 @@ fn fuzzy_zero_force_asks_less_of_the_person_than_fixed_gains() {
         println!("{case}: zero-force-pid {pid:.3?}");
         println!("{case}: fuzzy-zero-force {fuzzy:.3?}");
         println!("{case}: worst fuzzy/pid {:.3}", worst_ratio(&pid, &fuzzy));
+        // The state carries the gain in use: 001's fixed kp, and the schedule's around it.
+        for (j, joint) in JOINTS.iter().enumerate() {
+            assert_eq!(pid.kp_range[j], (5.0, 5.0), "{case}: {joint}");
+            let (low, high) = fuzzy.kp_range[j];
+            assert!(
+                (0.0..5.0).contains(&low) && (5.0..=10.0).contains(&high) && high - low > 2.0,
+                "{case}: {joint} fuzzy kp {low}..{high}"
+            );
+        }
         assert!(
             outer_loop_helps(&pid, &bare),
             "{case}: pid {pid:?} model only {bare:?}"

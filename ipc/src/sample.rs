@@ -38,6 +38,10 @@ pub struct JointSample {
     /// The joint's compliance as the active law sets it (0 while the law's output is not
     /// applied, or for a law that sets none), rad/(N m).
     pub compliance_rad_per_nm: f64,
+    /// The proportional gain of the active law's outer loop this cycle (the fuzzy
+    /// schedule's under `fuzzy-zero-force`; 0 while the law's output is not applied, or for
+    /// a law without one), N m per N m.
+    pub outer_loop_kp: f64,
 }
 
 /// Loop timing of the cycle that produced a sample.
@@ -64,7 +68,7 @@ pub struct LoopStats {
 /// Everything one cycle saw and did. Published on `exo/<rig>/state` every cycle.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("exo.StateSample.v5")]
+#[type_name("exo.StateSample.v6")]
 pub struct StateSample {
     /// [`LAYOUT_VERSION`] of the writer.
     pub layout_version: u32,
@@ -119,11 +123,11 @@ mod tests {
 
     #[test]
     fn layout_is_the_one_of_this_version() {
-        // v5 (v4's joints, seven u64 of loop statistics): thirteen f64 per joint, no
-        // padding; a change here is a change of LAYOUT_VERSION.
-        assert_eq!(LAYOUT_VERSION, 5);
+        // v6 (seven u64 of loop statistics): fourteen f64 per joint, no padding; a change
+        // here is a change of LAYOUT_VERSION.
+        assert_eq!(LAYOUT_VERSION, 6);
         assert_eq!(size_of::<LoopStats>(), 7 * 8);
-        assert_eq!(size_of::<JointSample>(), 13 * 8);
+        assert_eq!(size_of::<JointSample>(), 14 * 8);
         assert_eq!(align_of::<JointSample>(), 8);
         assert_eq!(core::mem::offset_of!(JointSample, interaction_nm), 7 * 8);
         assert_eq!(core::mem::offset_of!(JointSample, muscle_force_n), 8 * 8);
@@ -136,6 +140,7 @@ mod tests {
             core::mem::offset_of!(JointSample, compliance_rad_per_nm),
             12 * 8
         );
+        assert_eq!(core::mem::offset_of!(JointSample, outer_loop_kp), 13 * 8);
         assert_eq!(
             core::mem::offset_of!(StateSample, joints) + MAX_JOINTS * size_of::<JointSample>(),
             size_of::<StateSample>()

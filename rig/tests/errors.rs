@@ -102,7 +102,7 @@ fn nan_and_infinities_are_rejected() {
             at(
                 &text,
                 "kp = +inf",
-                "joints[0].pid.kp: must be in [0, 1000000000000) (got inf)"
+                "joints[0].pid.kp: must be in [0, 1e12) (got inf)"
             ),
             at(
                 &text,

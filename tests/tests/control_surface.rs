@@ -186,9 +186,8 @@ fn exoctl_drives_the_rig_and_every_refusal_says_why() {
 
     rig.refused(
         &["mode", "nonsense"],
-        "unknown mode 'nonsense' (valid: pid, ann-ukf, ann-ukf-noxi, pd, pd-gravity, pd-robust, \
-         pd-adaptive-gravity, zero-force-pid, fuzzy-zero-force, transparent, weight-support-bc, \
-         weight-support-fftf, weight-support-ffcm, impedance-aan)",
+        "unknown mode 'nonsense' (this rig runs: pid, ann-ukf, ann-ukf-noxi; exoctl list-modes \
+         shows all)",
     );
     // Every law, the active one and those the valve elbow (no [model], no pair) cannot run
     // marked.
@@ -222,11 +221,11 @@ fn exoctl_drives_the_rig_and_every_refusal_says_why() {
     );
     rig.refused(
         &["mode", "ukf"],
-        "unknown mode 'ukf' (did you mean one of ann-ukf, ann-ukf-noxi? valid: pid,",
+        "unknown mode 'ukf' (did you mean one of ann-ukf, ann-ukf-noxi? this rig runs: pid,",
     );
     rig.refused(
         &["mode", "fuzy-zero-force"],
-        "unknown mode 'fuzy-zero-force' (did you mean fuzzy-zero-force? valid: pid,",
+        "unknown mode 'fuzy-zero-force' (did you mean fuzzy-zero-force? this rig runs: pid,",
     );
     assert_eq!(
         rig.ok(&["mode", "ann-ukf"]),
@@ -240,6 +239,10 @@ fn exoctl_drives_the_rig_and_every_refusal_says_why() {
     );
     rig.ok(&["param", "get", "eta"]);
     assert_eq!(rig.status()["mode"], "ann-ukf");
+    assert_eq!(
+        rig.ok(&["mode", "ann-ukf"]),
+        "mode ann-ukf (already active); the rig is disabled: exoctl enable lets it drive\n"
+    );
     rig.ok(&["mode", "pid"]);
     assert_eq!(rig.status()["mode"], "pid");
     // The virtual elbow declares no [model]: the model-based laws are refused, and the rig
@@ -281,7 +284,7 @@ fn exoctl_drives_the_rig_and_every_refusal_says_why() {
 
     rig.refused(
         &["param", "set", "pid.elbow.kp", "-1"],
-        "pid.elbow.kp: must be in [0,",
+        "pid.elbow.kp: must be >= 0 Pa/rad (got -1)",
     );
     // A wrong name says which part is wrong and what that part may be.
     rig.refused(
@@ -347,7 +350,7 @@ fn a_long_parameter_table_is_listed_whole() {
         .lines()
         .map(|line| {
             let (name, rest) = line.split_once(" = ").expect("name = value");
-            assert!(rest.ends_with(']'), "{line:?} is cut");
+            assert!(rest.ends_with(')'), "{line:?} is cut");
             name
         })
         .collect();

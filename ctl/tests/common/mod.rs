@@ -65,6 +65,7 @@ pub fn template() -> StateSample {
         nominal_pressure_pa: 0.0,
         human_torque_nm: 0.0,
         compliance_rad_per_nm: 0.0,
+        outer_loop_kp: 0.0,
     };
     s.joints[1] = JointSample {
         q_rad: -0.25,
@@ -80,6 +81,7 @@ pub fn template() -> StateSample {
         nominal_pressure_pa: 0.0,
         human_torque_nm: 0.5,
         compliance_rad_per_nm: 0.02,
+        outer_loop_kp: 7.5,
     };
     s
 }

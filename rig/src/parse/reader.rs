@@ -124,8 +124,8 @@ struct LoBound(Bound);
 impl fmt::Display for LoBound {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self.0 {
-            Bound::Inclusive(x) => write!(f, "[{x}"),
-            Bound::Exclusive(x) => write!(f, "({x}"),
+            Bound::Inclusive(x) => write!(f, "[{}", Readable(x)),
+            Bound::Exclusive(x) => write!(f, "({}", Readable(x)),
             Bound::Unbounded => write!(f, "(-inf"),
         }
     }
@@ -137,9 +137,22 @@ struct HiBound(Bound);
 impl fmt::Display for HiBound {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self.0 {
-            Bound::Inclusive(x) => write!(f, "{x}]"),
-            Bound::Exclusive(x) => write!(f, "{x})"),
+            Bound::Inclusive(x) => write!(f, "{}]", Readable(x)),
+            Bound::Exclusive(x) => write!(f, "{})", Readable(x)),
             Bound::Unbounded => write!(f, "inf)"),
+        }
+    }
+}
+
+/// A bound as a person reads it: `1e12`, not `1000000000000`.
+struct Readable(f64);
+
+impl fmt::Display for Readable {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.0.abs() >= 1e7 {
+            write!(f, "{:e}", self.0)
+        } else {
+            write!(f, "{}", self.0)
         }
     }
 }
