@@ -1,9 +1,38 @@
 //! Arguments exoctl checks or rewrites itself before anything is sent: durations, rates,
 //! trajectory specs, parameter values.
 
+use std::ffi::OsStr;
 use std::path::Path;
 
+use clap::builder::{PossibleValue, TypedValueParser};
+use exo_rig::LawKind;
+
 use crate::error::CtlError;
+
+/// `exoctl mode NAME`: any text is passed on (exod refuses an unknown name, with the
+/// closest ones and the laws this rig runs), but the law names are offered to shell
+/// completion (`exoctl completions`) and listed in `--help`.
+#[derive(Debug, Clone, Copy)]
+pub struct LawName;
+
+impl TypedValueParser for LawName {
+    type Value = String;
+
+    fn parse_ref(
+        &self,
+        cmd: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &OsStr,
+    ) -> Result<String, clap::Error> {
+        clap::builder::StringValueParser::new().parse_ref(cmd, arg, value)
+    }
+
+    fn possible_values(&self) -> Option<Box<dyn Iterator<Item = PossibleValue> + '_>> {
+        Some(Box::new(
+            LawKind::ALL.iter().map(|law| PossibleValue::new(law.name())),
+        ))
+    }
+}
 
 /// Parses `30s`, `500ms`, `250us`, `2m`, `1.5h` into ns, as `exod --for` does.
 ///

@@ -82,6 +82,7 @@ pub enum Command {
     /// Switch the control law (bumpless).
     Mode {
         /// Law name, as `exoctl list-modes` prints them.
+        #[arg(value_parser = crate::args::LawName)]
         name: String,
     },
     /// List the control laws exod offers.

@@ -16,10 +16,23 @@ fn completions_for_each_shell_name_exoctl() {
     );
     assert!(script.contains("list-modes") && script.contains("record"));
 
+    // `exoctl mode fu<Tab>` completes the law's name, in every shell.
+    let mode_line = script
+        .lines()
+        .skip_while(|line| !line.contains("exoctl__subcmd__mode)"))
+        .find(|line| line.contains("opts="))
+        .unwrap_or_default();
+    assert!(
+        mode_line.contains("fuzzy-zero-force") && mode_line.contains("weight-support-ffcm"),
+        "{mode_line:?}"
+    );
+
     let zsh = exoctl(&["completions", "zsh"]);
     assert!(stdout(&zsh).starts_with("#compdef exoctl"));
+    assert!(stdout(&zsh).contains("fuzzy-zero-force"));
     let fish = exoctl(&["completions", "fish"]);
     assert!(stdout(&fish).contains("complete -c exoctl"));
+    assert!(stdout(&fish).contains("fuzzy-zero-force"));
 
     let bad = exoctl(&["completions", "tcsh"]);
     assert_eq!(bad.status.code(), Some(2));
