@@ -29,7 +29,9 @@ impl TypedValueParser for LawName {
 
     fn possible_values(&self) -> Option<Box<dyn Iterator<Item = PossibleValue> + '_>> {
         Some(Box::new(
-            LawKind::ALL.iter().map(|law| PossibleValue::new(law.name())),
+            LawKind::ALL
+                .iter()
+                .map(|law| PossibleValue::new(law.name())),
         ))
     }
 }
