@@ -257,8 +257,10 @@ impl IpcServer {
         } else {
             format!("was {}", previous.name())
         };
+        let kind = LawKind::ALL[index];
         let next = match state {
-            StopState::Enabled => "; driving the rig",
+            StopState::Enabled if kind.tracks_reference() => "; driving the rig",
+            StopState::Enabled => "; driving the rig: it follows the person, not the trajectory",
             StopState::Disabled => "; the rig is disabled: exoctl enable lets it drive",
             StopState::Stopping | StopState::Stopped => {
                 "; a stop is latched: exoctl reset, then exoctl enable"

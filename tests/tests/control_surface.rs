@@ -374,6 +374,18 @@ fn a_long_parameter_table_is_listed_whole() {
          'shoulder1'",
     );
     assert_eq!(rig.status()["mode"], "pid");
+    // The command users type most: it says the arm now follows the person, and the state
+    // shows the fuzzy schedule's gain at work (001: kp 5 scaled by at most 1 + 1).
+    rig.ok(&["enable"]);
+    assert_eq!(
+        rig.ok(&["mode", "fuzzy-zero-force"]),
+        "mode fuzzy-zero-force (was pid); driving the rig: it follows the person, not the \
+         trajectory\n"
+    );
+    rig.wait_for(Duration::from_secs(5), "the schedule's kp", |s| {
+        let kp = s.status()["joints"][0]["outer_loop_kp"].as_f64().unwrap();
+        kp > 0.0 && kp <= 10.0
+    });
 }
 
 /// The ABLE elbow's relaxed forearm, limp, comes to rest on its end stop below the joint's
@@ -384,7 +396,8 @@ fn a_joint_resting_past_its_limit_is_refused_with_a_way_out() {
     let rig = System::start_on("able-elbow.toml", "endstop", &[]);
     rig.wait_for(Duration::from_secs(10), "the forearm rests", |s| {
         let joint = &s.status()["joints"][0];
-        joint["q_deg"].as_f64().unwrap() < -90.0 && joint["dq_deg_s"].as_f64().unwrap().abs() < 1.0
+        // On the stop (10 deg past the limit), not at the apex of a bounce on the way.
+        joint["q_deg"].as_f64().unwrap() < -95.5 && joint["dq_deg_s"].as_f64().unwrap().abs() < 1.0
     });
     rig.refused(
         &["enable"],
