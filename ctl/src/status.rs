@@ -297,7 +297,18 @@ impl StatusReport {
             "interaction",
             "muscles flex/ext"
         );
+        // A law that follows the person has no reference to be off from: "-", not a
+        // tracking error of the last trajectory (the JSON keeps the numbers).
+        let tracks = LawKind::ALL
+            .iter()
+            .find(|law| law.name() == self.mode)
+            .is_none_or(|law| law.tracks_reference());
         for j in &self.joints {
+            let (reference, error) = if tracks {
+                (format!("{:.2}", j.ref_deg), format!("{:+.2}", j.err_deg))
+            } else {
+                ("-".into(), "-".into())
+            };
             let measured = match j.actuator {
                 ActuatorKind::PamValve => format!("p {:.3} MPa", j.pressure_mpa),
                 ActuatorKind::PamPair => format!("dp {:+.3} MPa", j.pressure_mpa),
@@ -328,11 +339,11 @@ impl StatusReport {
             }
             let law = law.join("  ");
             let row = format!(
-                "{:<12} {:>9.2} {:>9.2} {:>+8.2} {:>10.2}  {:<20} {:<16} {:<12} {:<18} {law}",
+                "{:<12} {:>9.2} {:>9} {:>8} {:>10.2}  {:<20} {:<16} {:<12} {:<18} {law}",
                 j.name,
                 j.q_deg,
-                j.ref_deg,
-                j.err_deg,
+                reference,
+                error,
                 j.dq_deg_s,
                 measured,
                 effort,
@@ -459,6 +470,42 @@ mod tests {
             ..JointSample::default()
         };
         (describe, s)
+    }
+
+    #[test]
+    fn a_law_that_follows_the_person_shows_no_reference_or_error() {
+        let (describe, mut s) = hip();
+        s.joints[0].reference_rad = 0.5;
+        s.joints[0].error_rad = 0.25;
+        let row = |s: &StateSample| {
+            StatusReport::new("gait", &describe, s, 0)
+                .unwrap()
+                .render(None)
+                .lines()
+                .find(|l| l.starts_with("hip"))
+                .expect("hip row")
+                .to_string()
+        };
+        assert!(
+            row(&s).starts_with("hip               0.00     28.65   +14.32"),
+            "{}",
+            row(&s)
+        );
+        s.mode = LawKind::ALL
+            .iter()
+            .position(|law| *law == LawKind::FuzzyZeroForce)
+            .unwrap() as u8;
+        assert!(
+            row(&s).starts_with("hip               0.00         -        -"),
+            "{}",
+            row(&s)
+        );
+        let report = StatusReport::new("gait", &describe, &s, 0).unwrap();
+        assert_eq!(
+            report.joints[0].err_deg,
+            0.25_f64.to_degrees(),
+            "the JSON keeps it"
+        );
     }
 
     #[test]

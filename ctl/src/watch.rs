@@ -2,13 +2,15 @@
 //!
 //! Every sample is drained (not only the newest) so that the wake-latency p99 is computed
 //! over every cycle of the last second, as exod's own summary does, not over the 20 a
-//! second that are drawn.
+//! second that are drawn. For the same reason the outer loop's `kp`, which the fuzzy
+//! schedule may change every cycle, is drawn as its mean over the cycles since the last
+//! frame.
 
 use std::io::Write;
 use std::time::{Duration, Instant};
 
 use exo_ipc::services::service_name;
-use exo_ipc::{IpcError, StateSample};
+use exo_ipc::{IpcError, MAX_JOINTS, StateSample};
 
 use crate::clock::monotonic_ns;
 use crate::connection::Connection;
@@ -111,6 +113,31 @@ pub fn limit_gauge(q_deg: f64, min_deg: f64, max_deg: f64) -> String {
     )
 }
 
+/// The mean of each joint's outer-loop `kp` over the samples added since the last
+/// [`take`](Self::take).
+#[derive(Debug, Default)]
+pub struct GainMean {
+    sum: [f64; MAX_JOINTS],
+    count: u32,
+}
+
+impl GainMean {
+    /// Adds one sample's gains.
+    pub fn add(&mut self, sample: &StateSample) {
+        for (sum, joint) in self.sum.iter_mut().zip(sample.joints()) {
+            *sum += joint.outer_loop_kp;
+        }
+        self.count += 1;
+    }
+
+    /// The means since the last call (`None` when no sample came), and a fresh start.
+    pub fn take(&mut self) -> Option<[f64; MAX_JOINTS]> {
+        let count = std::mem::take(&mut self.count);
+        let sum = std::mem::take(&mut self.sum);
+        (count > 0).then(|| sum.map(|s| s / f64::from(count)))
+    }
+}
+
 fn body(report: &StatusReport, describe: &Describe, p99_us: Option<f64>, hz: f64) -> String {
     let mut text = report.render(p99_us);
     text.push('\n');
@@ -139,6 +166,8 @@ pub fn watch(connection: &Connection, hz: f64) -> Result<(), CtlError> {
     let mut stdout = std::io::stdout().lock();
     write!(stdout, "{HIDE_CURSOR}{CLEAR_SCREEN}").map_err(stdout_error)?;
     let mut window = LatencyWindow::default();
+    let mut gains = GainMean::default();
+    let mut kp_mean = [0.0; MAX_JOINTS];
     let mut newest: Option<StateSample> = None;
     let mut last_sample_at = Instant::now();
     let result = (|| -> Result<(), CtlError> {
@@ -149,6 +178,7 @@ pub fn watch(connection: &Connection, hz: f64) -> Result<(), CtlError> {
                 .map_err(|e| port_error(&service, "cannot receive", e))?
             {
                 window.push(sample.monotonic_ns, sample.stats.wake_latency_ns);
+                gains.add(&sample);
                 newest = Some(*sample);
                 received = true;
             }
@@ -159,10 +189,16 @@ pub fn watch(connection: &Connection, hz: f64) -> Result<(), CtlError> {
                     rig: connection.rig().to_string(),
                 }));
             }
+            if let Some(means) = gains.take() {
+                kp_mean = means;
+            }
             let text = match &newest {
                 Some(sample) => {
-                    let report =
+                    let mut report =
                         StatusReport::new(connection.rig(), &describe, sample, monotonic_ns())?;
+                    for (joint, kp) in report.joints.iter_mut().zip(kp_mean) {
+                        joint.outer_loop_kp = kp;
+                    }
                     body(&report, &describe, window.p99_us(sample.monotonic_ns), hz)
                 }
                 None => format!("rig {}: waiting for the first sample\n", connection.rig()),
@@ -207,6 +243,24 @@ mod tests {
         }
         assert_eq!(w.len, WINDOW_SAMPLES);
         assert_eq!(w.p99_us(1499 * 500_000), Some(1.0));
+    }
+
+    #[test]
+    fn the_gain_is_the_mean_since_the_last_frame() {
+        let mut gains = GainMean::default();
+        assert_eq!(gains.take(), None);
+        let mut s = StateSample {
+            joint_count: 2,
+            ..StateSample::default()
+        };
+        for kp in [1.0, 2.0, 6.0] {
+            s.joints[0].outer_loop_kp = kp;
+            s.joints[1].outer_loop_kp = 5.0;
+            gains.add(&s);
+        }
+        let means = gains.take().expect("three samples");
+        assert_eq!(&means[..2], [3.0, 5.0]);
+        assert_eq!(gains.take(), None, "a fresh start after each frame");
     }
 
     #[test]
