@@ -496,6 +496,14 @@ impl Cycle {
         }
     }
 
+    /// Every joint's reference becomes a hold at its present angle: trajectories and the
+    /// table are dropped (the table through the return queue, outside the loop).
+    fn hold_where_it_is(&mut self) {
+        self.start_from_rest();
+        self.trajectories = [None; MAX_JOINTS];
+        self.retire_table();
+    }
+
     /// Age of the newest supervisor heartbeat at `now_ns`, counted from the end of this
     /// thread's latest stall at the earliest; `u64::MAX` when none came yet.
     fn heartbeat_age_ns(&self, now_ns: u64) -> u64 {
@@ -516,6 +524,14 @@ impl Cycle {
             Command::Mode(index) => {
                 match self.laws.get(index) {
                     Some(Some(_)) if index != self.active_law => {
+                        // From a law that followed the person to one that follows
+                        // references: the arm is where the person left it, and the
+                        // trajectory it had before is stale. Hold it there.
+                        if !LawKind::ALL[self.active_law].tracks_reference()
+                            && LawKind::ALL[index].tracks_reference()
+                        {
+                            self.hold_where_it_is();
+                        }
                         self.active_law = index;
                         self.law_reset_pending = true;
                     }

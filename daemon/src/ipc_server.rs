@@ -258,9 +258,18 @@ impl IpcServer {
             format!("was {}", previous.name())
         };
         let kind = LawKind::ALL[index];
+        // The cycle holds every joint where it is on this switch (Cycle::apply).
+        let holds = !previous.tracks_reference() && kind.tracks_reference();
         let next = match state {
+            StopState::Enabled if holds => {
+                "; driving the rig: it holds the arm where it is (exoctl traj moves it)"
+            }
             StopState::Enabled if kind.tracks_reference() => "; driving the rig",
             StopState::Enabled => "; driving the rig: it follows the person, not the trajectory",
+            StopState::Disabled if holds => {
+                "; the rig is disabled: exoctl enable lets it drive, holding the arm where it \
+                 was at this switch"
+            }
             StopState::Disabled => "; the rig is disabled: exoctl enable lets it drive",
             StopState::Stopping | StopState::Stopped => {
                 "; a stop is latched: exoctl reset, then exoctl enable"

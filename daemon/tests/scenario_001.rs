@@ -335,3 +335,60 @@ fn both_laws_stay_stable_under_the_patient_sweep() {
     }
     println!("worst fuzzy/pid over the sweep: {worst:.3}");
 }
+
+/// Back from following the person to a law that follows references, the arm stays where
+/// the person left it: the reference becomes a hold at that pose, not the hold (or the
+/// trajectory) from before, which pid would pull the arm back to against the person.
+#[test]
+fn back_to_pid_the_arm_stays_where_the_person_left_it() {
+    use exo_daemon::Command;
+    use exo_drivers::Injection;
+
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/rigs/upper-limb-5dof-torque.toml");
+    let rig = Rig::load(&path, &[]).expect("rig file");
+    let mode =
+        |law: LawKind| Command::Mode(LawKind::ALL.iter().position(|k| *k == law).expect("a law"));
+    let mut offline =
+        Offline::new(&rig, LawKind::Pid, RunLength::UntilSignal, &[]).expect("offline");
+    offline.command(Command::Enable).expect("enable");
+    offline.run(500);
+    offline
+        .command(mode(LawKind::FuzzyZeroForce))
+        .expect("fuzzy");
+    // The person (here an injected torque) moves shoulder1 and keeps pushing.
+    let push = Injection {
+        torque_nm: 3.0,
+        ramp_cycles: 500,
+        cycles: 10_000,
+    };
+    offline
+        .command(Command::Inject {
+            joint: 0,
+            injection: push,
+        })
+        .expect("inject");
+    let mut sample = common::newest_sample(&mut offline);
+    for _ in 0..3000 {
+        sample = common::enabled_cycle(&mut offline, "under fuzzy-zero-force", 0.0);
+    }
+    let left_deg = sample.joints()[0].q_rad.to_degrees();
+    assert!(
+        left_deg > 10.0,
+        "the person moved the arm to {left_deg} deg"
+    );
+    offline.command(mode(LawKind::Pid)).expect("pid");
+    let mut furthest_deg: f64 = 0.0;
+    for _ in 0..2000 {
+        sample = common::enabled_cycle(&mut offline, "back under pid", 0.0);
+        let joint = &sample.joints()[0];
+        assert!(
+            (joint.reference_rad.to_degrees() - left_deg).abs() < 0.05,
+            "reference {} deg, the arm was left at {left_deg} deg",
+            joint.reference_rad.to_degrees()
+        );
+        furthest_deg = furthest_deg.max((joint.q_rad.to_degrees() - left_deg).abs());
+    }
+    println!("left at {left_deg:.2} deg; under pid it moved at most {furthest_deg:.3} deg");
+    assert!(furthest_deg < 1.0, "pid moved the arm {furthest_deg} deg");
+}

@@ -386,6 +386,11 @@ fn a_long_parameter_table_is_listed_whole() {
         let kp = s.status()["joints"][0]["outer_loop_kp"].as_f64().unwrap();
         kp > 0.0 && kp <= 10.0
     });
+    assert_eq!(
+        rig.ok(&["mode", "pid"]),
+        "mode pid (was fuzzy-zero-force); driving the rig: it holds the arm where it is \
+         (exoctl traj moves it)\n"
+    );
 }
 
 /// The ABLE elbow's relaxed forearm, limp, comes to rest on its end stop below the joint's
