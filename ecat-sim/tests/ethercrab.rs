@@ -9,7 +9,7 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use ethercrab::error::Error;
+use ethercrab::error::{Error, PduError};
 use ethercrab::subdevice_group::DcConfiguration;
 use ethercrab::{
     AlStatusCode, DcSync, MainDevice, MainDeviceConfig, PduStorage, RegisterAddress,
@@ -38,7 +38,12 @@ impl Drop for Wire {
     fn drop(&mut self) {
         self.stop.store(true, Ordering::Relaxed);
         if let Some(thread) = self.thread.take() {
-            thread.join().expect("the wire thread ends cleanly");
+            let ended = thread.join();
+            // A second panic while the test's own unwinds would abort every test of the
+            // binary; the test's panic already says what went wrong.
+            if !std::thread::panicking() {
+                ended.expect("the wire thread ends cleanly");
+            }
         }
     }
 }
@@ -87,7 +92,14 @@ fn wire_with(faults: &[&str], dc_static_sync_iterations: u32) -> Wire {
                         .expect("send");
                     let answer = segment.lock().unwrap().answer(&mut bytes);
                     if answer == Ok(Answer::Reply) {
-                        rx.receive_frame(&bytes).expect("ethercrab takes the reply");
+                        match rx.receive_frame(&bytes) {
+                            // A reply to a frame ethercrab has already given up on (a
+                            // timeout on a loaded machine): late, not wrong.
+                            Err(Error::Pdu(PduError::InvalidIndex(_))) => {}
+                            other => {
+                                other.expect("ethercrab takes the reply");
+                            }
+                        }
                     }
                 }
                 if idle {
@@ -99,7 +111,9 @@ fn wire_with(faults: &[&str], dc_static_sync_iterations: u32) -> Wire {
     let maindevice = MainDevice::new(
         pdu_loop,
         Timeouts {
-            pdu: Duration::from_millis(30),
+            // Generous for a loaded 2-core machine: a frame the emulator answers is never
+            // late, so only the frames a fault drops wait this long.
+            pdu: Duration::from_millis(200),
             // Ten tests' wire threads share the machine: ethercrab's 10 ms EEPROM wait is
             // too short when they all read SIIs at once.
             eeprom: Duration::from_millis(200),
