@@ -294,15 +294,18 @@ impl IpcServer {
     fn trajectory(&mut self, text: &str) -> Result<String, Refused> {
         let command =
             plan::reference_command(text, &self.rig).map_err(|e| Refused(e.to_string()))?;
-        self.ask(command)?;
-        Ok(match self.active_law() {
-            Some(law) if !law.tracks_reference() => format!(
-                "following {text} (the active law {} follows the person, not the reference; \
-                 a tracking law follows it)",
+        // A switch to a tracking law holds the arm where the person left it and drops the
+        // trajectories (Cycle::apply): one given now would never be followed.
+        if let Some(law) = self.active_law().filter(|law| !law.tracks_reference()) {
+            return Err(Refused(format!(
+                "the active law {} follows the person, not a trajectory; switch to a law that \
+                 tracks (exoctl mode pid: it holds the arm where it is), then give the \
+                 trajectory",
                 law.name()
-            ),
-            _ => format!("following {text}"),
-        })
+            )));
+        }
+        self.ask(command)?;
+        Ok(format!("following {text}"))
     }
 
     /// `law.joint.param` -> indices and the joint's unit for it.

@@ -386,10 +386,19 @@ fn a_long_parameter_table_is_listed_whole() {
         let kp = s.status()["joints"][0]["outer_loop_kp"].as_f64().unwrap();
         kp > 0.0 && kp <= 10.0
     });
+    rig.refused(
+        &["traj", "hold:joint=shoulder1,q_deg=10"],
+        "the active law fuzzy-zero-force follows the person, not a trajectory; switch to a law \
+         that tracks",
+    );
     assert_eq!(
         rig.ok(&["mode", "pid"]),
         "mode pid (was fuzzy-zero-force); driving the rig: it holds the arm where it is \
          (exoctl traj moves it)\n"
+    );
+    assert_eq!(
+        rig.ok(&["traj", "hold:joint=shoulder1,q_deg=10"]),
+        "following hold:joint=shoulder1,q_deg=10\n"
     );
 }
 
