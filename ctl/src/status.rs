@@ -299,10 +299,7 @@ impl StatusReport {
         );
         // A law that follows the person has no reference to be off from: "-", not a
         // tracking error of the last trajectory (the JSON keeps the numbers).
-        let tracks = LawKind::ALL
-            .iter()
-            .find(|law| law.name() == self.mode)
-            .is_none_or(|law| law.tracks_reference());
+        let tracks = LawKind::from_name(&self.mode).is_none_or(LawKind::tracks_reference);
         for j in &self.joints {
             let (reference, error) = if tracks {
                 (format!("{:.2}", j.ref_deg), format!("{:+.2}", j.err_deg))

@@ -524,12 +524,7 @@ impl Cycle {
             Command::Mode(index) => {
                 match self.laws.get(index) {
                     Some(Some(_)) if index != self.active_law => {
-                        // From a law that followed the person to one that follows
-                        // references: the arm is where the person left it, and the
-                        // trajectory it had before is stale. Hold it there.
-                        if !LawKind::ALL[self.active_law].tracks_reference()
-                            && LawKind::ALL[index].tracks_reference()
-                        {
+                        if LawKind::ALL[index].holds_the_pose_after(LawKind::ALL[self.active_law]) {
                             self.hold_where_it_is();
                         }
                         self.active_law = index;

@@ -258,8 +258,7 @@ impl IpcServer {
             format!("was {}", previous.name())
         };
         let kind = LawKind::ALL[index];
-        // The cycle holds every joint where it is on this switch (Cycle::apply).
-        let holds = !previous.tracks_reference() && kind.tracks_reference();
+        let holds = kind.holds_the_pose_after(previous);
         let next = match state {
             StopState::Enabled if holds => {
                 "; driving the rig: it holds the arm where it is (exoctl traj moves it)"

@@ -325,6 +325,13 @@ impl LawKind {
         !self.is_zero_force() && !self.is_weight_support()
     }
 
+    /// Whether switching to this law from `previous` makes the rig hold every joint where
+    /// it is: from a law that followed the person to one that follows references, the arm
+    /// is where the person left it and the references from before are stale.
+    pub fn holds_the_pose_after(self, previous: LawKind) -> bool {
+        self.tracks_reference() && !previous.tracks_reference()
+    }
+
     /// What `rig` lacks for this law, said so that a person can fix the rig file: the first
     /// need in full (it names the section, the joint and the sensor), then, when there are
     /// more, the sections the rest are in, so that one edit of the file can add them all;
