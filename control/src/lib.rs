@@ -10,6 +10,7 @@ pub mod filter;
 pub mod fuzzy;
 pub mod impedance;
 pub mod law;
+pub mod lead_in;
 pub mod metrics;
 pub mod pd;
 pub mod pid;
@@ -27,6 +28,7 @@ pub use law::{
     ControlLaw, JointReference, JointReport, JointState, LawInput, LawOutput, ParamSpec,
     Repetition, build_law, law_available, law_params,
 };
+pub use lead_in::LeadIn;
 pub use metrics::TrackingMetrics;
 pub use pd::PdLaw;
 pub use pid::{Pid, PidLaw};

@@ -48,7 +48,7 @@ fn the_readme_sine_gives_the_live_daemons_figure_and_every_row() {
     let stdout = elbow_for_30_s(SINE, &out);
     // The same figure the live daemon reports (tests/tests/headless.rs).
     assert!(
-        stdout.contains("elbow: tracking RMSE 1.829 deg"),
+        stdout.contains("elbow: tracking RMSE 1.367 deg"),
         "{stdout}"
     );
     assert!(stdout.contains("stop: run_complete"), "{stdout}");

@@ -8,8 +8,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use exo_control::{
-    ControlLaw, JointReport, JointState, LawInput, LawOutput, ReferenceTable, TrackingMetrics,
-    Trajectory, VelocityFilter, build_law,
+    ControlLaw, JointReport, JointState, LawInput, LawOutput, LeadIn, ReferenceTable,
+    TrackingMetrics, Trajectory, VelocityFilter, build_law,
 };
 use exo_drivers::{Bus, BusError, Devices, Histogram, InputImage, JointMeasurement, OutputImage};
 use exo_ipc::{
@@ -119,6 +119,13 @@ pub struct Cycle {
     trajectories: [Option<(Trajectory, u64)>; MAX_JOINTS],
     table: Option<(Box<ReferenceTable>, u64)>,
     hold_rad: [f64; MAX_JOINTS],
+    /// Each joint's closing gap between where its reference started and where the
+    /// reference's formula is: a new trajectory, or an enable, does not jump (`LeadIn`).
+    lead_in: [LeadIn; MAX_JOINTS],
+    /// Where a joint's next lead-in starts, rad, once this cycle's reference is known.
+    lead_in_from_rad: [Option<f64>; MAX_JOINTS],
+    /// Each joint's lead-in speed (`[joints.limits] lead_in_deg_s`), rad/s.
+    lead_in_rad_s: [f64; MAX_JOINTS],
     interlock: Interlock,
     link: Arc<RtLink>,
     supervisor_required: bool,
@@ -211,6 +218,11 @@ impl Cycle {
             trajectories: [None; MAX_JOINTS],
             table: None,
             hold_rad: [0.0; MAX_JOINTS],
+            lead_in: [LeadIn::default(); MAX_JOINTS],
+            lead_in_from_rad: [None; MAX_JOINTS],
+            lead_in_rad_s: std::array::from_fn(|j| {
+                rig.joints.get(j).map_or(1.0, |j| j.lead_in_rad_s)
+            }),
             interlock: Interlock::new(rig),
             link,
             supervisor_required: rig.supervisor.required,
@@ -363,7 +375,7 @@ impl Cycle {
         for j in 0..n {
             let table = self.table.as_ref().filter(|(table, _)| table.drives(j));
             let since = |start: u64| (self.sequence - start) as f64 * self.period_s;
-            self.law_input.reference[j] = match (table, self.trajectories[j]) {
+            let mut reference = match (table, self.trajectories[j]) {
                 (Some((table, table_start)), trajectory)
                     if trajectory.is_none_or(|(_, start)| *table_start > start) =>
                 {
@@ -375,6 +387,11 @@ impl Cycle {
                 }
                 .sample(0.0),
             };
+            if let Some(from_rad) = self.lead_in_from_rad[j].take() {
+                self.lead_in[j] = LeadIn::start(from_rad, &reference, self.lead_in_rad_s[j]);
+            }
+            self.lead_in[j].apply(&mut reference, self.period_s);
+            self.law_input.reference[j] = reference;
         }
 
         // A new law, or an enable, starts from this cycle's references and the present
@@ -502,6 +519,39 @@ impl Cycle {
         self.start_from_rest();
         self.trajectories = [None; MAX_JOINTS];
         self.retire_table();
+        self.lead_in = [LeadIn::default(); MAX_JOINTS];
+        self.lead_in_from_rad = [None; MAX_JOINTS];
+    }
+
+    /// Whether a trajectory or the table gives joint `j` its reference (not the hold).
+    fn driven(&self, j: usize) -> bool {
+        self.trajectories[j].is_some()
+            || self
+                .table
+                .as_ref()
+                .is_some_and(|(table, _)| table.drives(j))
+    }
+
+    /// The law takes over: a joint that holds holds where it is now, and one that follows
+    /// a reference leads in to it from there.
+    fn take_over_where_it_is(&mut self) {
+        for j in 0..self.joint_count {
+            let q_rad = self.law_input.state[j].q_rad;
+            if self.driven(j) {
+                self.lead_in_from_rad[j] = Some(q_rad);
+            } else {
+                self.hold_rad[j] = q_rad;
+                self.lead_in[j] = LeadIn::default();
+            }
+        }
+    }
+
+    /// A new reference for joint `j` while the law drives: it leads in from the reference
+    /// in force (last cycle's), so the law sees no step.
+    fn lead_in_from_reference(&mut self, j: usize) {
+        if self.interlock.state() == StopState::Enabled {
+            self.lead_in_from_rad[j] = Some(self.law_input.reference[j].q_rad);
+        }
     }
 
     /// Age of the newest supervisor heartbeat at `now_ns`, counted from the end of this
@@ -558,6 +608,7 @@ impl Cycle {
                     }
                 }
                 if self.interlock.state() != StopState::Enabled && self.interlock.enable() {
+                    self.take_over_where_it_is();
                     self.law_reset_pending = true;
                 }
                 Outcome::Done
@@ -608,11 +659,15 @@ impl Cycle {
             Command::Trajectory { joint, trajectory } => {
                 if joint < n {
                     self.trajectories[joint] = Some((trajectory, self.sequence));
+                    self.lead_in_from_reference(joint);
                 }
                 Outcome::Done
             }
             Command::Table(table) => {
                 self.retire_table();
+                for j in (0..n).filter(|&j| table.drives(j)) {
+                    self.lead_in_from_reference(j);
+                }
                 self.table = Some((table, self.sequence));
                 Outcome::Done
             }
@@ -658,12 +713,7 @@ impl Cycle {
             let state = self.law_input.state[j];
             let reference = self.law_input.reference[j].q_rad;
             let error_rad = reference - state.q_rad;
-            let driven = self.trajectories[j].is_some()
-                || self
-                    .table
-                    .as_ref()
-                    .is_some_and(|(table, _)| table.drives(j));
-            if enabled && driven {
+            if enabled && self.driven(j) {
                 self.tracking[j].add(self.sequence, self.period_s, reference, state.q_rad);
             }
             let report = match &self.laws[self.active_law] {

@@ -183,10 +183,16 @@ fn a_faulted_law_ramps_to_zero_and_the_rig_needs_a_reset() {
     assert_eq!(sample.stop_state, StopState::Disabled);
 
     // Enabled again, the reset law faults again at its first step (its configuration is
-    // still broken): stopped again in that cycle, never driven.
+    // still broken): stopped again in that cycle, never driven. The enable leads each
+    // sine in from where its joint is, which changes which axis is the first whose update
+    // is not finite.
     let (outcome, sample) = ask(&mut offline, Command::Enable);
     assert_eq!(outcome, Outcome::Done);
-    assert_eq!(sample.stop_cause, cause);
+    assert!(
+        matches!(sample.stop_cause, StopCause::LawFault { law, .. } if law as usize == ann_ukf()),
+        "{:?}",
+        sample.stop_cause
+    );
     assert_eq!(sample.stop_state, StopState::Stopping);
     assert!(
         sample.joints().iter().all(|j| j.effort_command == 0.0),

@@ -41,7 +41,7 @@ fn running_cycle(rig_file: &str, overrides: &[String]) -> (Cycle, Arc<RtLink>, u
 
 /// Every kind of command the IPC side can send while the rig runs.
 fn command_mix(chunk: usize) -> Command {
-    match chunk % 6 {
+    match chunk % 7 {
         0 => Command::ParamSet {
             law: 0,
             joint: 0,
@@ -64,7 +64,12 @@ fn command_mix(chunk: usize) -> Command {
             },
         },
         4 => Command::Reset,
-        _ => Command::Enable,
+        5 => Command::Enable,
+        // A new reference while the law drives: its lead-in starts.
+        _ => Command::Trajectory {
+            joint: 0,
+            trajectory: exo_control::Trajectory::Hold { q_rad: 0.05 },
+        },
     }
 }
 

@@ -34,7 +34,7 @@ fn offline_replay_gives_the_live_figure_whatever_the_timing() {
     let late = elbow_sine_rmse_deg(400_000);
     assert_eq!(on_time, late, "timing leaked into the outputs");
     // The figure the README states and tests/tests/headless.rs asserts on the live daemon.
-    assert!((on_time - 1.829).abs() < 0.005, "RMSE {on_time:.4} deg");
+    assert!((on_time - 1.367).abs() < 0.005, "RMSE {on_time:.4} deg");
 }
 
 #[test]

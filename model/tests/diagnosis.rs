@@ -3,7 +3,8 @@
 use std::f64::consts::TAU;
 
 use exo_model::diagnosis::{
-    Diagnosis, DiagnosisSpec, Effect, Preparation, Record, SearchSettings, Verdict, diagnose,
+    Diagnosis, DiagnosisSpec, Effect, Outcome, Preparation, Record, SearchSettings, Verdict,
+    diagnose,
 };
 
 /// Gaussian noise by Box-Muller on a 64-bit LCG.
@@ -218,6 +219,50 @@ fn a_backlash_and_a_time_delay_are_named() {
     assert_eq!(names(&d), ["time_delay"]);
     assert_eq!(param(&d, "delay_samples"), 25.0);
     assert!(d.after.rmse < 1.5 * NOISE_NM);
+}
+
+#[test]
+fn a_torque_kept_at_every_stop_is_a_backlash_and_one_that_changes_is_static_friction() {
+    // Coulomb friction of 0.6 N m, and at rest a torque towards the last motion: the same
+    // 0.3 N m at every stop (a backlash), or 0.3 N m +- 0.25 from one stop to the next
+    // (static friction, holding what the load asks). A torque kept at rest is then
+    // significant (|t| 4.0) and takes 63 % off the held-out error; what it leaves of the
+    // error at rest (57 %) tells static friction from a backlash.
+    let (t, _, dq, _) = motion(30.0);
+    let friction = |spread: f64| {
+        let dq = dq.clone();
+        let t = t.clone();
+        move |_: &[f64], _: &[f64], _: &[f64], _: &[f64], i: usize| {
+            let last = dq[..=i]
+                .iter()
+                .rev()
+                .find(|v| v.abs() > 0.05)
+                .map_or(0.0, |v| v.signum());
+            // Stop k (one pause every 4 s): -1, 0.3, -0.4, 1, ... a fixed sequence.
+            let stop = (t[i] / 4.0).floor() as usize;
+            let held = 0.3 + spread * [-1.0, 0.3, -0.4, 1.0, -0.7, 0.6, 0.0, -0.2][stop % 8];
+            let moving = (dq[i] / 0.01).tanh();
+            0.6 * moving + (1.0 - moving.abs()) * held * last
+        }
+    };
+    for seed in 10..14 {
+        let d = run(&friction(0.0), seed);
+        let mut found = names(&d);
+        found.sort_unstable();
+        assert_eq!(found, ["backlash", "coulomb_friction"], "seed {seed}");
+        let d = run(&friction(0.25), seed);
+        assert_eq!(names(&d), ["coulomb_friction"], "seed {seed}");
+        let backlash = d
+            .considered
+            .iter()
+            .find(|c| c.effect == Effect::Backlash)
+            .expect("backlash was tried");
+        assert!(
+            matches!(&backlash.outcome, Outcome::Rejected(why) if why.contains("static friction")),
+            "seed {seed}: {:?}",
+            backlash.outcome
+        );
+    }
 }
 
 #[test]

@@ -513,6 +513,8 @@ struct JointParts {
     /// `(min_deg, max_deg)`, in the file's unit, for messages about `start_deg`.
     limits_deg: Option<(f64, f64)>,
     limits: Option<JointLimits>,
+    /// `[joints.limits] lead_in_deg_s`, rad/s.
+    lead_in_rad_s: Option<f64>,
     encoder: Option<Encoder>,
     /// The actuator's `kind`, kept apart from the actuator so that `[[sim.joints]]` can ask
     /// for that kind's keys even when another actuator value is wrong.
@@ -539,6 +541,7 @@ impl JointParts {
         Some(Joint {
             name: self.name.clone()?,
             limits: self.limits?,
+            lead_in_rad_s: self.lead_in_rad_s?,
             encoder: self.encoder?,
             actuator: self.actuator?,
             torque_sensor: self.torque_sensor?,
@@ -574,9 +577,9 @@ fn read_joints(issues: &mut Issues, array: TableArray) -> Vec<JointParts> {
 
 fn read_joint(issues: &mut Issues, mut t: Table, earlier: &[JointParts]) -> JointParts {
     let name = read_joint_name(issues, &mut t, earlier);
-    let (limits_deg, limits) = match t.req_table(issues, "limits") {
+    let (limits_deg, limits, lead_in_rad_s) = match t.req_table(issues, "limits") {
         Some(limits) => read_limits(issues, limits),
-        None => (None, None),
+        None => (None, None, None),
     };
     let encoder = t
         .req_table(issues, "encoder")
@@ -642,6 +645,7 @@ fn read_joint(issues: &mut Issues, mut t: Table, earlier: &[JointParts]) -> Join
         name,
         limits_deg,
         limits,
+        lead_in_rad_s,
         encoder,
         actuator_kind,
         actuator,
@@ -704,10 +708,39 @@ fn read_joint_name(issues: &mut Issues, t: &mut Table, earlier: &[JointParts]) -
     Some(name.to_string())
 }
 
-fn read_limits(issues: &mut Issues, mut t: Table) -> (Option<(f64, f64)>, Option<JointLimits>) {
+/// Peak speed of the lead-in into a new reference when `lead_in_deg_s` is not given, deg/s
+/// (half the joint's speed limit when that is lower).
+const DEFAULT_LEAD_IN_DEG_S: f64 = 20.0;
+
+/// `[joints.limits]`: the limits in the file's unit (for messages), in SI, and the
+/// lead-in speed, rad/s.
+fn read_limits(
+    issues: &mut Issues,
+    mut t: Table,
+) -> (Option<(f64, f64)>, Option<JointLimits>, Option<f64>) {
     let min = t.req_f64(issues, "min_deg", Range::FINITE, "deg");
     let max = t.req_f64(issues, "max_deg", Range::FINITE, "deg");
     let velocity = t.req_f64(issues, "max_velocity_deg_s", Range::above(0.0), "deg/s");
+    let default_lead_in = velocity.map_or(DEFAULT_LEAD_IN_DEG_S, |v| {
+        DEFAULT_LEAD_IN_DEG_S.min(0.5 * v)
+    });
+    let mut lead_in = t.opt_f64(
+        issues,
+        "lead_in_deg_s",
+        Range::above(0.0),
+        "deg/s",
+        default_lead_in,
+    );
+    if let (Some(speed), Some(limit)) = (lead_in, velocity)
+        && speed >= limit
+    {
+        let reason = format!(
+            "must be below max_velocity_deg_s (got {speed} >= {limit}): the lead-in into a \
+             new reference would trip the speed limit"
+        );
+        t.report(issues, "lead_in_deg_s", reason);
+        lead_in = None;
+    }
     let ordered = match (min, max) {
         (Some(min), Some(max)) if max <= min => {
             let reason = format!("must be greater than min_deg (got {max} <= {min})");
@@ -726,7 +759,7 @@ fn read_limits(issues: &mut Issues, mut t: Table) -> (Option<(f64, f64)>, Option
         }),
         _ => None,
     };
-    (ordered, limits)
+    (ordered, limits, lead_in.map(f64::to_radians))
 }
 
 fn read_encoder(issues: &mut Issues, mut t: Table) -> Option<Encoder> {

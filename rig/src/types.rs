@@ -524,6 +524,10 @@ pub struct Joint {
     pub name: String,
     /// Position and velocity limits (`[joints.limits]`).
     pub limits: JointLimits,
+    /// Peak speed at which a new reference closes its gap from where the joint is
+    /// (`[joints.limits] lead_in_deg_s`, optional, below `max_velocity_deg_s`; default 20
+    /// deg/s or half the speed limit, whichever is lower), rad/s. See `exo_control::LeadIn`.
+    pub lead_in_rad_s: f64,
     /// Incremental encoder on the joint axis (`[joints.encoder]`).
     pub encoder: Encoder,
     /// What drives the joint (`[joints.actuator]`).

@@ -2,7 +2,9 @@
 
 mod common;
 
-use common::{PAIR, THREE_DOF, edit, elbow_with, issues, line_of, pair_elbow, parse, text_of};
+use common::{
+    PAIR, THREE_DOF, edit, elbow_with, issues, line_of, pair_elbow, parse, parse_ok, text_of,
+};
 
 /// `path:line: rest`, with the line of `needle` in `text`.
 fn at(text: &str, needle: &str, rest: &str) -> String {
@@ -601,4 +603,25 @@ fn too_many_joints_are_rejected() {
         ),
         "{shown:#?}"
     );
+}
+
+#[test]
+fn a_lead_in_as_fast_as_the_speed_limit_is_refused_and_a_slower_one_is_read() {
+    // `--set` reaches the key like the file: the speed limit is 120 deg/s.
+    let text = elbow_with(&[]);
+    assert_eq!(
+        issues(&text, &["joints[elbow].limits.lead_in_deg_s=120"]),
+        [
+            "--set joints[elbow].limits.lead_in_deg_s=120: joints[0].limits.lead_in_deg_s: \
+          must be below max_velocity_deg_s (got 120 >= 120): the lead-in into a new \
+          reference would trip the speed limit"
+        ]
+    );
+    let rig = parse_ok(&text, &["joints[elbow].limits.lead_in_deg_s=45"]);
+    assert!((rig.joints[0].lead_in_rad_s.to_degrees() - 45.0).abs() < 1e-12);
+    // Without it: 20 deg/s, or half a lower speed limit.
+    let rig = parse_ok(&text, &[]);
+    assert!((rig.joints[0].lead_in_rad_s.to_degrees() - 20.0).abs() < 1e-12);
+    let rig = parse_ok(&text, &["joints[elbow].limits.max_velocity_deg_s=30"]);
+    assert!((rig.joints[0].lead_in_rad_s.to_degrees() - 15.0).abs() < 1e-12);
 }

@@ -8,7 +8,7 @@ use exo_tests::{TempDir, binary, is_root, read_json, rig_file, unique_rig_name};
 /// Elbow tracking RMSE of this run, deg, as stated in the README. The simulator is
 /// deterministic and steps once per cycle, so the figure does not depend on timing.
 /// (The paper measured 1.81 deg for PID on its elbow axis, Table I.)
-const ELBOW_RMSE_DEG: f64 = 1.829;
+const ELBOW_RMSE_DEG: f64 = 1.367;
 
 #[test]
 fn thirty_second_sine_run_matches_the_readme() {

@@ -287,6 +287,22 @@ impl<'a> Library<'a> {
         moving as f64 / rows.len().max(1) as f64
     }
 
+    /// RMS of `target - prediction` over the fit rows where the joint rests: slower than a
+    /// tenth of `moving_speed`, not on its way into or out of a stop. Rows without a
+    /// prediction are left out.
+    pub fn rms_error_at_rest(&self, prediction: &[f64]) -> f64 {
+        let s = &self.signals;
+        let (mut sum, mut n) = (0.0, 0usize);
+        for &r in self.kept_fit_rows.iter() {
+            let error = s.target[r] - prediction[r];
+            if s.dq[self.joint][r].abs() < 0.1 * self.moving_speed && error.is_finite() {
+                sum += error * error;
+                n += 1;
+            }
+        }
+        (sum / n.max(1) as f64).sqrt()
+    }
+
     /// The setting of `effect`'s columns, for the effects that have one.
     pub fn setting(&self, effect: Effect) -> Option<Setting> {
         let speeds = |from: i32, to: i32| -> Vec<f64> {

@@ -49,6 +49,10 @@ pub const MIN_RESTING_FRACTION: f64 = 0.05;
 /// Two candidates explain the held-out data equally well unless the Diebold-Mariano test
 /// of their squared errors rejects equality at this two-sided normal quantile (5 %).
 pub const EQUAL_ACCURACY_Z: f64 = 1.96;
+/// A torque kept at rest (a backlash beside Coulomb friction) must take the error at rest
+/// below this share of the model's without it: one torque kept at every stop explains the
+/// stops, static friction's changing torque does not.
+pub const MIN_REST_ERROR_KEPT: f64 = 0.5;
 
 /// One candidate's evaluation in a round.
 struct Evaluation {
@@ -464,7 +468,7 @@ fn added_term(e: &Evaluation) -> (Vec<f64>, Vec<(&'static str, f64)>) {
 
 /// The candidate's robust `t` and, when it does not qualify, why.
 fn judge(
-    signals: &Signals,
+    library: &Library,
     model: &Model,
     fitted: &Fitted,
     e: &Evaluation,
@@ -472,7 +476,7 @@ fn judge(
     settings: &SearchSettings,
 ) -> (f64, Option<String>) {
     let (t, lags) = if e.effect == Effect::TimeDelay {
-        delay_t(signals, model, fitted)
+        delay_t(library.signals(), model, fitted)
     } else if e.corrected.is_some() {
         (likelihood_ratio_t(fitted, &e.fitted), true)
     } else {
@@ -506,8 +510,38 @@ fn judge(
             gravity_coefficient(&e.model, &e.fitted),
             orientation(model, fitted),
         )
+        .or_else(|| held_by_static_friction(library, model, fitted, e))
     };
     (t, reason)
+}
+
+/// Why a backlash's torque kept at rest is no evidence of one, when it is not. A joint
+/// with Coulomb friction that comes to rest is held by static friction, with a torque that
+/// differs from one stop to the next (whatever the rest of the load asks, up to the
+/// friction's level), most often against the last motion; a backlash keeps the same torque
+/// at every stop. One torque kept explains the stops' error; static friction's is left.
+fn held_by_static_friction(
+    library: &Library,
+    model: &Model,
+    fitted: &Fitted,
+    e: &Evaluation,
+) -> Option<String> {
+    if e.effect != Effect::Backlash || e.tested.is_empty() || !e.model.has(Effect::CoulombFriction)
+    {
+        return None;
+    }
+    let at_rest = |model: &Model, fitted: &Fitted| {
+        library.rms_error_at_rest(&predict(library.signals(), model, fitted))
+    };
+    let (without, with) = (at_rest(model, fitted), at_rest(&e.model, &e.fitted));
+    (with > MIN_REST_ERROR_KEPT * without).then(|| {
+        format!(
+            "it leaves {:.0} % of the error at rest ({with:.4} of {without:.4}): a resting \
+             joint held by static friction, with another torque at each stop, not one \
+             torque kept",
+            100.0 * with / without
+        )
+    })
 }
 
 /// What every candidate of a round is evaluated against.
@@ -676,7 +710,7 @@ pub(crate) fn search<'c>(
         evaluations.sort_by(|a, b| b.gain.total_cmp(&a.gain));
         let mut qualified: Vec<(Evaluation, f64)> = Vec::new();
         for e in evaluations {
-            let (t, reason) = judge(signals, &model, &fitted, &e, tried, settings);
+            let (t, reason) = judge(library, &model, &fitted, &e, tried, settings);
             considered.insert(
                 e.effect,
                 Considered {
