@@ -537,20 +537,20 @@ impl Cycle {
     fn take_over_where_it_is(&mut self) {
         for j in 0..self.joint_count {
             let q_rad = self.law_input.state[j].q_rad;
-            if self.driven(j) {
-                self.lead_in_from_rad[j] = Some(q_rad);
-            } else {
+            if !self.driven(j) {
                 self.hold_rad[j] = q_rad;
-                self.lead_in[j] = LeadIn::default();
             }
+            self.lead_in_from_rad[j] = Some(q_rad);
         }
     }
 
     /// A new reference for joint `j` while the law drives: it leads in from the reference
-    /// in force (last cycle's), so the law sees no step.
+    /// in force (last cycle's), so the law sees no step; or from where an enable earlier
+    /// in this cycle started it.
     fn lead_in_from_reference(&mut self, j: usize) {
         if self.interlock.state() == StopState::Enabled {
-            self.lead_in_from_rad[j] = Some(self.law_input.reference[j].q_rad);
+            let in_force = self.law_input.reference[j].q_rad;
+            self.lead_in_from_rad[j].get_or_insert(in_force);
         }
     }
 

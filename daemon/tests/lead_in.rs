@@ -69,7 +69,7 @@ fn an_enable_holds_the_arm_where_it_is_and_a_trajectory_leads_in() {
     assert!(gap_deg > 50.0, "{gap_deg}");
     let (outcome, first) = ask(&mut offline, plan::trajectory_command(SINE, &rig).unwrap());
     assert_eq!(outcome, Outcome::Done);
-    assert_eq!(first.joints[0].reference_rad, held.joints[0].reference_rad);
+    assert!((first.joints[0].reference_rad - held.joints[0].reference_rad).abs() < 1e-12);
 
     let lead_in_s = 1.875 * gap_deg / lead_in_deg_s;
     let mut previous = first;
@@ -106,4 +106,24 @@ fn an_enable_holds_the_arm_where_it_is_and_a_trajectory_leads_in() {
     assert!(fastest_joint < 40.0, "{fastest_joint}");
     assert!(worst_error < 1.5, "{worst_error}");
     assert_eq!(previous.stop_state, StopState::Enabled);
+}
+
+#[test]
+fn an_enable_and_a_trajectory_in_one_cycle_lead_in_from_where_the_arm_is() {
+    let rig = rig();
+    let mut offline = Offline::new(&rig, LawKind::Pid, RunLength::UntilSignal, &[]).unwrap();
+    for _ in 0..2_000 {
+        common::newest_sample(&mut offline);
+    }
+    // Either order: the trajectory given just after the enable starts at the arm, not at
+    // the stale hold of the start (0 deg, 14 deg away).
+    offline.command(Command::Enable).unwrap();
+    offline
+        .command(plan::trajectory_command(SINE, &rig).unwrap())
+        .unwrap();
+    let sample = common::newest_sample(&mut offline);
+    assert_eq!(sample.stop_state, StopState::Enabled);
+    let shoulder = sample.joints[0];
+    assert!(shoulder.q_rad.to_degrees() < -10.0);
+    assert!((shoulder.reference_rad - shoulder.q_rad).abs() < 1e-12);
 }
