@@ -248,6 +248,13 @@ impl StatusReport {
         if self.stop_law.is_some() {
             text.push_str(": the control law met a non-finite value; its command was not sent");
         }
+        if self.stop_cause == (StopCause::FollowingError { joint: 0 }).name() {
+            text.push_str(
+                ": the joint did not follow its reference (further behind than its \
+                 max_following_error_deg, or its angle reading stood still while the \
+                 reference moved); check its encoder and its drive before a reset",
+            );
+        }
         text
     }
 
@@ -676,6 +683,23 @@ mod tests {
             "{}",
             r.render(None)
         );
+    }
+
+    #[test]
+    fn a_following_error_says_what_to_check() {
+        let mut s = sample();
+        s.stop_cause = StopCause::FollowingError { joint: 1 };
+        let r = StatusReport::new("r", &elbow_and_wrist(), &s, 9_000_000_000).unwrap();
+        assert_eq!(r.stop_joint.as_deref(), Some("wrist"));
+        let text = r.render(None);
+        assert!(
+            text.contains(
+                "following_error (detected by exod, joint wrist): the joint did not follow its \
+                 reference"
+            ),
+            "{text}"
+        );
+        assert!(text.contains("check its encoder and its drive"), "{text}");
     }
 
     #[test]

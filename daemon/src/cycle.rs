@@ -18,6 +18,7 @@ use exo_ipc::{
 use exo_rig::{Actuator, BusConfig, LawKind, MAX_JOINTS, Rig};
 
 use crate::clock::Clock;
+use crate::following::FollowingCheck;
 use crate::interlock::Interlock;
 use crate::link::{Command, Outcome, Refusal, Reply, RtLink};
 
@@ -127,6 +128,7 @@ pub struct Cycle {
     /// Each joint's lead-in speed (`[joints.limits] lead_in_deg_s`), rad/s.
     lead_in_rad_s: [f64; MAX_JOINTS],
     interlock: Interlock,
+    following: FollowingCheck,
     link: Arc<RtLink>,
     supervisor_required: bool,
     supervisor_timeout_ns: u64,
@@ -224,6 +226,7 @@ impl Cycle {
                 rig.joints.get(j).map_or(1.0, |j| j.lead_in_rad_s)
             }),
             interlock: Interlock::new(rig),
+            following: FollowingCheck::new(rig),
             link,
             supervisor_required: rig.supervisor.required,
             supervisor_timeout_ns: (rig.supervisor.heartbeat_timeout_s * 1e9) as u64,
@@ -453,6 +456,16 @@ impl Cycle {
         if let Some(cause) = law_fault {
             self.interlock.trip(cause, &self.effort);
         }
+        if self.interlock.state() == StopState::Enabled
+            && LawKind::ALL[self.active_law].tracks_reference()
+        {
+            let references = &self.law_input.reference[..n];
+            if let Some(cause) = self.following.check(references, &self.law_input.state[..n]) {
+                self.interlock.trip(cause, &self.effort);
+            }
+        } else {
+            self.following.pause();
+        }
         if self.interlock.state() == StopState::Enabled && self.supervisor_silent(deadline_ns) {
             self.interlock
                 .trip(StopCause::SupervisorTimeout, &self.effort);
@@ -648,6 +661,9 @@ impl Cycle {
                     // Gone once the law is reset, which the enable that follows does (as
                     // every enable); a law that faults again stops the rig again.
                     StopCause::LawFault { .. } => false,
+                    // Gone with the law's drive: the enable that follows leads every
+                    // reference in from where its joint is.
+                    StopCause::FollowingError { .. } => false,
                     _ => false,
                 };
                 if still_present {

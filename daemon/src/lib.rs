@@ -3,6 +3,7 @@
 
 pub mod clock;
 pub mod cycle;
+pub mod following;
 pub mod interlock;
 pub mod ipc_server;
 pub mod link;

@@ -51,6 +51,12 @@ pub enum StopCause {
         /// Joint index.
         joint: u8,
     },
+    /// A tracking law's reference and its joint were further apart than the joint's
+    /// `max_following_error_deg`: the angle sensor or the drive is not what the law thinks.
+    FollowingError {
+        /// Joint index.
+        joint: u8,
+    },
     /// Too many consecutive cycles finished after their deadline.
     Overrun,
     /// The bus delivered no fresh process image for too many cycles.
@@ -157,6 +163,7 @@ impl StopCause {
             StopCause::JointLimit { .. } => "joint_limit",
             StopCause::VelocityLimit { .. } => "velocity_limit",
             StopCause::SensorInvalid { .. } => "sensor_invalid",
+            StopCause::FollowingError { .. } => "following_error",
             StopCause::Overrun => "overrun",
             StopCause::BusStale => "bus_stale",
             StopCause::BusFault { .. } => "bus_fault",
@@ -189,7 +196,8 @@ impl StopCause {
         match self {
             StopCause::JointLimit { joint }
             | StopCause::VelocityLimit { joint }
-            | StopCause::SensorInvalid { joint } => Some(joint as usize),
+            | StopCause::SensorInvalid { joint }
+            | StopCause::FollowingError { joint } => Some(joint as usize),
             StopCause::Supervisor { joint, .. } | StopCause::LawFault { joint, .. }
                 if joint != u8::MAX =>
             {

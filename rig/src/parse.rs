@@ -515,6 +515,8 @@ struct JointParts {
     limits: Option<JointLimits>,
     /// `[joints.limits] lead_in_deg_s`, rad/s.
     lead_in_rad_s: Option<f64>,
+    /// `[joints.limits] max_following_error_deg`, rad.
+    max_following_error_rad: Option<f64>,
     encoder: Option<Encoder>,
     /// The actuator's `kind`, kept apart from the actuator so that `[[sim.joints]]` can ask
     /// for that kind's keys even when another actuator value is wrong.
@@ -542,6 +544,7 @@ impl JointParts {
             name: self.name.clone()?,
             limits: self.limits?,
             lead_in_rad_s: self.lead_in_rad_s?,
+            max_following_error_rad: self.max_following_error_rad?,
             encoder: self.encoder?,
             actuator: self.actuator?,
             torque_sensor: self.torque_sensor?,
@@ -577,9 +580,19 @@ fn read_joints(issues: &mut Issues, array: TableArray) -> Vec<JointParts> {
 
 fn read_joint(issues: &mut Issues, mut t: Table, earlier: &[JointParts]) -> JointParts {
     let name = read_joint_name(issues, &mut t, earlier);
-    let (limits_deg, limits, lead_in_rad_s) = match t.req_table(issues, "limits") {
+    let LimitParts {
+        limits_deg,
+        limits,
+        lead_in_rad_s,
+        max_following_error_rad,
+    } = match t.req_table(issues, "limits") {
         Some(limits) => read_limits(issues, limits),
-        None => (None, None, None),
+        None => LimitParts {
+            limits_deg: None,
+            limits: None,
+            lead_in_rad_s: None,
+            max_following_error_rad: None,
+        },
     };
     let encoder = t
         .req_table(issues, "encoder")
@@ -646,6 +659,7 @@ fn read_joint(issues: &mut Issues, mut t: Table, earlier: &[JointParts]) -> Join
         limits_deg,
         limits,
         lead_in_rad_s,
+        max_following_error_rad,
         encoder,
         actuator_kind,
         actuator,
@@ -712,12 +726,23 @@ fn read_joint_name(issues: &mut Issues, t: &mut Table, earlier: &[JointParts]) -
 /// (half the joint's speed limit when that is lower).
 const DEFAULT_LEAD_IN_DEG_S: f64 = 20.0;
 
-/// `[joints.limits]`: the limits in the file's unit (for messages), in SI, and the
-/// lead-in speed, rad/s.
-fn read_limits(
-    issues: &mut Issues,
-    mut t: Table,
-) -> (Option<(f64, f64)>, Option<JointLimits>, Option<f64>) {
+/// The largest distance between a tracking law's reference and its joint when
+/// `max_following_error_deg` is not given, deg.
+const DEFAULT_MAX_FOLLOWING_ERROR_DEG: f64 = 30.0;
+
+/// What `[joints.limits]` gives, each `None` where it is wrong.
+struct LimitParts {
+    /// `(min_deg, max_deg)`, in the file's unit, for messages about `start_deg`.
+    limits_deg: Option<(f64, f64)>,
+    limits: Option<JointLimits>,
+    /// `lead_in_deg_s`, rad/s.
+    lead_in_rad_s: Option<f64>,
+    /// `max_following_error_deg`, rad.
+    max_following_error_rad: Option<f64>,
+}
+
+/// `[joints.limits]`.
+fn read_limits(issues: &mut Issues, mut t: Table) -> LimitParts {
     let min = t.req_f64(issues, "min_deg", Range::FINITE, "deg");
     let max = t.req_f64(issues, "max_deg", Range::FINITE, "deg");
     let velocity = t.req_f64(issues, "max_velocity_deg_s", Range::above(0.0), "deg/s");
@@ -741,6 +766,13 @@ fn read_limits(
         t.report(issues, "lead_in_deg_s", reason);
         lead_in = None;
     }
+    let following = t.opt_f64(
+        issues,
+        "max_following_error_deg",
+        Range::open_closed(0.0, 360.0),
+        "deg",
+        DEFAULT_MAX_FOLLOWING_ERROR_DEG,
+    );
     let ordered = match (min, max) {
         (Some(min), Some(max)) if max <= min => {
             let reason = format!("must be greater than min_deg (got {max} <= {min})");
@@ -759,7 +791,12 @@ fn read_limits(
         }),
         _ => None,
     };
-    (ordered, limits, lead_in.map(f64::to_radians))
+    LimitParts {
+        limits_deg: ordered,
+        limits,
+        lead_in_rad_s: lead_in.map(f64::to_radians),
+        max_following_error_rad: following.map(f64::to_radians),
+    }
 }
 
 fn read_encoder(issues: &mut Issues, mut t: Table) -> Option<Encoder> {

@@ -528,6 +528,11 @@ pub struct Joint {
     /// (`[joints.limits] lead_in_deg_s`, optional, below `max_velocity_deg_s`; default 20
     /// deg/s or half the speed limit, whichever is lower), rad/s. See `exo_control::LeadIn`.
     pub lead_in_rad_s: f64,
+    /// Largest distance between a tracking law's reference and the joint while the law
+    /// drives (`[joints.limits] max_following_error_deg`, optional, (0, 360], default 30
+    /// deg), rad: beyond it the angle sensor or the drive is not what the law thinks, and
+    /// the interlock stops the rig (`following_error`).
+    pub max_following_error_rad: f64,
     /// Incremental encoder on the joint axis (`[joints.encoder]`).
     pub encoder: Encoder,
     /// What drives the joint (`[joints.actuator]`).
@@ -1041,6 +1046,9 @@ pub struct SimSensors {
     pub angle_delay_s: f64,
     /// Backlash between the joint and its angle sensor (`backlash_deg`, [0, 10]), rad.
     pub backlash_rad: f64,
+    /// A fault: from this time on the angle reading stops changing, as a frozen encoder's
+    /// (`angle_freezes_at_s`, >= 0, 0 = never), s.
+    pub angle_freezes_at_s: f64,
     /// Torque sensor offset (`torque_offset_nm`, [-100, 100]), N m.
     pub torque_offset_nm: f64,
     /// Torque sensor gain error (`torque_gain_error`, [-0.5, 0.5]), 1.

@@ -234,6 +234,12 @@ pub(crate) fn joint(i: usize, joint: &Joint, sj: &SimJoint, chain: bool) -> Resu
             ),
             ("angle_delay_s", s.angle_delay_s, "s", DELAY),
             ("backlash_rad", s.backlash_rad, "rad", NON_NEGATIVE),
+            (
+                "angle_freezes_at_s",
+                s.angle_freezes_at_s,
+                "s",
+                NON_NEGATIVE,
+            ),
             ("torque_offset_nm", s.torque_offset_nm, "N m", FINITE),
             ("torque_gain_error", s.torque_gain_error, "1", GAIN_ERROR),
             ("torque_noise_nm", s.torque_noise_nm, "N m", NON_NEGATIVE),

@@ -56,6 +56,11 @@ pub(crate) struct SensorChain {
     torque_filtered_nm: f64,
     /// Blending factor of the torque bandwidth per period, `1 - exp(-T 2 pi f)` (1 = none).
     torque_alpha: f64,
+    /// Time of the next sample, s (for `angle_freezes_at_s`).
+    t_s: f64,
+    period_s: f64,
+    /// The angle a frozen sensor keeps showing, rad.
+    frozen_rad: Option<f64>,
 }
 
 /// `x` rounded to a multiple of `step` (unchanged when `step` is 0).
@@ -91,6 +96,9 @@ impl SensorChain {
             torque_delay: DelayLine::new(steps(params.torque_delay_s), params.torque_offset_nm),
             torque_filtered_nm: params.torque_offset_nm,
             torque_alpha,
+            t_s: 0.0,
+            period_s,
+            frozen_rad: None,
             params,
         }
     }
@@ -117,8 +125,15 @@ impl SensorChain {
             let f = (1.0 + p.force_gain_error) * f + p.force_offset_n + p.force_noise_n * z;
             quantise(f, p.force_resolution_n)
         };
+        let angle = quantise(angle, p.angle_resolution_rad);
+        let freezes = p.angle_freezes_at_s > 0.0 && self.t_s >= p.angle_freezes_at_s;
+        self.t_s += self.period_s;
         Measured {
-            q_rad: quantise(angle, p.angle_resolution_rad),
+            q_rad: if freezes {
+                *self.frozen_rad.get_or_insert(angle)
+            } else {
+                angle
+            },
             pressure_pa: pressure.clamp(self.pressure_range_pa.0, self.pressure_range_pa.1),
             torque_nm: torque,
             muscle_forces_n: [

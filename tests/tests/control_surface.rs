@@ -630,9 +630,23 @@ fn push_past_the_limit(rig: &System) -> Value {
     rig.status()
 }
 
+/// The push takes the elbow 65 deg from its hold, past the 30 deg following limit: the limit
+/// tests raise it so that the push reaches the joint limits.
+const FOLLOW_ANY: &str = "joints[elbow].limits.max_following_error_deg=90";
+
+#[test]
+fn an_arm_pushed_off_its_hold_stops_on_the_following_limit() {
+    let mut rig = System::start("following", &[]);
+    rig.start_supervisor(&[]);
+    let status = push_past_the_limit(&rig);
+    assert_eq!(status["stop_cause"], "following_error", "{status}");
+    assert_eq!(status["stop_detected_by"], "exod");
+    assert_eq!(status["stop_joint"], "elbow");
+}
+
 #[test]
 fn the_in_loop_interlock_catches_a_limit_violation() {
-    let mut rig = System::start("interlock", &[]);
+    let mut rig = System::start("interlock", &[FOLLOW_ANY]);
     rig.start_supervisor(&[]);
     let status = push_past_the_limit(&rig);
     assert_eq!(status["stop_cause"], "joint_limit", "{status}");
@@ -642,7 +656,7 @@ fn the_in_loop_interlock_catches_a_limit_violation() {
 
 #[test]
 fn a_tighter_supervisor_limit_catches_it_first_and_the_cause_says_so() {
-    let mut rig = System::start("tighter", &[]);
+    let mut rig = System::start("tighter", &[FOLLOW_ANY]);
     rig.start_supervisor(&["supervisor.joints[0].max_deg=60"]);
     let status = push_past_the_limit(&rig);
     assert_eq!(status["stop_cause"], "supervisor", "{status}");

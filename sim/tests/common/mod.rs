@@ -56,6 +56,7 @@ pub fn virtual_elbow() -> Rig {
                 max_velocity_rad_s: 120.0f64.to_radians(),
             },
             lead_in_rad_s: 20.0f64.to_radians(),
+            max_following_error_rad: 30.0f64.to_radians(),
             encoder: Encoder {
                 counts_per_rev: 10_000,
                 offset_rad: 0.0,
