@@ -42,8 +42,13 @@ impl LeadIn {
         LeadIn {
             gap_rad,
             elapsed_s: 0.0,
-            duration_s: PEAK_SLOPE * gap_rad.abs() / speed_rad_s,
+            duration_s: LeadIn::duration_s(gap_rad, speed_rad_s),
         }
+    }
+
+    /// How long a gap of `gap_rad` takes to close at up to `speed_rad_s`, s.
+    pub fn duration_s(gap_rad: f64, speed_rad_s: f64) -> f64 {
+        PEAK_SLOPE * gap_rad.abs() / speed_rad_s
     }
 
     /// Whether the gap is still closing.

@@ -6,7 +6,7 @@
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use exo_control::{law_available, law_params};
+use exo_control::{JointReference, LeadIn, law_available, law_params};
 use exo_ipc::services::{self, Access, Ipc};
 use exo_ipc::{
     CommandKind, CommandReply, CommandRequest, Heartbeat, IpcError, LAYOUT_VERSION, StateSample,
@@ -303,8 +303,47 @@ impl IpcServer {
                 law.name()
             )));
         }
+        let start = match &command {
+            Command::Trajectory { joint, trajectory } => Some((*joint, trajectory.sample(0.0))),
+            _ => None,
+        };
         self.ask(command)?;
-        Ok(format!("following {text}"))
+        Ok(format!("following {text}{}", self.lead_in_text(start)))
+    }
+
+    /// What the cycle that took a trajectory (of `start`: its joint and first reference,
+    /// `None` for a table) does next, from its sample: the lead-in from the reference in
+    /// force, or what the rig needs first.
+    fn lead_in_text(&self, start: Option<(usize, JointReference)>) -> String {
+        let Some(sample) = self.latest else {
+            return String::new();
+        };
+        match (sample.stop_state, start) {
+            (StopState::Enabled, Some((j, first))) => {
+                let from_rad = sample.joints[j].reference_rad;
+                let gap_rad = first.q_rad - from_rad;
+                if gap_rad.abs() < 0.1f64.to_radians() {
+                    return String::new();
+                }
+                let duration_s = LeadIn::duration_s(gap_rad, self.rig.joints[j].lead_in_rad_s);
+                format!(
+                    "; it leads in from {:.1} deg, {:+.1} deg over {duration_s:.1} s",
+                    from_rad.to_degrees(),
+                    gap_rad.to_degrees()
+                )
+            }
+            (StopState::Enabled, None) => {
+                "; each joint it drives leads in from its reference".into()
+            }
+            (StopState::Disabled, _) => {
+                "; the rig is disabled: exoctl enable leads it in from where the joint is".into()
+            }
+            (StopState::Stopping | StopState::Stopped, _) => {
+                "; a stop is latched: exoctl reset, then exoctl enable leads it in from where \
+                 the joint is"
+                    .into()
+            }
+        }
     }
 
     /// `law.joint.param` -> indices and the joint's unit for it.

@@ -267,10 +267,14 @@ fn exoctl_drives_the_rig_and_every_refusal_says_why() {
         ],
         "no joint 'knee'",
     );
-    rig.ok(&[
-        "traj",
-        "sine:joint=elbow,amp_deg=12.5,offset_deg=17.5,freq_hz=0.05",
-    ]);
+    assert_eq!(
+        rig.ok(&[
+            "traj",
+            "sine:joint=elbow,amp_deg=12.5,offset_deg=17.5,freq_hz=0.05",
+        ]),
+        "following sine:joint=elbow,amp_deg=12.5,offset_deg=17.5,freq_hz=0.05; the rig is \
+         disabled: exoctl enable leads it in from where the joint is\n"
+    );
     rig.ok(&["enable"]);
     let enabled = rig.status();
     assert_eq!(enabled["state"], "enabled");
@@ -396,10 +400,13 @@ fn a_long_parameter_table_is_listed_whole() {
         "mode pid (was fuzzy-zero-force); driving the rig: it holds the arm where it is \
          (exoctl traj moves it)\n"
     );
-    assert_eq!(
-        rig.ok(&["traj", "hold:joint=shoulder1,q_deg=10"]),
-        "following hold:joint=shoulder1,q_deg=10\n"
+    // From where the arm was held to 10 deg, at up to 20 deg/s.
+    let reply = rig.ok(&["traj", "hold:joint=shoulder1,q_deg=10"]);
+    assert!(
+        reply.starts_with("following hold:joint=shoulder1,q_deg=10; it leads in from "),
+        "{reply}"
     );
+    assert!(reply.contains(" s\n"), "{reply}");
 }
 
 /// The ABLE elbow's relaxed forearm, limp, comes to rest on its end stop below the joint's
