@@ -21,6 +21,7 @@ use crate::clock::Clock;
 use crate::following::FollowingCheck;
 use crate::interlock::Interlock;
 use crate::link::{Command, Outcome, Refusal, Reply, RtLink};
+use crate::torque_check::TorqueCheck;
 
 const _: () = assert!(exo_ipc::MAX_JOINTS == MAX_JOINTS);
 
@@ -129,6 +130,9 @@ pub struct Cycle {
     lead_in_rad_s: [f64; MAX_JOINTS],
     interlock: Interlock,
     following: FollowingCheck,
+    torque_check: TorqueCheck,
+    /// Each joint's torque reading of this cycle, N m (the torque check's input).
+    torque_readings_nm: [f64; MAX_JOINTS],
     link: Arc<RtLink>,
     supervisor_required: bool,
     supervisor_timeout_ns: u64,
@@ -227,6 +231,8 @@ impl Cycle {
             }),
             interlock: Interlock::new(rig),
             following: FollowingCheck::new(rig),
+            torque_check: TorqueCheck::new(rig),
+            torque_readings_nm: [0.0; MAX_JOINTS],
             link,
             supervisor_required: rig.supervisor.required,
             supervisor_timeout_ns: (rig.supervisor.heartbeat_timeout_s * 1e9) as u64,
@@ -465,6 +471,23 @@ impl Cycle {
             }
         } else {
             self.following.pause();
+        }
+        if self.interlock.state() == StopState::Enabled {
+            for (reading, state) in self
+                .torque_readings_nm
+                .iter_mut()
+                .zip(&self.law_input.state)
+            {
+                *reading = state.torque_nm;
+            }
+            if let Some(cause) = self
+                .torque_check
+                .check(&self.torque_readings_nm[..n], &self.effort[..n])
+            {
+                self.interlock.trip(cause, &self.effort);
+            }
+        } else {
+            self.torque_check.pause();
         }
         if self.interlock.state() == StopState::Enabled && self.supervisor_silent(deadline_ns) {
             self.interlock

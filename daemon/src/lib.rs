@@ -12,6 +12,7 @@ pub mod plan;
 pub mod rt;
 pub mod signals;
 pub mod summary;
+pub mod torque_check;
 
 pub use clock::{Clock, ManualClock, MonotonicClock};
 pub use cycle::{Cycle, RunLength};

@@ -29,5 +29,6 @@ pub const MAX_JOINTS: usize = 8;
 /// [`JointSample::human_torque_nm`] and [`JointSample::compliance_rad_per_nm`]. v5:
 /// [`StopCause::BusFault`]'s fault and position, [`StopCause::EStop`],
 /// [`LoopStats::bus_errors`] and [`LoopStats::bus_round_trip_ns`]. v6:
-/// [`JointSample::outer_loop_kp`]. v7: [`StopCause::FollowingError`].
+/// [`JointSample::outer_loop_kp`]. v7: [`StopCause::FollowingError`], and
+/// [`StopCause::SensorInvalid`] for a frozen torque sensor too.
 pub const LAYOUT_VERSION: u32 = 7;

@@ -46,7 +46,8 @@ pub enum StopCause {
         /// Joint index.
         joint: u8,
     },
-    /// A sensor reading was not finite or outside its physical range.
+    /// A sensor reading was not finite or outside its physical range, or stood still where
+    /// it had to move (a drive's torque sensor under a changing command).
     SensorInvalid {
         /// Joint index.
         joint: u8,

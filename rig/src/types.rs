@@ -1049,6 +1049,9 @@ pub struct SimSensors {
     /// A fault: from this time on the angle reading stops changing, as a frozen encoder's
     /// (`angle_freezes_at_s`, >= 0, 0 = never), s.
     pub angle_freezes_at_s: f64,
+    /// A fault: from this time on the torque reading stops changing
+    /// (`torque_freezes_at_s`, >= 0, 0 = never), s.
+    pub torque_freezes_at_s: f64,
     /// Torque sensor offset (`torque_offset_nm`, [-100, 100]), N m.
     pub torque_offset_nm: f64,
     /// Torque sensor gain error (`torque_gain_error`, [-0.5, 0.5]), 1.

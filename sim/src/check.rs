@@ -240,6 +240,12 @@ pub(crate) fn joint(i: usize, joint: &Joint, sj: &SimJoint, chain: bool) -> Resu
                 "s",
                 NON_NEGATIVE,
             ),
+            (
+                "torque_freezes_at_s",
+                s.torque_freezes_at_s,
+                "s",
+                NON_NEGATIVE,
+            ),
             ("torque_offset_nm", s.torque_offset_nm, "N m", FINITE),
             ("torque_gain_error", s.torque_gain_error, "1", GAIN_ERROR),
             ("torque_noise_nm", s.torque_noise_nm, "N m", NON_NEGATIVE),

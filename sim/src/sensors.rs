@@ -61,6 +61,8 @@ pub(crate) struct SensorChain {
     period_s: f64,
     /// The angle a frozen sensor keeps showing, rad.
     frozen_rad: Option<f64>,
+    /// The torque a frozen sensor keeps showing, N m.
+    frozen_nm: Option<f64>,
 }
 
 /// `x` rounded to a multiple of `step` (unchanged when `step` is 0).
@@ -99,6 +101,7 @@ impl SensorChain {
             t_s: 0.0,
             period_s,
             frozen_rad: None,
+            frozen_nm: None,
             params,
         }
     }
@@ -126,16 +129,22 @@ impl SensorChain {
             quantise(f, p.force_resolution_n)
         };
         let angle = quantise(angle, p.angle_resolution_rad);
-        let freezes = p.angle_freezes_at_s > 0.0 && self.t_s >= p.angle_freezes_at_s;
+        let frozen = |at_s: f64| at_s > 0.0 && self.t_s >= at_s;
+        let (angle_frozen, torque_frozen) =
+            (frozen(p.angle_freezes_at_s), frozen(p.torque_freezes_at_s));
         self.t_s += self.period_s;
         Measured {
-            q_rad: if freezes {
+            q_rad: if angle_frozen {
                 *self.frozen_rad.get_or_insert(angle)
             } else {
                 angle
             },
             pressure_pa: pressure.clamp(self.pressure_range_pa.0, self.pressure_range_pa.1),
-            torque_nm: torque,
+            torque_nm: if torque_frozen {
+                *self.frozen_nm.get_or_insert(torque)
+            } else {
+                torque
+            },
             muscle_forces_n: [
                 force(truth.muscle_forces_n[0], z.forces[0]),
                 force(truth.muscle_forces_n[1], z.forces[1]),

@@ -378,6 +378,13 @@ fn read_sensors(issues: &mut Issues, mut t: Table) -> Option<SimSensors> {
     let angle_delay = t.opt_f64(issues, "angle_delay_ms", DELAY_MS, "ms", 0.0);
     let backlash = t.opt_f64(issues, "backlash_deg", SMALL_ANGLE_DEG, "deg", 0.0);
     let freezes_at = t.opt_f64(issues, "angle_freezes_at_s", Range::at_least(0.0), "s", 0.0);
+    let torque_freezes_at = t.opt_f64(
+        issues,
+        "torque_freezes_at_s",
+        Range::at_least(0.0),
+        "s",
+        0.0,
+    );
     let torque_offset = t.opt_f64(
         issues,
         "torque_offset_nm",
@@ -428,6 +435,7 @@ fn read_sensors(issues: &mut Issues, mut t: Table) -> Option<SimSensors> {
         angle_delay_s: angle_delay? / 1000.0,
         backlash_rad: backlash?.to_radians(),
         angle_freezes_at_s: freezes_at?,
+        torque_freezes_at_s: torque_freezes_at?,
         torque_offset_nm: torque_offset?,
         torque_gain_error: torque_gain?,
         torque_noise_nm: torque_noise?,

@@ -1,6 +1,6 @@
-//! A sensor that lies stops the rig (`following_error`), in exod's own cycle offline: an
-//! encoder that freezes in mid-motion, on the simulated 5-DOF arm and on the PAM arm of
-//! 000, under pid.
+//! A sensor that lies stops the rig, in exod's own cycle offline: an encoder that freezes
+//! in mid-motion (`following_error`), on the simulated 5-DOF arm and on the PAM arm of 000,
+//! under pid; a drive's torque sensor that freezes (`sensor_invalid`), on the 5-DOF arm.
 
 mod common;
 
@@ -78,5 +78,63 @@ fn an_encoder_that_freezes_in_mid_motion_stops_the_rig() {
             (t_s - t).abs() < 2.5e-3,
             "{file}: stopped at {t_s} s, the path says {t} s"
         );
+    }
+}
+
+/// Runs the 5-DOF arm under `law` for 15 s with shoulder1's torque sensor frozen at
+/// [`FREEZE_S`]: the stop (time, cause) and how far shoulder1 moved from its angle at the
+/// freeze until then, deg.
+fn frozen_torque_run(law: LawKind, trajectories: &[&str]) -> (Option<(f64, StopCause)>, f64) {
+    let freeze = format!("sim.joints[shoulder1].sensors.torque_freezes_at_s={FREEZE_S}");
+    let rig = rig("upper-limb-5dof-torque.toml", &[freeze]);
+    let mut offline = Offline::new(&rig, law, RunLength::UntilSignal, trajectories).unwrap();
+    offline.command(Command::Enable).unwrap();
+    let (mut at_freeze, mut moved): (Option<f64>, f64) = (None, 0.0);
+    for k in 0..15_000 {
+        let t_s = k as f64 * 1e-3;
+        let sample = common::newest_sample(&mut offline);
+        let q_deg = sample.joints[0].q_rad.to_degrees();
+        if t_s >= FREEZE_S {
+            let from = *at_freeze.get_or_insert(q_deg);
+            moved = moved.max((q_deg - from).abs());
+        }
+        if sample.stop_state != StopState::Enabled && k > 0 {
+            return (Some((t_s, sample.stop_cause)), moved);
+        }
+    }
+    (None, moved)
+}
+
+/// The drive's torque sensor freezes: under fuzzy-zero-force, whose loop closes on it, the
+/// command moves at once and the rig stops 20 cycles after the freeze, the arm still where
+/// it was; under pid, which does not read it, once its command has spanned 2 N m (5 % of
+/// the 40 N m drive) with the sine.
+#[test]
+fn a_torque_sensor_that_freezes_stops_the_rig() {
+    let sine = "sine:joint=shoulder1,amp_deg=10,offset_deg=0,freq_hz=0.2";
+    for (law, trajectories, within_s) in [
+        (LawKind::FuzzyZeroForce, vec![], 0.025),
+        (LawKind::Pid, vec![sine], 1.0),
+    ] {
+        let (stop, moved_deg) = frozen_torque_run(law, &trajectories);
+        println!(
+            "{}: {stop:?}, shoulder1 moved {moved_deg:.2} deg",
+            law.name()
+        );
+        let (t_s, cause) = stop.expect("a stop");
+        assert_eq!(
+            cause,
+            StopCause::SensorInvalid { joint: 0 },
+            "{}",
+            law.name()
+        );
+        assert!(
+            t_s > FREEZE_S && t_s < FREEZE_S + within_s,
+            "{}: at {t_s} s",
+            law.name()
+        );
+        if law == LawKind::FuzzyZeroForce {
+            assert!(moved_deg < 0.1, "{moved_deg}");
+        }
     }
 }
