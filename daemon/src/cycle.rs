@@ -131,8 +131,6 @@ pub struct Cycle {
     interlock: Interlock,
     following: FollowingCheck,
     torque_check: TorqueCheck,
-    /// Each joint's torque reading of this cycle, N m (the torque check's input).
-    torque_readings_nm: [f64; MAX_JOINTS],
     link: Arc<RtLink>,
     supervisor_required: bool,
     supervisor_timeout_ns: u64,
@@ -232,7 +230,6 @@ impl Cycle {
             interlock: Interlock::new(rig),
             following: FollowingCheck::new(rig),
             torque_check: TorqueCheck::new(rig),
-            torque_readings_nm: [0.0; MAX_JOINTS],
             link,
             supervisor_required: rig.supervisor.required,
             supervisor_timeout_ns: (rig.supervisor.heartbeat_timeout_s * 1e9) as u64,
@@ -473,16 +470,9 @@ impl Cycle {
             self.following.pause();
         }
         if self.interlock.state() == StopState::Enabled {
-            for (reading, state) in self
-                .torque_readings_nm
-                .iter_mut()
-                .zip(&self.law_input.state)
-            {
-                *reading = state.torque_nm;
-            }
             if let Some(cause) = self
                 .torque_check
-                .check(&self.torque_readings_nm[..n], &self.effort[..n])
+                .check(&self.law_input.state[..n], &self.effort[..n])
             {
                 self.interlock.trip(cause, &self.effort);
             }

@@ -7,6 +7,7 @@
 //! frozen, it would read the person's push as constant and the law would drive the arm
 //! away. Checked while the rig is enabled, under every law.
 
+use exo_control::JointState;
 use exo_ipc::StopCause;
 use exo_rig::{Actuator, MAX_JOINTS, Rig};
 
@@ -55,13 +56,15 @@ impl TorqueCheck {
         self.still_cycles = [0; MAX_JOINTS];
     }
 
-    /// The first joint whose torque reading stood still while `commands_nm` (the drives'
-    /// commands) spanned its limit, as a stop cause.
-    pub fn check(&mut self, readings_nm: &[f64], commands_nm: &[f64]) -> Option<StopCause> {
-        let n = readings_nm.len().min(commands_nm.len()).min(MAX_JOINTS);
+    /// The first joint whose torque reading (in `joints`) stood still while `commands_nm`
+    /// (the drives' commands) spanned its limit, as a stop cause.
+    pub fn check(&mut self, joints: &[JointState], commands_nm: &[f64]) -> Option<StopCause> {
+        let n = joints.len().min(commands_nm.len()).min(MAX_JOINTS);
         let mut found = None;
         let mut readings = [0.0; MAX_JOINTS];
-        readings[..n].copy_from_slice(&readings_nm[..n]);
+        for (reading, joint) in readings.iter_mut().zip(&joints[..n]) {
+            *reading = joint.torque_nm;
+        }
         for j in 0..n {
             let command = commands_nm[j];
             let still = self.previous.is_some_and(|before| readings[j] == before[j]);
@@ -88,6 +91,19 @@ impl TorqueCheck {
 mod tests {
     use super::*;
 
+    /// `check` of joints reading `readings_nm`.
+    fn step(
+        check: &mut TorqueCheck,
+        readings_nm: &[f64; 2],
+        commands_nm: &[f64; 2],
+    ) -> Option<StopCause> {
+        let joints = readings_nm.map(|torque_nm| JointState {
+            torque_nm,
+            ..JointState::default()
+        });
+        check.check(&joints, commands_nm)
+    }
+
     fn check_of(limit_nm: f64) -> TorqueCheck {
         let mut limits = [f64::INFINITY; MAX_JOINTS];
         limits[1] = limit_nm;
@@ -104,15 +120,15 @@ mod tests {
         // Joint 1's drive, 2 N m of travel; joint 0 has no torque sensor (never trips).
         // One cycle of a repeated reading while the command jumps 3 N m is no proof.
         let mut check = check_of(2.0);
-        check.check(&[0.0, 1.0], &[0.0, 0.0]);
-        assert_eq!(check.check(&[0.0, 1.0], &[0.0, 3.0]), None);
+        step(&mut check, &[0.0, 1.0], &[0.0, 0.0]);
+        assert_eq!(step(&mut check, &[0.0, 1.0], &[0.0, 3.0]), None);
         // Twenty cycles of the same reading while the command climbs 0.1 N m a cycle: it
         // trips once both hold, at the 21st cycle (2.1 N m).
         let mut check = check_of(2.0);
         let mut tripped = None;
         for k in 0..40 {
             let command = 0.1 * k as f64;
-            if check.check(&[0.0, 1.0], &[command, command]).is_some() {
+            if step(&mut check, &[0.0, 1.0], &[command, command]).is_some() {
                 tripped = Some(k);
                 break;
             }
@@ -122,20 +138,20 @@ mod tests {
         let mut check = check_of(2.0);
         for k in 0..1000 {
             let jitter = if k % 2 == 0 { 0.1 } else { -0.1 };
-            assert_eq!(check.check(&[0.0, 1.0], &[0.0, 1.0 + jitter]), None);
+            assert_eq!(step(&mut check, &[0.0, 1.0], &[0.0, 1.0 + jitter]), None);
         }
         // A reading that changes resets the span, and so does a pause.
         let mut check = check_of(2.0);
         for k in 0..100 {
             let command = 0.5 * k as f64;
-            assert_eq!(check.check(&[0.0, command], &[0.0, command]), None);
+            assert_eq!(step(&mut check, &[0.0, command], &[0.0, command]), None);
         }
         for _ in 0..30 {
-            check.check(&[0.0, 7.0], &[0.0, 0.0]);
+            step(&mut check, &[0.0, 7.0], &[0.0, 0.0]);
         }
-        check.check(&[0.0, 7.0], &[0.0, 1.9]);
+        step(&mut check, &[0.0, 7.0], &[0.0, 1.9]);
         check.pause();
-        assert_eq!(check.check(&[0.0, 7.0], &[0.0, 3.0]), None);
-        assert_eq!(check.check(&[0.0, 7.0], &[0.0, 4.5]), None);
+        assert_eq!(step(&mut check, &[0.0, 7.0], &[0.0, 3.0]), None);
+        assert_eq!(step(&mut check, &[0.0, 7.0], &[0.0, 4.5]), None);
     }
 }
