@@ -10,8 +10,8 @@
 //! - the reference has travelled a third of the limit while the angle reading did not
 //!   change by a single count (a frozen encoder: its angle may stay close to a small
 //!   motion's reference while the law winds up and drives the real arm away). A joint
-//!   that sticks at a reversal (a muscle's braid) stays put for a few degrees of the
-//!   reference at most.
+//!   that sticks at a reversal (a muscle's braid) moves a count again well within that:
+//!   no shipped rig's 10 s run under pid stops (ctl/tests/every_rig_runs.rs).
 
 use exo_control::{JointReference, JointState};
 use exo_ipc::StopCause;
