@@ -137,7 +137,7 @@ impl IpcServer {
         let text = request.text.as_str();
         let result = match request.kind {
             CommandKind::Mode => self.mode(text),
-            CommandKind::Enable => self.ask(Command::Enable).map(|_| "enabled".into()),
+            CommandKind::Enable => self.enable(),
             CommandKind::Disable => self.ask(Command::Disable).map(|_| "disabled".into()),
             CommandKind::Stop => self.stop(request.stop_cause),
             CommandKind::Reset => self.ask(Command::Reset).map(|_| "reset".into()),
@@ -275,6 +275,18 @@ impl IpcServer {
             }
         };
         Ok(format!("mode {name} ({was}){next}"))
+    }
+
+    fn enable(&mut self) -> Result<String, Refused> {
+        let was_enabled = self
+            .latest
+            .is_some_and(|sample| sample.stop_state == StopState::Enabled);
+        self.ask(Command::Enable)?;
+        Ok(if was_enabled {
+            "enabled (already)".into()
+        } else {
+            "enabled: each joint holds where it is, or leads in to its trajectory from there".into()
+        })
     }
 
     fn stop(&mut self, cause: StopCause) -> Result<String, Refused> {

@@ -275,7 +275,11 @@ fn exoctl_drives_the_rig_and_every_refusal_says_why() {
         "following sine:joint=elbow,amp_deg=12.5,offset_deg=17.5,freq_hz=0.05; the rig is \
          disabled: exoctl enable leads it in from where the joint is\n"
     );
-    rig.ok(&["enable"]);
+    assert_eq!(
+        rig.ok(&["enable"]),
+        "enabled: each joint holds where it is, or leads in to its trajectory from there\n"
+    );
+    assert_eq!(rig.ok(&["enable"]), "enabled (already)\n");
     let enabled = rig.status();
     assert_eq!(enabled["state"], "enabled");
     assert_eq!(enabled["mode"], "pid");
