@@ -24,7 +24,6 @@ const FROZEN_TRAVEL_SHARE: f64 = 1.0 / 3.0;
 /// Per-joint state of the following check.
 #[derive(Debug, Clone)]
 pub struct FollowingCheck {
-    joint_count: usize,
     /// Each joint's `max_following_error_deg`, rad.
     limit_rad: [f64; MAX_JOINTS],
     /// The previous checked cycle's angle reading and reference, rad; `None` when the
@@ -42,7 +41,6 @@ impl FollowingCheck {
             *limit = joint.max_following_error_rad;
         }
         FollowingCheck {
-            joint_count: rig.joints.len(),
             limit_rad,
             previous: None,
             travel_rad: [0.0; MAX_JOINTS],
@@ -62,7 +60,7 @@ impl FollowingCheck {
         references: &[JointReference],
         joints: &[JointState],
     ) -> Option<StopCause> {
-        let n = self.joint_count.min(references.len()).min(joints.len());
+        let n = references.len().min(joints.len()).min(MAX_JOINTS);
         let mut found = None;
         let mut q_now = [0.0; MAX_JOINTS];
         let mut reference_now = [0.0; MAX_JOINTS];
@@ -95,7 +93,6 @@ mod tests {
         let mut limit_rad = [f64::INFINITY; MAX_JOINTS];
         limit_rad[0] = limit_deg.to_radians();
         FollowingCheck {
-            joint_count: 1,
             limit_rad,
             previous: None,
             travel_rad: [0.0; MAX_JOINTS],

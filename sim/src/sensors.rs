@@ -56,7 +56,7 @@ pub(crate) struct SensorChain {
     torque_filtered_nm: f64,
     /// Blending factor of the torque bandwidth per period, `1 - exp(-T 2 pi f)` (1 = none).
     torque_alpha: f64,
-    /// Time of the next sample, s (for `angle_freezes_at_s`).
+    /// Time of the next sample, s (for the `*_freezes_at_s` faults).
     t_s: f64,
     period_s: f64,
     /// The angle a frozen sensor keeps showing, rad.
