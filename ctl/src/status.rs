@@ -7,7 +7,7 @@
 use std::fmt::Write as _;
 use std::time::{Duration, Instant};
 
-use exo_ipc::{StateSample, StopCause, StopState};
+use exo_ipc::{StateSample, StopCause, StopState, SupervisorCheck};
 use exo_rig::LawKind;
 use serde::Serialize;
 
@@ -248,7 +248,10 @@ impl StatusReport {
         if self.stop_law.is_some() {
             text.push_str(": the control law met a non-finite value; its command was not sent");
         }
-        if self.stop_cause == (StopCause::FollowingError { joint: 0 }).name() {
+        let following = SupervisorCheck::FollowingError.name();
+        if self.stop_cause == (StopCause::FollowingError { joint: 0 }).name()
+            || self.supervisor_check == Some(following)
+        {
             text.push_str(
                 ": the joint did not follow its reference (further behind than its \
                  max_following_error_deg, or its angle reading stood still while the \
@@ -700,6 +703,21 @@ mod tests {
             "{text}"
         );
         assert!(text.contains("check its encoder and its drive"), "{text}");
+        // The supervisor's own following check says the same.
+        s.stop_cause = StopCause::Supervisor {
+            check: SupervisorCheck::FollowingError,
+            joint: 0,
+        };
+        let text = StatusReport::new("r", &elbow_and_wrist(), &s, 9_000_000_000)
+            .unwrap()
+            .render(None);
+        assert!(
+            text.contains(
+                "supervisor (detected by exo-supervisor, check following_error, joint elbow): \
+                 the joint did not follow its reference"
+            ),
+            "{text}"
+        );
     }
 
     #[test]

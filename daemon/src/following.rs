@@ -15,11 +15,7 @@
 
 use exo_control::{JointReference, JointState};
 use exo_ipc::StopCause;
-use exo_rig::{MAX_JOINTS, Rig};
-
-/// The reference's travel without a change of the angle reading that counts as a frozen
-/// sensor, as a share of the joint's `max_following_error_deg`.
-const FROZEN_TRAVEL_SHARE: f64 = 1.0 / 3.0;
+use exo_rig::{FROZEN_TRAVEL_SHARE, MAX_JOINTS, Rig};
 
 /// Per-joint state of the following check.
 #[derive(Debug, Clone)]

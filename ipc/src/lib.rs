@@ -2,7 +2,7 @@
 //!
 //! Message types are `repr(C)`, `Copy` and free of pointers so they cross shared memory as
 //! they are (iceoryx2 zero-copy). Each carries [`LAYOUT_VERSION`] in its fields and in its
-//! iceoryx2 type name (`exo.StateSample.v7`, ...): a peer built with another layout cannot
+//! iceoryx2 type name (`exo.StateSample.v8`, ...): a peer built with another layout cannot
 //! open the service, and is told so ([`IpcError::LayoutMismatch`]).
 
 mod command;
@@ -30,5 +30,6 @@ pub const MAX_JOINTS: usize = 8;
 /// [`StopCause::BusFault`]'s fault and position, [`StopCause::EStop`],
 /// [`LoopStats::bus_errors`] and [`LoopStats::bus_round_trip_ns`]. v6:
 /// [`JointSample::outer_loop_kp`]. v7: [`StopCause::FollowingError`], and
-/// [`StopCause::SensorInvalid`] for a frozen torque sensor too.
-pub const LAYOUT_VERSION: u32 = 7;
+/// [`StopCause::SensorInvalid`] for a frozen torque sensor too. v8:
+/// [`SupervisorCheck::FollowingError`].
+pub const LAYOUT_VERSION: u32 = 8;

@@ -137,6 +137,10 @@ pub enum SupervisorCheck {
     SequenceGap = 4,
     /// No sample for longer than the staleness limit.
     Stale = 5,
+    /// A joint that did not follow its reference under a law that tracks references:
+    /// further from it than the supervisor's `max_following_error_deg`, or its angle
+    /// reading unchanged while the reference travelled a third of that.
+    FollowingError = 6,
 }
 
 impl SupervisorCheck {
@@ -149,6 +153,7 @@ impl SupervisorCheck {
             SupervisorCheck::NotFinite => "not_finite",
             SupervisorCheck::SequenceGap => "sequence_gap",
             SupervisorCheck::Stale => "stale",
+            SupervisorCheck::FollowingError => "following_error",
         }
     }
 }

@@ -59,6 +59,10 @@ pub struct SupervisorConfig {
     /// The supervisor's own limits per joint, in joint order (`[[supervisor.joints]]`, matched
     /// by `name`; a joint or a key not listed takes the joint's own limit).
     pub limits: Vec<JointLimits>,
+    /// The supervisor's own following limit per joint, in joint order, under the laws that
+    /// track references (`[[supervisor.joints]] max_following_error_deg`, (0, 360]; default
+    /// the joint's own `[joints.limits] max_following_error_deg`), rad.
+    pub max_following_error_rad: Vec<f64>,
     /// Commands run on events (`[supervisor.hooks]`).
     pub hooks: SupervisorHooks,
 }
@@ -531,7 +535,8 @@ pub struct Joint {
     /// Largest distance between a tracking law's reference and the joint while the law
     /// drives (`[joints.limits] max_following_error_deg`, optional, (0, 360], default 30
     /// deg), rad: beyond it the angle sensor or the drive is not what the law thinks, and
-    /// the interlock stops the rig (`following_error`).
+    /// the interlock stops the rig (`following_error`). So does a reference that travels
+    /// [`FROZEN_TRAVEL_SHARE`] of it while the angle reading stands still.
     pub max_following_error_rad: f64,
     /// Incremental encoder on the joint axis (`[joints.encoder]`).
     pub encoder: Encoder,
@@ -557,6 +562,11 @@ pub struct Joint {
     /// (`[joints.impedance]`, optional; `pam_pair` joints only).
     pub impedance: Option<Impedance>,
 }
+
+/// The reference's travel, as a share of a joint's `max_following_error_deg`, without a
+/// change of the angle reading that counts as a frozen sensor (exod's following check and
+/// exo-supervisor's).
+pub const FROZEN_TRAVEL_SHARE: f64 = 1.0 / 3.0;
 
 /// Joint limits, checked by the in-loop interlock.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -137,6 +137,50 @@ fn missing_entry_keys_default_to_the_joints_own_limits() {
 }
 
 #[test]
+fn the_following_limit_defaults_to_the_joints_own_and_an_entry_sets_its_own() {
+    // The joint's own: 30 deg when [joints.limits] gives none.
+    let rig = parse_ok(&text_of(ELBOW), &[]);
+    assert_eq!(rig.joints[0].max_following_error_rad, 30.0f64.to_radians());
+    assert_eq!(
+        rig.supervisor.max_following_error_rad,
+        [rig.joints[0].max_following_error_rad]
+    );
+    let rig = parse_ok(
+        &elbow_without_supervisor(),
+        &["joints[elbow].limits.max_following_error_deg=12"],
+    );
+    assert_eq!(
+        rig.supervisor.max_following_error_rad,
+        [12.0f64.to_radians()]
+    );
+    // An entry's own, beside the in-loop one.
+    let text = elbow_with(&[(
+        ELBOW_SUPERVISOR_JOINT,
+        "name = \"elbow\"\nmax_following_error_deg = 15\n\n[supervisor.hooks]",
+    )]);
+    let rig = parse_ok(&text, &[]);
+    assert_eq!(
+        rig.supervisor.max_following_error_rad,
+        [15.0f64.to_radians()]
+    );
+    assert_eq!(rig.joints[0].max_following_error_rad, 30.0f64.to_radians());
+    // Out of range, it is reported at the entry with its unit.
+    let text = elbow_with(&[(
+        ELBOW_SUPERVISOR_JOINT,
+        "name = \"elbow\"\nmax_following_error_deg = 0\n\n[supervisor.hooks]",
+    )]);
+    assert_eq!(
+        issues(&text, &[]),
+        [at(
+            &text,
+            "max_following_error_deg = 0",
+            "supervisor.joints[0].max_following_error_deg: must be in (0, 360] \
+             deg (got 0)"
+        )]
+    );
+}
+
+#[test]
 fn hooks_are_argv_arrays_and_ms_become_s() {
     let text = elbow_with(&[
         (

@@ -13,6 +13,8 @@ use std::fmt;
 use exo_ipc::{LAYOUT_VERSION, MAX_JOINTS, StateSample, StopState, SupervisorCheck};
 use exo_rig::JointLimits;
 
+use crate::following::{FollowingWatch, NotFollowing};
+
 /// One problem the checker found.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
@@ -65,6 +67,8 @@ pub enum Finding {
         /// Time since the newest sample, ns.
         age_ns: u64,
     },
+    /// A joint that does not follow its reference under a law that tracks references.
+    NotFollowing(NotFollowing),
 }
 
 impl Finding {
@@ -79,6 +83,7 @@ impl Finding {
             Finding::VelocityLimit { .. } => SupervisorCheck::VelocityLimit,
             Finding::SequenceGap { .. } => SupervisorCheck::SequenceGap,
             Finding::Stale { .. } => SupervisorCheck::Stale,
+            Finding::NotFollowing(_) => SupervisorCheck::FollowingError,
         }
     }
 
@@ -87,7 +92,10 @@ impl Finding {
         match self {
             Finding::NotFinite { joint, .. }
             | Finding::JointLimit { joint, .. }
-            | Finding::VelocityLimit { joint, .. } => joint,
+            | Finding::VelocityLimit { joint, .. }
+            | Finding::NotFollowing(
+                NotFollowing::Behind { joint, .. } | NotFollowing::Frozen { joint, .. },
+            ) => joint,
             _ => u8::MAX,
         }
     }
@@ -124,6 +132,17 @@ impl fmt::Display for Finding {
                 "no state sample for {:.1} ms while the rig is enabled or stopping",
                 age_ns as f64 / 1e6
             ),
+            Finding::NotFollowing(NotFollowing::Behind { joint, error_rad }) => write!(
+                f,
+                "joint {joint}: {:.3} deg from its reference, beyond the supervisor's \
+                 following limit",
+                error_rad.abs().to_degrees()
+            ),
+            Finding::NotFollowing(NotFollowing::Frozen { joint, travel_rad }) => write!(
+                f,
+                "joint {joint}: angle reading unchanged while its reference travelled {:.3} deg",
+                travel_rad.to_degrees()
+            ),
         }
     }
 }
@@ -132,7 +151,8 @@ impl fmt::Display for Finding {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Verdict {
     /// What is wrong with the sample itself (layout, joint count, finite, position,
-    /// velocity): the first problem found, in joint order. This is "violation present".
+    /// velocity, following): the first problem found, in that order and then joint order.
+    /// This is "violation present".
     pub sample: Option<Finding>,
     /// What is wrong with its place in the stream (a sequence gap).
     pub sequence: Option<Finding>,
@@ -169,17 +189,24 @@ struct LastSeen {
 #[derive(Debug, Clone)]
 pub struct Checker {
     limits: Vec<JointLimits>,
+    following: FollowingWatch,
     stale_after_ns: u64,
     last: Option<LastSeen>,
     last_tick_ns: Option<u64>,
 }
 
 impl Checker {
-    /// Checks against `limits` (one per rig joint, in joint order, at most
-    /// [`MAX_JOINTS`]); a stream silent for `stale_after_s` (s, > 0) while enabled is stale.
-    pub fn new(limits: &[JointLimits], stale_after_s: f64) -> Checker {
+    /// Checks against `limits` and `max_following_error_rad` (rad; one of each per rig
+    /// joint, in joint order, at most [`MAX_JOINTS`]); a stream silent for `stale_after_s`
+    /// (s, > 0) while enabled is stale.
+    pub fn new(
+        limits: &[JointLimits],
+        max_following_error_rad: &[f64],
+        stale_after_s: f64,
+    ) -> Checker {
         Checker {
             limits: limits[..limits.len().min(MAX_JOINTS)].to_vec(),
+            following: FollowingWatch::new(max_following_error_rad),
             stale_after_ns: (stale_after_s * 1e9) as u64,
             last: None,
             last_tick_ns: None,
@@ -215,13 +242,23 @@ impl Checker {
             }
             Some(_) => None,
         };
+        let contiguous = self.last.is_some() && sequence.is_none();
         self.last = Some(LastSeen {
             sequence: sample.sequence,
             stop_state: sample.stop_state,
             received_ns: now_ns,
         });
+        let own = self.sample_violation(sample);
+        let following = if own.is_none() {
+            self.following.check(sample, contiguous)
+        } else {
+            // A sample with a problem of its own is not judged on following (it may not be
+            // finite): the travel starts afresh after it.
+            self.following.forget();
+            None
+        };
         Verdict {
-            sample: self.sample_violation(sample),
+            sample: own.or(following.map(Finding::NotFollowing)),
             sequence,
         }
     }
@@ -327,7 +364,7 @@ mod tests {
     }
 
     fn checker() -> Checker {
-        Checker::new(&limits(), 0.050)
+        Checker::new(&limits(), &[10.0f64.to_radians(); 2], 0.050)
     }
 
     /// A healthy enabled sample: both joints at 20 deg, at rest.

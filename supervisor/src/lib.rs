@@ -12,16 +12,19 @@
 //! | module | job |
 //! |---|---|
 //! | [`checker`] | the checks, pure: sample in, findings out |
+//! | [`following`] | the following check, the one that needs the samples before |
 //! | [`supervision`] | the decisions: latch, stop requests, hooks, heartbeat contents |
 //! | [`hooks`] | running the rig's hook commands, with timeouts, off the loop |
 //! | [`run`](mod@run) | the loop: iceoryx2 ports, clock, heartbeat schedule |
 
 pub mod checker;
+pub mod following;
 pub mod hooks;
 pub mod run;
 pub mod supervision;
 
 pub use checker::{Checker, Finding, Staleness, Verdict};
+pub use following::NotFollowing;
 pub use hooks::{HookContext, HookEvent, HookOutcome, HookRunner, run_hook};
 pub use run::{Exit, RunOptions, SupervisorError, monotonic_ns, run};
 pub use supervision::{Action, Supervision};

@@ -67,7 +67,11 @@ impl Supervision {
     /// Supervision of `rig` with its `[supervisor]` limits.
     pub fn new(rig: &Rig) -> Supervision {
         Supervision {
-            checker: Checker::new(&rig.supervisor.limits, rig.supervisor.stale_after_s),
+            checker: Checker::new(
+                &rig.supervisor.limits,
+                &rig.supervisor.max_following_error_rad,
+                rig.supervisor.stale_after_s,
+            ),
             joint_names: rig.joints.iter().map(|j| j.name.clone()).collect(),
             latched: None,
             violation_present: false,
@@ -351,6 +355,38 @@ mod tests {
             (SupervisorCheck::JointLimit, 0)
         );
         assert!(hb.violation_present);
+    }
+
+    #[test]
+    fn a_joint_behind_its_reference_under_pid_is_stopped_and_released_after_the_stop() {
+        // The elbow's own following limit, 30 deg by default (virtual-elbow.toml sets none).
+        let mut sup = Supervision::new(&rig());
+        let mut actions = Vec::new();
+        let behind = |sequence, state, q_deg, reference_deg: f64| {
+            let mut s = sample(sequence, state, q_deg);
+            s.joints[0].reference_rad = reference_deg.to_radians();
+            s
+        };
+        sup.on_sample(&behind(0, StopState::Enabled, 10.0, 39.5), 0, &mut actions);
+        assert!(actions.is_empty(), "29.5 deg behind is inside: {actions:?}");
+        sup.on_sample(&behind(1, StopState::Enabled, 10.0, 40.5), MS, &mut actions);
+        assert!(
+            matches!(actions[0], Action::SendStop(f) if f.check() == SupervisorCheck::FollowingError && f.joint() == 0),
+            "{actions:?}"
+        );
+        assert!(matches!(&actions[1], Action::Hook { cause, .. } if cause == "following_error"));
+        assert_eq!(sup.heartbeat(0, 0).latched, SupervisorCheck::FollowingError);
+        // Stopped, the arm is still 30.5 deg from the stale reference: no motion is driven,
+        // so nothing is present, and the operator's reset clears the latch.
+        for (k, state) in [StopState::Stopping, StopState::Stopped, StopState::Disabled]
+            .into_iter()
+            .enumerate()
+        {
+            let k = k as u64 + 2;
+            sup.on_sample(&behind(k, state, 10.0, 40.5), k * MS, &mut actions);
+            assert!(!sup.violation_present(), "{state:?}");
+        }
+        assert_eq!(sup.latched(), None);
     }
 
     #[test]

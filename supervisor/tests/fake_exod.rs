@@ -91,6 +91,47 @@ fn sample_beyond_the_supervisor_limit_stops_the_rig_and_latches() {
 }
 
 #[test]
+fn an_angle_that_stands_still_while_the_pid_reference_moves_stops_the_rig() {
+    // A frozen encoder under pid (the sample's mode 0): the reading stays at 20 deg while
+    // the reference moves 0.05 deg a sample. With the supervisor's 6 deg following limit,
+    // 2 deg of travel (40 samples) trip it, long before the reference is 6 deg away.
+    let rig = test_rig(
+        "frozen",
+        &[PATIENT, "supervisor.joints[0].max_following_error_deg=6"],
+    );
+    let watch = HeartbeatWatch::new(&rig.name);
+    let mut exod = FakeExod::new(&rig.name, watch);
+    let (supervisor, stop) = start_supervisor(&rig);
+    exod.await_checking(50);
+    assert!(
+        exod.stops().is_empty(),
+        "a joint on its reference caused a stop"
+    );
+
+    let mut reference_deg = exod.q_deg;
+    let started = Instant::now();
+    while exod.stops().is_empty() {
+        assert!(started.elapsed() < LONG, "no Stop for a frozen reading");
+        reference_deg += 0.05;
+        exod.reference_deg = Some(reference_deg);
+        exod.tick();
+    }
+    assert_eq!(
+        exod.stops(),
+        [StopCause::Supervisor {
+            check: SupervisorCheck::FollowingError,
+            joint: 0
+        }]
+    );
+    let travelled = reference_deg - exod.q_deg;
+    assert!(
+        (2.0..6.0).contains(&travelled),
+        "stopped after {travelled:.2} deg of travel"
+    );
+    stop_supervisor(supervisor, &stop);
+}
+
+#[test]
 fn heartbeats_run_while_waiting_for_exod_and_silence_while_enabled_is_stale() {
     // 300 ms: far above a scheduling hiccup of the test threads, still quick to reach.
     let rig = test_rig("stale", &["supervisor.stale_after_ms=300"]);

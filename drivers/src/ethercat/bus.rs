@@ -203,6 +203,10 @@ impl EtherCatBus {
                 // Start-up frames may take the VM's worst round trips; the cycle has its own
                 // deadline, the rig file's `reply_timeout_us`.
                 pdu: Duration::from_millis(20),
+                // The SII read polls the EEPROM's busy flag; ethercrab's 10 ms default is
+                // shorter than one start-up frame may take here (a SubDevice emulator on a
+                // loaded 2-core VM failed it: "timeout: EEPROM"). Start-up only.
+                eeprom: Duration::from_millis(200),
                 state_transition: Duration::from_nanos(segment.startup_timeout_ns),
                 ..Timeouts::default()
             },

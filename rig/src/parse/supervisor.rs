@@ -1,12 +1,20 @@
 //! `[supervisor]`: the settings of `exo-supervisor`, with its own copy of the joint limits.
 //!
 //! The whole section is optional. A `[[supervisor.joints]]` entry names a joint of
-//! `[[joints]]`; each of its limits is optional and falls back to that joint's own limit, so
-//! an absent section (or an absent entry) gives the supervisor exactly the in-loop limits.
+//! `[[joints]]`; each of its limits (position, speed, following) is optional and falls back
+//! to that joint's own limit, so an absent section (or an absent entry) gives the supervisor
+//! exactly the in-loop limits.
 
 use super::reader::{Issues, Range, Table, TableArray};
 use super::{JointParts, unknown_joint_reason};
 use crate::types::{JointLimits, SupervisorConfig, SupervisorHooks};
+
+/// The limits of one joint as the supervisor checks them.
+#[derive(Clone, Copy)]
+struct SupervisedJoint {
+    limits: JointLimits,
+    max_following_error_rad: f64,
+}
 
 /// `heartbeat_period_ms` when absent.
 const DEFAULT_HEARTBEAT_PERIOD_MS: f64 = 10.0;
@@ -25,21 +33,42 @@ pub(super) fn read_supervisor_if_any(
 ) -> Option<SupervisorConfig> {
     match top.maybe_table(issues, "supervisor")? {
         Some(table) => read_supervisor(issues, table, joints),
-        None => Some(SupervisorConfig {
-            required: false,
-            heartbeat_period_s: DEFAULT_HEARTBEAT_PERIOD_MS / 1000.0,
-            heartbeat_timeout_s: DEFAULT_HEARTBEAT_TIMEOUT_MS / 1000.0,
-            stale_after_s: DEFAULT_STALE_AFTER_MS / 1000.0,
-            limits: joint_limits(joints)?,
-            hooks: default_hooks(),
-        }),
+        None => {
+            let (limits, max_following_error_rad) = split(&joint_limits(joints)?);
+            Some(SupervisorConfig {
+                required: false,
+                heartbeat_period_s: DEFAULT_HEARTBEAT_PERIOD_MS / 1000.0,
+                heartbeat_timeout_s: DEFAULT_HEARTBEAT_TIMEOUT_MS / 1000.0,
+                stale_after_s: DEFAULT_STALE_AFTER_MS / 1000.0,
+                limits,
+                max_following_error_rad,
+                hooks: default_hooks(),
+            })
+        }
     }
+}
+
+/// The position and speed limits, and the following limits, of `joints`, each in joint
+/// order.
+fn split(joints: &[SupervisedJoint]) -> (Vec<JointLimits>, Vec<f64>) {
+    joints
+        .iter()
+        .map(|j| (j.limits, j.max_following_error_rad))
+        .unzip()
+}
+
+/// The joint's own limits; `None` when they are invalid (reported at the joint).
+fn own_limits(joint: &JointParts) -> Option<SupervisedJoint> {
+    Some(SupervisedJoint {
+        limits: joint.limits?,
+        max_following_error_rad: joint.max_following_error_rad?,
+    })
 }
 
 /// The joints' own limits, in joint order; `None` when one of them is invalid (reported at
 /// the joint).
-fn joint_limits(joints: &[JointParts]) -> Option<Vec<JointLimits>> {
-    joints.iter().map(|joint| joint.limits).collect()
+fn joint_limits(joints: &[JointParts]) -> Option<Vec<SupervisedJoint>> {
+    joints.iter().map(own_limits).collect()
 }
 
 fn default_hooks() -> SupervisorHooks {
@@ -83,12 +112,14 @@ fn read_supervisor(
         None => None,
     };
     t.finish(issues);
+    let (limits, max_following_error_rad) = split(&limits?);
     Some(SupervisorConfig {
         required: required?,
         heartbeat_period_s: period? / 1000.0,
         heartbeat_timeout_s: timeout? / 1000.0,
         stale_after_s: stale? / 1000.0,
-        limits: limits?,
+        limits,
+        max_following_error_rad,
         hooks: hooks?,
     })
 }
@@ -122,8 +153,8 @@ fn read_supervisor_joints(
     issues: &mut Issues,
     array: TableArray,
     joints: &[JointParts],
-) -> Option<Vec<JointLimits>> {
-    let mut limits: Vec<Option<JointLimits>> = joints.iter().map(|joint| joint.limits).collect();
+) -> Option<Vec<SupervisedJoint>> {
+    let mut limits: Vec<Option<SupervisedJoint>> = joints.iter().map(own_limits).collect();
     // Which entry set each joint, for the duplicate message: (joint index, entry path).
     let mut seen: Vec<(usize, String)> = Vec::new();
     let mut ok = true;
@@ -134,7 +165,7 @@ fn read_supervisor_joints(
         }
         t.finish(issues);
     }
-    let limits: Option<Vec<JointLimits>> = limits.into_iter().collect();
+    let limits: Option<Vec<SupervisedJoint>> = limits.into_iter().collect();
     if ok { limits } else { None }
 }
 
@@ -144,7 +175,7 @@ fn read_supervisor_joint(
     t: &mut Table,
     joints: &[JointParts],
     seen: &mut Vec<(usize, String)>,
-) -> Option<(usize, JointLimits)> {
+) -> Option<(usize, SupervisedJoint)> {
     let index = match_joint_name(issues, t, joints, seen);
     if let Some(index) = index {
         seen.push((index, t.path().to_string()));
@@ -153,10 +184,16 @@ fn read_supervisor_joint(
     let min = t.maybe_f64(issues, "min_deg", Range::FINITE, "deg");
     let max = t.maybe_f64(issues, "max_deg", Range::FINITE, "deg");
     let velocity = t.maybe_f64(issues, "max_velocity_deg_s", Range::above(0.0), "deg/s");
-    let (index, min, max, velocity) = (index?, min?, max?, velocity?);
+    let following = t.maybe_f64(
+        issues,
+        "max_following_error_deg",
+        Range::open_closed(0.0, 360.0),
+        "deg",
+    );
+    let (index, min, max, velocity, following) = (index?, min?, max?, velocity?, following?);
     // Without valid limits of its own (reported at the joint) a joint has no defaults.
     let joint = &joints[index];
-    let ((joint_min, joint_max), own) = (joint.limits_deg?, joint.limits?);
+    let ((joint_min, joint_max), own) = (joint.limits_deg?, own_limits(joint)?);
     let (min_deg, max_deg) = (min.unwrap_or(joint_min), max.unwrap_or(joint_max));
     if max_deg <= min_deg {
         if max.is_some() {
@@ -173,9 +210,16 @@ fn read_supervisor_joint(
     let limits = JointLimits {
         min_rad: min_deg.to_radians(),
         max_rad: max_deg.to_radians(),
-        max_velocity_rad_s: velocity.map_or(own.max_velocity_rad_s, f64::to_radians),
+        max_velocity_rad_s: velocity.map_or(own.limits.max_velocity_rad_s, f64::to_radians),
     };
-    Some((index, limits))
+    let max_following_error_rad = following.map_or(own.max_following_error_rad, f64::to_radians);
+    Some((
+        index,
+        SupervisedJoint {
+            limits,
+            max_following_error_rad,
+        },
+    ))
 }
 
 /// The index of the joint the entry's `name` refers to; `None` (reported) when the name is

@@ -43,6 +43,7 @@ pub fn virtual_elbow() -> Rig {
                 max_rad: 85.0f64.to_radians(),
                 max_velocity_rad_s: 120.0f64.to_radians(),
             }],
+            max_following_error_rad: vec![30.0f64.to_radians()],
             hooks: SupervisorHooks {
                 timeout_s: 5.0,
                 ..SupervisorHooks::default()

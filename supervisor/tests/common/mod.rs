@@ -138,6 +138,8 @@ pub struct FakeExod {
     pub state: StopState,
     pub cause: StopCause,
     pub q_deg: f64,
+    /// The published reference; `None`: the angle itself (a joint that follows).
+    pub reference_deg: Option<f64>,
     pub requests: Vec<CommandRequest>,
     pub heartbeats: HeartbeatWatch,
     publisher: Publisher<Ipc, StateSample, ()>,
@@ -163,6 +165,7 @@ impl FakeExod {
             state: StopState::Enabled,
             cause: StopCause::None,
             q_deg: 20.0,
+            reference_deg: None,
             requests: Vec::new(),
             heartbeats,
             publisher,
@@ -182,7 +185,7 @@ impl FakeExod {
             ..StateSample::default()
         };
         sample.joints[0].q_rad = self.q_deg.to_radians();
-        sample.joints[0].reference_rad = self.q_deg.to_radians();
+        sample.joints[0].reference_rad = self.reference_deg.unwrap_or(self.q_deg).to_radians();
         self.publisher.send_copy(sample).expect("publish state");
         self.sequence += 1;
         // A stop ramps for a few cycles, then is latched.
