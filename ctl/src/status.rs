@@ -248,6 +248,14 @@ impl StatusReport {
         if self.stop_law.is_some() {
             text.push_str(": the control law met a non-finite value; its command was not sent");
         }
+        if self.stop_cause == (StopCause::SensorInvalid { joint: 0 }).name() {
+            text.push_str(
+                ": a sensor of the joint read what the joint cannot do (not a number, an \
+                 encoder jump or an encoder apart from its drive's own position, a saturated \
+                 converter, a torque sensor that froze); check its sensors and wiring before \
+                 a reset",
+            );
+        }
         let following = SupervisorCheck::FollowingError.name();
         if self.stop_cause == (StopCause::FollowingError { joint: 0 }).name()
             || self.supervisor_check == Some(following)
@@ -689,7 +697,7 @@ mod tests {
     }
 
     #[test]
-    fn a_following_error_says_what_to_check() {
+    fn a_following_error_or_a_lying_sensor_says_what_to_check() {
         let mut s = sample();
         s.stop_cause = StopCause::FollowingError { joint: 1 };
         let r = StatusReport::new("r", &elbow_and_wrist(), &s, 9_000_000_000).unwrap();
@@ -703,6 +711,17 @@ mod tests {
             "{text}"
         );
         assert!(text.contains("check its encoder and its drive"), "{text}");
+        s.stop_cause = StopCause::SensorInvalid { joint: 0 };
+        let text = StatusReport::new("r", &elbow_and_wrist(), &s, 9_000_000_000)
+            .unwrap()
+            .render(None);
+        assert!(
+            text.contains(
+                "sensor_invalid (detected by exod, joint elbow): a sensor of the joint read \
+                 what the joint cannot do"
+            ),
+            "{text}"
+        );
         // The supervisor's own following check says the same.
         s.stop_cause = StopCause::Supervisor {
             check: SupervisorCheck::FollowingError,

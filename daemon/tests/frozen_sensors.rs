@@ -1,6 +1,8 @@
 //! A sensor that lies stops the rig, in exod's own cycle offline: an encoder that freezes
 //! in mid-motion (`following_error`), on the simulated 5-DOF arm and on the PAM arm of 000,
-//! under pid; a drive's torque sensor that freezes (`sensor_invalid`), on the 5-DOF arm.
+//! under pid; on the 5-DOF arm, whose drives report their own position, the same encoder
+//! under every law (`sensor_invalid`, the drive disagrees); a drive's torque sensor that
+//! freezes (`sensor_invalid`), on the 5-DOF arm.
 
 mod common;
 
@@ -22,7 +24,14 @@ fn rig(file: &str, overrides: &[String]) -> Rig {
 
 /// Runs `rig` under pid following `sine` for 15 s; the time and cause of the first stop.
 fn first_stop(rig: &Rig, sine: &str) -> Option<(f64, StopCause)> {
-    let mut offline = Offline::new(rig, LawKind::Pid, RunLength::UntilSignal, &[sine]).unwrap();
+    first_stop_under(rig, LawKind::Pid, &[sine])
+}
+
+/// Runs `rig` under `law` (enabled from the start) with `trajectories` for 15 s; the time
+/// and cause of the first stop.
+fn first_stop_under(rig: &Rig, law: LawKind, trajectories: &[&str]) -> Option<(f64, StopCause)> {
+    let mut offline = Offline::new(rig, law, RunLength::UntilSignal, trajectories).unwrap();
+    offline.command(Command::Enable).unwrap();
     for k in 0..15_000 {
         let sample = common::newest_sample(&mut offline);
         if sample.stop_state != StopState::Enabled {
@@ -31,6 +40,10 @@ fn first_stop(rig: &Rig, sine: &str) -> Option<(f64, StopCause)> {
     }
     None
 }
+
+/// The 5-DOF arm's drive-position check off (90 deg apart allowed), so that the following
+/// check is what sees its frozen encoder.
+const NO_DRIVE_CHECK: &str = "joints[shoulder1].actuator.max_position_disagreement_deg=90";
 
 #[test]
 fn an_encoder_that_freezes_in_mid_motion_stops_the_rig() {
@@ -51,7 +64,11 @@ fn an_encoder_that_freezes_in_mid_motion_stops_the_rig() {
         assert_eq!(first_stop(&healthy, sine), None, "{file}");
 
         let freeze = format!("sim.joints[{joint}].sensors.angle_freezes_at_s={FREEZE_S}");
-        let frozen = rig(file, &[freeze]);
+        let mut overrides = vec![freeze];
+        if file.contains("5dof") {
+            overrides.push(NO_DRIVE_CHECK.to_string());
+        }
+        let frozen = rig(file, &overrides);
         let j = frozen.joint_index(joint).unwrap() as u8;
         let (t_s, cause) = first_stop(&frozen, sine).expect("a stop");
         println!("{file}: {joint} frozen at {FREEZE_S} s, stopped at {t_s:.3} s: {cause:?}");
@@ -79,6 +96,51 @@ fn an_encoder_that_freezes_in_mid_motion_stops_the_rig() {
             "{file}: stopped at {t_s} s, the path says {t} s"
         );
     }
+}
+
+/// The 5-DOF arm's shoulder1 encoder freezes at [`FREEZE_S`] while a person moves the arm
+/// (a 20 deg, 0.3 Hz intent from 1 s), under a law that tracks references (pid, holding)
+/// and under one that follows the person (fuzzy-zero-force, where no following check
+/// runs): its drive's own position moves on, and the rig stops on `sensor_invalid` once
+/// they are 2 deg apart. Unfrozen, neither run stops.
+#[test]
+fn an_encoder_that_freezes_disagrees_with_its_drive_under_every_law() {
+    let person = [
+        "sim.joints[shoulder1].human.intent_deg=20",
+        "sim.joints[shoulder1].human.intent_hz=0.3",
+        "sim.joints[shoulder1].human.intent_start_s=1",
+        // pid holds the arm stiffly: a firmer grip so that it still moves it (2-3 deg).
+        "sim.joints[shoulder1].human.intent_stiffness_nm_per_rad=150",
+    ]
+    .map(String::from);
+    let freeze = format!("sim.joints[shoulder1].sensors.angle_freezes_at_s={FREEZE_S}");
+    for law in [LawKind::Pid, LawKind::FuzzyZeroForce] {
+        let healthy = rig("upper-limb-5dof-torque.toml", &person);
+        assert_eq!(first_stop_under(&healthy, law, &[]), None, "{}", law.name());
+        let mut overrides = person.to_vec();
+        overrides.push(freeze.clone());
+        let frozen = rig("upper-limb-5dof-torque.toml", &overrides);
+        let (t_s, cause) = first_stop_under(&frozen, law, &[]).expect("a stop");
+        println!(
+            "{}: frozen at {FREEZE_S} s, stopped at {t_s:.3} s: {cause:?}",
+            law.name()
+        );
+        // The person's intent moves the arm at up to 38 deg/s: 2 deg take 50 ms or more.
+        assert_sensor_invalid_within(law, (t_s, cause), FREEZE_S + 0.05, FREEZE_S + 2.0);
+    }
+}
+
+/// Asserts that the run under `law` stopped on shoulder1's `sensor_invalid`, between
+/// `after_s` and `before_s`.
+fn assert_sensor_invalid_within(
+    law: LawKind,
+    (t_s, cause): (f64, StopCause),
+    after_s: f64,
+    before_s: f64,
+) {
+    let name = law.name();
+    assert_eq!(cause, StopCause::SensorInvalid { joint: 0 }, "{name}");
+    assert!(t_s > after_s && t_s < before_s, "{name}: at {t_s} s");
 }
 
 /// Runs the 5-DOF arm under `law` for 15 s with shoulder1's torque sensor frozen at
@@ -122,17 +184,7 @@ fn a_torque_sensor_that_freezes_stops_the_rig() {
             law.name()
         );
         let (t_s, cause) = stop.expect("a stop");
-        assert_eq!(
-            cause,
-            StopCause::SensorInvalid { joint: 0 },
-            "{}",
-            law.name()
-        );
-        assert!(
-            t_s > FREEZE_S && t_s < FREEZE_S + within_s,
-            "{}: at {t_s} s",
-            law.name()
-        );
+        assert_sensor_invalid_within(law, (t_s, cause), FREEZE_S, FREEZE_S + within_s);
         if law == LawKind::FuzzyZeroForce {
             assert!(moved_deg < 0.1, "{moved_deg}");
         }

@@ -9,6 +9,8 @@ pub struct InputImage {
     pub frame: u32,
     /// Signed multi-turn encoder count.
     pub encoder_counts: [i32; MAX_JOINTS],
+    /// A torque drive's own position count (0 when the drive's position is not read).
+    pub drive_position_counts: [i32; MAX_JOINTS],
     /// Pressure feedback ADC count (0 when the joint has no valve).
     pub pressure_counts: [i16; MAX_JOINTS],
     /// Torque-sensor ADC count (0 when the joint has no sensor).

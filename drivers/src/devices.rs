@@ -1,7 +1,7 @@
 //! The rig's devices: raw process images to SI joint measurements and SI efforts to raw
 //! outputs, with plausibility checks so that a lying sensor is caught before the law sees it.
 
-use exo_rig::{Actuator, MAX_JOINTS, Rig};
+use exo_rig::{Actuator, Encoder, MAX_JOINTS, Rig};
 
 use crate::bus::{InputImage, OutputImage};
 use crate::profiles::{
@@ -14,6 +14,9 @@ use crate::profiles::{
 pub struct JointMeasurement {
     /// Joint angle, rad.
     pub q_rad: f64,
+    /// A torque drive's own position, rad (0 when it is not read). Decoding checks it
+    /// against `q_rad`; the laws use `q_rad`.
+    pub drive_q_rad: f64,
     /// Valve pressure (0 without a valve), Pa.
     pub pressure_pa: f64,
     /// Joint torque (0 without a torque sensor), N m.
@@ -44,6 +47,16 @@ pub enum DeviceFaultKind {
     EncoderJump {
         /// Count change in one cycle.
         delta_counts: i64,
+    },
+    /// The joint encoder and the drive's own position moved apart by more than
+    /// `max_position_disagreement_deg` since the start: one of them froze or slipped.
+    #[error(
+        "encoder and drive position disagree by {:.3} deg",
+        f64::from(*disagreement_mdeg) / 1000.0
+    )]
+    DrivePositionDisagrees {
+        /// Encoder minus drive position, from where they stood at the start, millidegrees.
+        disagreement_mdeg: i32,
     },
     /// The pressure feedback is outside its electrical range.
     #[error("pressure feedback count {counts} outside its range")]
@@ -88,6 +101,8 @@ pub struct DeviceFault {
 #[derive(Debug, Clone, Copy)]
 struct JointDevices {
     encoder: EncoderProfile,
+    /// The drive's own position and the largest disagreement with the encoder, rad.
+    drive_position: Option<(EncoderProfile, f64)>,
     pressure: Option<PressureFeedbackProfile>,
     torque: Option<TorqueSensorProfile>,
     cuff: Option<CuffSensorProfile>,
@@ -103,6 +118,9 @@ struct JointDevices {
 pub struct Devices {
     joints: Vec<JointDevices>,
     previous_counts: [Option<i32>; MAX_JOINTS],
+    /// Encoder minus drive position at the first decode, rad: the two counters start
+    /// wherever they were at power-up.
+    drive_offset_rad: [Option<f64>; MAX_JOINTS],
 }
 
 /// An encoder may not move further per cycle than this many times the joint's velocity
@@ -121,6 +139,17 @@ impl Devices {
                 let max_step_rad = ENCODER_JUMP_FACTOR * joint.limits.max_velocity_rad_s * period_s;
                 JointDevices {
                     encoder,
+                    drive_position: match &joint.actuator {
+                        Actuator::TorqueDrive(drive) => drive.position.map(|position| {
+                            let counter = Encoder {
+                                counts_per_rev: position.counts_per_rev,
+                                offset_rad: 0.0,
+                                inverted: false,
+                            };
+                            (EncoderProfile::new(&counter), position.max_disagreement_rad)
+                        }),
+                        Actuator::PamValve(_) | Actuator::PamPair(_) => None,
+                    },
                     pressure: match &joint.actuator {
                         Actuator::PamValve(valve) => Some(PressureFeedbackProfile::new(valve)),
                         Actuator::PamPair(pair) => Some(PressureFeedbackProfile::pair(&pair.valve)),
@@ -145,6 +174,7 @@ impl Devices {
         Devices {
             joints,
             previous_counts: [None; MAX_JOINTS],
+            drive_offset_rad: [None; MAX_JOINTS],
         }
     }
 
@@ -175,6 +205,27 @@ impl Devices {
             }
             self.previous_counts[j] = Some(counts);
             out.q_rad = dev.encoder.to_rad(counts);
+            out.drive_q_rad = match dev.drive_position {
+                Some((profile, max_rad)) => {
+                    let drive_q_rad = profile.to_rad(input.drive_position_counts[j]);
+                    let apart_rad = out.q_rad - drive_q_rad;
+                    let offset_rad = *self.drive_offset_rad[j].get_or_insert(apart_rad);
+                    let disagreement_rad = apart_rad - offset_rad;
+                    if disagreement_rad.abs() > max_rad {
+                        return Err(DeviceFault {
+                            joint: j,
+                            kind: DeviceFaultKind::DrivePositionDisagrees {
+                                disagreement_mdeg: (disagreement_rad.to_degrees() * 1000.0)
+                                    .round()
+                                    .clamp(f64::from(i32::MIN), f64::from(i32::MAX))
+                                    as i32,
+                            },
+                        });
+                    }
+                    drive_q_rad
+                }
+                None => 0.0,
+            };
             out.pressure_pa = match dev.pressure {
                 Some(profile) => {
                     let counts = input.pressure_counts[j];
@@ -284,6 +335,9 @@ impl Devices {
     pub fn encode_inputs(&self, values: &[JointMeasurement], input: &mut InputImage) {
         for (j, dev) in self.joints.iter().enumerate() {
             input.encoder_counts[j] = dev.encoder.to_counts(values[j].q_rad);
+            input.drive_position_counts[j] = dev
+                .drive_position
+                .map_or(0, |(profile, _)| profile.to_counts(values[j].drive_q_rad));
             input.pressure_counts[j] = dev
                 .pressure
                 .map_or(0, |profile| profile.to_counts(values[j].pressure_pa));
@@ -313,6 +367,72 @@ mod tests {
             .join("../config/rigs")
             .join(file);
         Rig::load(&path, &[]).expect("a shipped rig")
+    }
+
+    #[test]
+    fn an_encoder_that_leaves_its_drive_by_more_than_the_limit_is_a_fault() {
+        // upper-limb-5dof-torque: each drive reports its own position; 2 deg allowed.
+        let rig = rig("upper-limb-5dof-torque.toml");
+        let n = rig.joints.len();
+        let mut devices = Devices::new(&rig);
+        let mut decode = |q_deg: f64, drive_deg: f64| {
+            let values = vec![
+                JointMeasurement {
+                    q_rad: q_deg.to_radians(),
+                    drive_q_rad: drive_deg.to_radians(),
+                    ..JointMeasurement::default()
+                };
+                n
+            ];
+            let mut input = InputImage::default();
+            devices.encode_inputs(&values, &mut input);
+            let mut out = vec![JointMeasurement::default(); n];
+            devices.decode(&input, &mut out).map(|()| out[0])
+        };
+        // The counters start 30 deg apart (wherever they were at power-up): that is the
+        // reference, not a fault, and the drive's angle is decoded.
+        let first = decode(10.0, -20.0).expect("the first reading sets the offset");
+        assert!((first.drive_q_rad.to_degrees() + 20.0).abs() < 1e-4);
+        // Moving together (1 deg, under the encoder's jump limit), and 1.99 deg apart from
+        // there: fine.
+        assert!(decode(11.0, -19.0).is_ok());
+        assert!(decode(11.0, -20.99).is_ok());
+        // 2.01 deg apart: the encoder (or the drive) lies.
+        let fault = decode(11.0, -21.01).expect_err("2.01 deg apart");
+        assert_eq!(fault.joint, 0);
+        let DeviceFaultKind::DrivePositionDisagrees { disagreement_mdeg } = fault.kind else {
+            panic!("{fault}")
+        };
+        assert!((disagreement_mdeg - 2010).abs() <= 1, "{disagreement_mdeg}");
+        assert_eq!(
+            fault.to_string(),
+            format!(
+                "joint 0: encoder and drive position disagree by {:.3} deg",
+                f64::from(disagreement_mdeg) / 1000.0
+            )
+        );
+        // A rig whose drives report no position is not checked.
+        let mut no_position = rig.clone();
+        for joint in &mut no_position.joints {
+            if let Actuator::TorqueDrive(drive) = &mut joint.actuator {
+                drive.position = None;
+            }
+        }
+        let mut devices = Devices::new(&no_position);
+        let mut input = InputImage::default();
+        let values = vec![
+            JointMeasurement {
+                q_rad: 0.5,
+                drive_q_rad: -3.0,
+                ..JointMeasurement::default()
+            };
+            n
+        ];
+        devices.encode_inputs(&values, &mut input);
+        assert_eq!(input.drive_position_counts[0], 0);
+        let mut out = vec![JointMeasurement::default(); n];
+        assert!(devices.decode(&input, &mut out).is_ok());
+        assert_eq!(out[0].drive_q_rad, 0.0);
     }
 
     #[test]

@@ -394,7 +394,7 @@ mod tests {
             let valve = SetpointProfile::new(&Actuator::PamValve(vppm()));
             prop_assert_eq!(valve.to_counts(valve.to_effort(counts)), counts);
             let drive = SetpointProfile::new(&Actuator::TorqueDrive(TorqueDriveProfile {
-                torque_max_nm: 40.0, counts_per_nm: 100.0,
+                torque_max_nm: 40.0, counts_per_nm: 100.0, position: None
             }));
             let c = counts % 4001 - 2000;
             prop_assert_eq!(drive.to_counts(drive.to_effort(c)), c);

@@ -47,6 +47,7 @@ impl Bus for VirtualBus {
         for (measured, reading) in self.measured.iter_mut().zip(&self.readings[..n]) {
             *measured = JointMeasurement {
                 q_rad: reading.q_rad,
+                drive_q_rad: reading.drive_q_rad,
                 pressure_pa: reading.pressure_pa,
                 torque_nm: reading.torque_nm,
                 cuff_force_n: reading.cuff_force_n,

@@ -24,11 +24,12 @@ use tree::Node;
 
 use crate::errors::{ConfigIssue, Origin, RigErrors};
 use crate::types::{
-    Actuator, AnnUkfSettings, BusConfig, ControlConfig, CuffSensor, Encoder, FuzzySettings,
-    HiddenInit, Impedance, InteractionEstimatorSettings, Joint, JointLimits, LawKind, LoadCells,
-    MAX_JOINTS, OverrunPolicy, PairGeometry, PamPairProfile, PdAdaptiveSettings, PdConfig, PdGains,
-    PdRobustSettings, PidGains, Rig, RtSettings, StopBehaviour, TorqueDriveProfile, TorqueSensor,
-    ValveProfile, WeightSupport, ZeroForceConfig, ZeroForceGains,
+    Actuator, AnnUkfSettings, BusConfig, ControlConfig, CuffSensor, DrivePosition, Encoder,
+    FuzzySettings, HiddenInit, Impedance, InteractionEstimatorSettings, Joint, JointLimits,
+    LawKind, LoadCells, MAX_JOINTS, OverrunPolicy, PairGeometry, PamPairProfile,
+    PdAdaptiveSettings, PdConfig, PdGains, PdRobustSettings, PidGains, Rig, RtSettings,
+    StopBehaviour, TorqueDriveProfile, TorqueSensor, ValveProfile, WeightSupport, ZeroForceConfig,
+    ZeroForceGains,
 };
 
 impl Rig {
@@ -926,10 +927,51 @@ fn read_torque_drive(issues: &mut Issues, t: &mut Table) -> Option<TorqueDrivePr
         "N m",
     );
     let counts = t.req_f64(issues, "counts_per_nm", Range::above(0.0), "counts/(N m)");
+    let position = read_drive_position(issues, t);
     Some(TorqueDriveProfile {
         torque_max_nm: torque?,
         counts_per_nm: counts?,
+        position: position?,
     })
+}
+
+/// `max_position_disagreement_deg` when a drive's position is read and the key is absent,
+/// deg.
+const DEFAULT_MAX_POSITION_DISAGREEMENT_DEG: f64 = 2.0;
+
+/// A torque drive's `position_counts_per_rev` and `max_position_disagreement_deg`; `Some(None)`
+/// when the drive's position is not read.
+fn read_drive_position(issues: &mut Issues, t: &mut Table) -> Option<Option<DrivePosition>> {
+    let counts = t.maybe_int(
+        issues,
+        "position_counts_per_rev",
+        IntRange::new(4, 1 << 30),
+        "counts",
+    );
+    let disagreement = t.maybe_f64(
+        issues,
+        "max_position_disagreement_deg",
+        Range::open_closed(0.0, 90.0),
+        "deg",
+    );
+    match (counts?, disagreement?) {
+        (Some(counts_per_rev), disagreement) => Some(Some(DrivePosition {
+            counts_per_rev,
+            max_disagreement_rad: disagreement
+                .unwrap_or(DEFAULT_MAX_POSITION_DISAGREEMENT_DEG)
+                .to_radians(),
+        })),
+        (None, Some(_)) => {
+            t.report(
+                issues,
+                "max_position_disagreement_deg",
+                "needs position_counts_per_rev: without the drive's position there is \
+                 nothing to compare the encoder with",
+            );
+            None
+        }
+        (None, None) => Some(None),
+    }
 }
 
 fn read_torque_sensor(issues: &mut Issues, mut t: Table) -> Option<TorqueSensor> {

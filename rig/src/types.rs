@@ -686,6 +686,23 @@ pub struct TorqueDriveProfile {
     pub torque_max_nm: f64,
     /// Drive counts per N m of torque command (`counts_per_nm`, > 0).
     pub counts_per_nm: f64,
+    /// The drive's own position feedback, read beside the joint encoder (optional).
+    pub position: Option<DrivePosition>,
+}
+
+/// A drive's own position feedback (CiA 402 position actual value: its motor encoder seen
+/// through the gear), checked against the joint encoder every cycle: an encoder that
+/// freezes or slips no longer agrees with the drive, whatever law runs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DrivePosition {
+    /// Counts of the drive's position per joint revolution, increasing with `+q`
+    /// (`[joints.actuator] position_counts_per_rev`, 4..=2^30): motor encoder counts times
+    /// the gear ratio.
+    pub counts_per_rev: u32,
+    /// Largest disagreement between the joint encoder and the drive's position, from
+    /// where they stood when the rig started (`max_position_disagreement_deg`, (0, 90],
+    /// default 2 deg), rad: the gear's wind-up and lost motion stay well inside it.
+    pub max_disagreement_rad: f64,
 }
 
 /// Strain-gauge joint torque sensor read through an ADC.

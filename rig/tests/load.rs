@@ -6,8 +6,8 @@ use std::path::Path;
 
 use common::{ELBOW, THREE_DOF, edit, elbow_with, parse_ok, pendulum, text_of};
 use exo_rig::{
-    Actuator, BusConfig, LawKind, Origin, Rig, SimActuator, SimDrive, SimEndStops, SimFriction,
-    SimMuscle, SimSensors, StopBehaviour, TorqueDriveProfile, TorqueSensor,
+    Actuator, BusConfig, DrivePosition, LawKind, Origin, Rig, SimActuator, SimDrive, SimEndStops,
+    SimFriction, SimMuscle, SimSensors, StopBehaviour, TorqueDriveProfile, TorqueSensor,
 };
 
 #[test]
@@ -264,10 +264,74 @@ fn torque_drive_actuator_and_socketcan_bus_load() {
         rig.joints[0].actuator,
         Actuator::TorqueDrive(TorqueDriveProfile {
             torque_max_nm: 40.0,
-            counts_per_nm: 25.5
+            counts_per_nm: 25.5,
+            position: None
         })
     );
     assert_eq!(rig.joints[0].actuator.effort_range(), (-40.0, 40.0));
+}
+
+#[test]
+fn a_drives_own_position_is_read_when_its_counts_are_given() {
+    let drive = |extra: &str| {
+        elbow_with(&[
+            (
+                "kind = \"pam_valve\"\npressure_max_mpa = 0.6              # VPPM-6L range\n\
+                 command_max_v = 10.0\n",
+                &format!(
+                    "kind = \"torque_drive\"\ntorque_max_nm = 40\ncounts_per_nm = 25.5\n{extra}"
+                ),
+            ),
+            ("dac_full_scale_counts = 32767", ""),
+            ("feedback_max_v = 10.0", ""),
+            ("adc_full_scale_counts = 32767", ""),
+            ("pulley_radius_mm = 20.0", ""),
+            ("pam_length_mm = 200.0", ""),
+            ("pam_precontraction = 0.02", ""),
+        ])
+    };
+    let position_of = |rig: &exo_rig::Rig| match rig.joints[0].actuator {
+        Actuator::TorqueDrive(drive) => drive.position,
+        other => panic!("{other:?}"),
+    };
+    // Default: 2 deg apart allowed.
+    let rig = parse_ok(&drive("position_counts_per_rev = 13107200\n"), &[]);
+    assert_eq!(
+        position_of(&rig),
+        Some(DrivePosition {
+            counts_per_rev: 13_107_200,
+            max_disagreement_rad: 2.0f64.to_radians()
+        })
+    );
+    let text = drive("position_counts_per_rev = 4096\nmax_position_disagreement_deg = 5\n");
+    let rig = parse_ok(&text, &[]);
+    assert_eq!(
+        position_of(&rig).map(|p| (p.counts_per_rev, p.max_disagreement_rad)),
+        Some((4096, 5.0f64.to_radians()))
+    );
+    assert_eq!(position_of(&parse_ok(&drive(""), &[])), None);
+    // A limit without the counts has nothing to compare; a limit out of range is refused.
+    let reasons = |extra: &str| -> Vec<String> {
+        common::issues(&drive(extra), &[])
+            .into_iter()
+            .map(|issue| issue.split_once(": ").expect("path: reason").1.to_string())
+            .collect()
+    };
+    assert_eq!(
+        reasons("max_position_disagreement_deg = 5\n"),
+        [
+            "joints[0].actuator.max_position_disagreement_deg: needs position_counts_per_rev: \
+          without the drive's position there is nothing to compare the encoder with"
+        ]
+    );
+    assert_eq!(
+        reasons("position_counts_per_rev = 2\nmax_position_disagreement_deg = 0\n"),
+        [
+            "joints[0].actuator.position_counts_per_rev: must be in [4, 1073741824] counts \
+             (got 2)",
+            "joints[0].actuator.max_position_disagreement_deg: must be in (0, 90] deg (got 0)"
+        ]
+    );
 }
 
 #[test]

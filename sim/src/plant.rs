@@ -27,6 +27,10 @@ pub struct JointReading {
     pub q_rad: f64,
     /// Joint velocity, rad/s (true value, for tests; a controller estimates its own).
     pub dq_rad_s: f64,
+    /// A torque drive's own position, its motor encoder seen through the gear, rad: the
+    /// true angle (the simulated gear is stiff and has no play), whatever the angle sensor
+    /// shows. Read by the bus only for a drive with `position_counts_per_rev`.
+    pub drive_q_rad: f64,
     /// Valve pressure feedback, Pa gauge: the muscle's pressure, or flexor minus extensor for
     /// an antagonistic pair, with noise; 0 for a torque drive.
     pub pressure_pa: f64,
@@ -334,6 +338,7 @@ impl Plant {
         j.actuator.reset_friction(q_rad);
         let reading = &mut self.readings[joint];
         reading.q_rad = self.sensors[joint].reset_angle(q_rad);
+        reading.drive_q_rad = q_rad;
         reading.dq_rad_s = dq_rad_s;
     }
 
@@ -408,6 +413,7 @@ impl Plant {
             *reading = JointReading {
                 q_rad,
                 dq_rad_s: dq,
+                drive_q_rad: q,
                 pressure_pa,
                 torque_nm,
                 muscle_force_n: muscle_forces_n,

@@ -38,6 +38,7 @@ fn drive_elbow() -> Rig {
     rig.joints[0].actuator = Actuator::TorqueDrive(TorqueDriveProfile {
         torque_max_nm: 5.0,
         counts_per_nm: 1000.0,
+        position: None,
     });
     let sj = &mut sim_mut(&mut rig).joints[0];
     sj.actuator = SimActuator::Drive(SimDrive::default());

@@ -375,6 +375,7 @@ fn torque_driven_elbow(torque_max_nm: f64) -> Rig {
     rig.joints[0].actuator = Actuator::TorqueDrive(TorqueDriveProfile {
         torque_max_nm,
         counts_per_nm: 1000.0,
+        position: None,
     });
     let sj = &mut sim_mut(&mut rig).joints[0];
     sj.spring_nm_per_rad = 0.0;
@@ -557,6 +558,7 @@ fn joints_are_independent_and_read_fills_only_its_joints() {
     second.actuator = Actuator::TorqueDrive(TorqueDriveProfile {
         torque_max_nm: 5.0,
         counts_per_nm: 1000.0,
+        position: None,
     });
     double.joints.push(second);
     let mut sj = sim_mut(&mut double).joints[0].clone();

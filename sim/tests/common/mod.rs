@@ -219,6 +219,7 @@ pub fn chain_rig<const N: usize>(chain: &exo_model::chain::RigidChain<N>, limit_
             actuator: Actuator::TorqueDrive(exo_rig::TorqueDriveProfile {
                 torque_max_nm: 50.0,
                 counts_per_nm: 1000.0,
+                position: None,
             }),
             ..template.clone()
         });
