@@ -7,7 +7,7 @@
 use std::fmt::Write as _;
 use std::time::{Duration, Instant};
 
-use exo_ipc::{StateSample, StopCause, StopState, SupervisorCheck};
+use exo_ipc::{SensorFault, StateSample, StopCause, StopState, SupervisorCheck};
 use exo_rig::LawKind;
 use serde::Serialize;
 
@@ -46,6 +46,10 @@ pub struct StatusReport {
     pub stop_bus_fault: Option<&'static str>,
     /// The segment position of the device at fault, for a `bus_fault` stop about one device.
     pub stop_bus_position: Option<u16>,
+    /// What was wrong with which sensor, for a `sensor_invalid` stop (`encoder_jump`,
+    /// `encoder_vs_drive`, `torque_frozen`, ...).
+    #[serde(serialize_with = "sensor_fault_name")]
+    pub stop_sensor: Option<SensorFault>,
     /// Supervisor liveness as exod sees it.
     pub supervisor: SupervisorReport,
     /// Loop timing of the sampled cycle.
@@ -150,6 +154,14 @@ pub fn state_name(state: StopState) -> &'static str {
     }
 }
 
+/// A sensor fault as its stable name in the JSON.
+fn sensor_fault_name<S: serde::Serializer>(
+    fault: &Option<SensorFault>,
+    serializer: S,
+) -> Result<S::Ok, S::Error> {
+    serializer.serialize_some(&fault.map(SensorFault::name))
+}
+
 impl StatusReport {
     /// Builds the report of `sample` at `now_ns` (CLOCK_MONOTONIC).
     ///
@@ -204,6 +216,7 @@ impl StatusReport {
             stop_law: cause.law().map(|law| mode_name(law as u8)),
             stop_bus_fault: cause.bus_fault().map(|(fault, _)| fault.name()),
             stop_bus_position: cause.bus_fault().and_then(|(_, position)| position),
+            stop_sensor: cause.sensor_fault(),
             supervisor: SupervisorReport {
                 required: describe.supervisor_required,
                 heartbeat_age_ms: (sample.supervisor_heartbeat_ns != 0)
@@ -244,17 +257,15 @@ impl StatusReport {
         if let Some(position) = self.stop_bus_position {
             let _ = write!(text, " at SubDevice {position}");
         }
+        if let Some(sensor) = self.stop_sensor {
+            let _ = write!(text, ", sensor {}", sensor.name());
+        }
         text.push(')');
         if self.stop_law.is_some() {
             text.push_str(": the control law met a non-finite value; its command was not sent");
         }
-        if self.stop_cause == (StopCause::SensorInvalid { joint: 0 }).name() {
-            text.push_str(
-                ": a sensor of the joint read what the joint cannot do (not a number, an \
-                 encoder jump or an encoder apart from its drive's own position, a saturated \
-                 converter, a torque sensor that froze); check its sensors and wiring before \
-                 a reset",
-            );
+        if let Some(sensor) = self.stop_sensor {
+            let _ = write!(text, ": {}", sensor.explanation());
         }
         let following = SupervisorCheck::FollowingError.name();
         if self.stop_cause == (StopCause::FollowingError { joint: 0 }).name()
@@ -711,17 +722,21 @@ mod tests {
             "{text}"
         );
         assert!(text.contains("check its encoder and its drive"), "{text}");
-        s.stop_cause = StopCause::SensorInvalid { joint: 0 };
-        let text = StatusReport::new("r", &elbow_and_wrist(), &s, 9_000_000_000)
-            .unwrap()
-            .render(None);
+        s.stop_cause = StopCause::SensorInvalid {
+            joint: 0,
+            sensor: SensorFault::EncoderVsDrive,
+        };
+        let r = StatusReport::new("r", &elbow_and_wrist(), &s, 9_000_000_000).unwrap();
+        let text = r.render(None);
         assert!(
             text.contains(
-                "sensor_invalid (detected by exod, joint elbow): a sensor of the joint read \
-                 what the joint cannot do"
+                "sensor_invalid (detected by exod, joint elbow, sensor encoder_vs_drive): the \
+                 joint encoder and the drive's own position moved apart"
             ),
             "{text}"
         );
+        let json = serde_json::to_value(&r).unwrap();
+        assert_eq!(json["stop_sensor"], "encoder_vs_drive");
         // The supervisor's own following check says the same.
         s.stop_cause = StopCause::Supervisor {
             check: SupervisorCheck::FollowingError,
@@ -759,6 +774,7 @@ mod tests {
             "stop_law",
             "stop_bus_fault",
             "stop_bus_position",
+            "stop_sensor",
             "supervisor",
             "loop",
             "joints",

@@ -11,9 +11,12 @@ use exo_control::{
     ControlLaw, JointReport, JointState, LawInput, LawOutput, LeadIn, ReferenceTable,
     TrackingMetrics, Trajectory, VelocityFilter, build_law,
 };
-use exo_drivers::{Bus, BusError, Devices, Histogram, InputImage, JointMeasurement, OutputImage};
+use exo_drivers::{
+    Bus, BusError, DeviceFaultKind, Devices, Histogram, InputImage, JointMeasurement, OutputImage,
+};
 use exo_ipc::{
-    BusFault, JointSample, LAYOUT_VERSION, LoopStats, StateSample, StopCause, StopState,
+    BusFault, JointSample, LAYOUT_VERSION, LoopStats, SensorFault, StateSample, StopCause,
+    StopState,
 };
 use exo_rig::{Actuator, BusConfig, LawKind, MAX_JOINTS, Rig};
 
@@ -46,6 +49,18 @@ fn bus_fault_cause(error: BusError) -> StopCause {
         _ => (BusFault::FrameLost, u8::MAX),
     };
     StopCause::BusFault { fault, position }
+}
+
+/// The published kind of a device fault.
+fn sensor_fault(kind: DeviceFaultKind) -> SensorFault {
+    match kind {
+        DeviceFaultKind::EncoderJump { .. } => SensorFault::EncoderJump,
+        DeviceFaultKind::DrivePositionDisagrees { .. } => SensorFault::EncoderVsDrive,
+        DeviceFaultKind::PressureOutOfRange { .. } => SensorFault::PressureOutOfRange,
+        DeviceFaultKind::TorqueSaturated { .. } => SensorFault::TorqueSaturated,
+        DeviceFaultKind::CuffSaturated { .. } => SensorFault::CuffSaturated,
+        DeviceFaultKind::LoadCellSaturated { .. } => SensorFault::LoadCellSaturated,
+    }
 }
 
 /// Tracking error statistics of one joint while enabled and following a trajectory: the
@@ -356,6 +371,7 @@ impl Cycle {
                 Err(fault) => self.interlock.trip(
                     StopCause::SensorInvalid {
                         joint: fault.joint as u8,
+                        sensor: sensor_fault(fault.kind),
                     },
                     &self.effort,
                 ),
@@ -658,7 +674,7 @@ impl Cycle {
                 let still_present = match cause {
                     StopCause::JointLimit { joint }
                     | StopCause::VelocityLimit { joint }
-                    | StopCause::SensorInvalid { joint } => {
+                    | StopCause::SensorInvalid { joint, .. } => {
                         let j = joint as usize;
                         j < n
                             && self

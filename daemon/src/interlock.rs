@@ -12,7 +12,7 @@
 //! ```
 
 use exo_control::JointState;
-use exo_ipc::{StopCause, StopState};
+use exo_ipc::{SensorFault, StopCause, StopState};
 use exo_rig::{JointLimits, MAX_JOINTS, Rig, StopBehaviour};
 
 /// Limits, latch and stop behaviour of a rig.
@@ -106,7 +106,10 @@ impl Interlock {
         let limits = self.limits.get(j).filter(|_| j < self.joint_count)?;
         let joint_index = j as u8;
         if !(joint.q_rad.is_finite() && joint.dq_rad_s.is_finite()) {
-            return Some(StopCause::SensorInvalid { joint: joint_index });
+            return Some(StopCause::SensorInvalid {
+                joint: joint_index,
+                sensor: SensorFault::NotFinite,
+            });
         }
         if !(limits.min_rad..=limits.max_rad).contains(&joint.q_rad) {
             return Some(StopCause::JointLimit { joint: joint_index });

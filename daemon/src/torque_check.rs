@@ -8,7 +8,7 @@
 //! away. Checked while the rig is enabled, under every law.
 
 use exo_control::JointState;
-use exo_ipc::StopCause;
+use exo_ipc::{SensorFault, StopCause};
 use exo_rig::{Actuator, MAX_JOINTS, Rig};
 
 /// The command's span without a change of the torque reading that counts as a frozen
@@ -79,7 +79,10 @@ impl TorqueCheck {
             let (lo, hi) = self.span_nm[j];
             let frozen = self.still_cycles[j] >= FROZEN_CYCLES && hi - lo > self.limit_nm[j];
             if found.is_none() && frozen {
-                found = Some(StopCause::SensorInvalid { joint: j as u8 });
+                found = Some(StopCause::SensorInvalid {
+                    joint: j as u8,
+                    sensor: SensorFault::TorqueFrozen,
+                });
             }
         }
         self.previous = Some(readings);

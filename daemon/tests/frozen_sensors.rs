@@ -9,7 +9,7 @@ mod common;
 use std::path::Path;
 
 use exo_daemon::{Command, Offline, RunLength, plan};
-use exo_ipc::{StopCause, StopState};
+use exo_ipc::{SensorFault, StopCause, StopState};
 use exo_rig::{LawKind, Rig};
 
 /// When the encoder freezes, s.
@@ -126,20 +126,26 @@ fn an_encoder_that_freezes_disagrees_with_its_drive_under_every_law() {
             law.name()
         );
         // The person's intent moves the arm at up to 38 deg/s: 2 deg take 50 ms or more.
-        assert_sensor_invalid_within(law, (t_s, cause), FREEZE_S + 0.05, FREEZE_S + 2.0);
+        let sensor = SensorFault::EncoderVsDrive;
+        assert_sensor_invalid_within(law, (t_s, cause), sensor, FREEZE_S + 0.05, FREEZE_S + 2.0);
     }
 }
 
-/// Asserts that the run under `law` stopped on shoulder1's `sensor_invalid`, between
-/// `after_s` and `before_s`.
+/// Asserts that the run under `law` stopped on shoulder1's `sensor_invalid` for `sensor`,
+/// between `after_s` and `before_s`.
 fn assert_sensor_invalid_within(
     law: LawKind,
     (t_s, cause): (f64, StopCause),
+    sensor: SensorFault,
     after_s: f64,
     before_s: f64,
 ) {
     let name = law.name();
-    assert_eq!(cause, StopCause::SensorInvalid { joint: 0 }, "{name}");
+    assert_eq!(
+        cause,
+        StopCause::SensorInvalid { joint: 0, sensor },
+        "{name}"
+    );
     assert!(t_s > after_s && t_s < before_s, "{name}: at {t_s} s");
 }
 
@@ -184,7 +190,8 @@ fn a_torque_sensor_that_freezes_stops_the_rig() {
             law.name()
         );
         let (t_s, cause) = stop.expect("a stop");
-        assert_sensor_invalid_within(law, (t_s, cause), FREEZE_S, FREEZE_S + within_s);
+        let sensor = SensorFault::TorqueFrozen;
+        assert_sensor_invalid_within(law, (t_s, cause), sensor, FREEZE_S, FREEZE_S + within_s);
         if law == LawKind::FuzzyZeroForce {
             assert!(moved_deg < 0.1, "{moved_deg}");
         }

@@ -38,9 +38,9 @@ fn muscle_name(muscle: usize) -> &'static str {
     }
 }
 
-/// What is wrong with a sensor reading.
+/// What is wrong with a sensor reading. (Exhaustive: the daemon maps each kind to the stop
+/// cause it publishes.)
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
-#[non_exhaustive]
 pub enum DeviceFaultKind {
     /// The encoder moved further in one cycle than the joint physically can.
     #[error("encoder jumped {delta_counts} counts in one cycle")]

@@ -46,7 +46,7 @@ pub enum CommandKind {
 /// A command for `exod`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("exo.CommandRequest.v8")]
+#[type_name("exo.CommandRequest.v9")]
 pub struct CommandRequest {
     /// [`LAYOUT_VERSION`] of the sender.
     pub layout_version: u32,
@@ -84,7 +84,7 @@ impl CommandRequest {
 /// The daemon's answer.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("exo.CommandReply.v8")]
+#[type_name("exo.CommandReply.v9")]
 pub struct CommandReply {
     /// [`LAYOUT_VERSION`] of the daemon.
     pub layout_version: u32,

@@ -7,7 +7,7 @@ use crate::SupervisorCheck;
 /// Published by `exo-supervisor` at a fixed rate.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
-#[type_name("exo.Heartbeat.v8")]
+#[type_name("exo.Heartbeat.v9")]
 pub struct Heartbeat {
     /// [`crate::LAYOUT_VERSION`] of the supervisor.
     pub layout_version: u32,

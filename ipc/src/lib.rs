@@ -2,7 +2,7 @@
 //!
 //! Message types are `repr(C)`, `Copy` and free of pointers so they cross shared memory as
 //! they are (iceoryx2 zero-copy). Each carries [`LAYOUT_VERSION`] in its fields and in its
-//! iceoryx2 type name (`exo.StateSample.v8`, ...): a peer built with another layout cannot
+//! iceoryx2 type name (`exo.StateSample.v9`, ...): a peer built with another layout cannot
 //! open the service, and is told so ([`IpcError::LayoutMismatch`]).
 
 mod command;
@@ -16,7 +16,7 @@ pub use command::{CommandKind, CommandReply, CommandRequest};
 pub use heartbeat::Heartbeat;
 pub use sample::{JointSample, LoopStats, StateSample};
 pub use services::IpcError;
-pub use stop::{BusFault, StopCause, StopState, SupervisorCheck};
+pub use stop::{BusFault, SensorFault, StopCause, StopState, SupervisorCheck};
 pub use text::{TEXT_CAPACITY, Text};
 
 /// Most joints a sample carries. Equal to `exo_rig::MAX_JOINTS` (checked where both meet).
@@ -31,5 +31,6 @@ pub const MAX_JOINTS: usize = 8;
 /// [`LoopStats::bus_errors`] and [`LoopStats::bus_round_trip_ns`]. v6:
 /// [`JointSample::outer_loop_kp`]. v7: [`StopCause::FollowingError`], and
 /// [`StopCause::SensorInvalid`] for a frozen torque sensor too. v8:
-/// [`SupervisorCheck::FollowingError`].
-pub const LAYOUT_VERSION: u32 = 8;
+/// [`SupervisorCheck::FollowingError`]. v9: [`StopCause::SensorInvalid`]'s
+/// [`SensorFault`].
+pub const LAYOUT_VERSION: u32 = 9;

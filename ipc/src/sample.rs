@@ -68,7 +68,7 @@ pub struct LoopStats {
 /// Everything one cycle saw and did. Published on `exo/<rig>/state` every cycle.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("exo.StateSample.v8")]
+#[type_name("exo.StateSample.v9")]
 pub struct StateSample {
     /// [`LAYOUT_VERSION`] of the writer.
     pub layout_version: u32,
@@ -123,9 +123,9 @@ mod tests {
 
     #[test]
     fn layout_is_the_one_of_this_version() {
-        // v8 (seven u64 of loop statistics): fourteen f64 per joint, no padding; a change
+        // v9 (seven u64 of loop statistics): fourteen f64 per joint, no padding; a change
         // here is a change of LAYOUT_VERSION.
-        assert_eq!(LAYOUT_VERSION, 8);
+        assert_eq!(LAYOUT_VERSION, 9);
         assert_eq!(size_of::<LoopStats>(), 7 * 8);
         assert_eq!(size_of::<JointSample>(), 14 * 8);
         assert_eq!(align_of::<JointSample>(), 8);

@@ -47,10 +47,13 @@ pub enum StopCause {
         joint: u8,
     },
     /// A sensor reading was not finite or outside its physical range, or stood still where
-    /// it had to move (a drive's torque sensor under a changing command).
+    /// it had to move (a drive's torque sensor under a changing command), or disagreed with
+    /// another sensor of the joint.
     SensorInvalid {
         /// Joint index.
         joint: u8,
+        /// What was wrong with which sensor.
+        sensor: SensorFault,
     },
     /// A tracking law's reference and its joint were further apart than the joint's
     /// `max_following_error_deg`: the angle sensor or the drive is not what the law thinks.
@@ -88,6 +91,80 @@ pub enum StopCause {
         /// The first joint whose channel faulted, or `u8::MAX` when the law cannot tell.
         joint: u8,
     },
+}
+
+/// What was wrong in a [`StopCause::SensorInvalid`].
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+pub enum SensorFault {
+    /// A reading of the joint (angle, velocity) was not a number or infinite.
+    #[default]
+    NotFinite = 0,
+    /// The encoder moved further in one cycle than the joint can.
+    EncoderJump = 1,
+    /// The encoder and the drive's own position moved apart by more than
+    /// `max_position_disagreement_deg`.
+    EncoderVsDrive = 2,
+    /// The pressure feedback was outside its electrical range.
+    PressureOutOfRange = 3,
+    /// The torque sensor's converter was saturated.
+    TorqueSaturated = 4,
+    /// The cuff force sensor's converter was saturated.
+    CuffSaturated = 5,
+    /// A muscle's load cell converter was saturated.
+    LoadCellSaturated = 6,
+    /// The torque sensor stood still while the drive's command moved.
+    TorqueFrozen = 7,
+}
+
+impl SensorFault {
+    /// A short stable name for logs, JSON and the CLI.
+    pub fn name(self) -> &'static str {
+        match self {
+            SensorFault::NotFinite => "not_finite",
+            SensorFault::EncoderJump => "encoder_jump",
+            SensorFault::EncoderVsDrive => "encoder_vs_drive",
+            SensorFault::PressureOutOfRange => "pressure_out_of_range",
+            SensorFault::TorqueSaturated => "torque_saturated",
+            SensorFault::CuffSaturated => "cuff_saturated",
+            SensorFault::LoadCellSaturated => "load_cell_saturated",
+            SensorFault::TorqueFrozen => "torque_frozen",
+        }
+    }
+
+    /// What it means and what to check, for a person at the rig.
+    pub fn explanation(self) -> &'static str {
+        match self {
+            SensorFault::NotFinite => "the angle or its speed was not a number; check the encoder",
+            SensorFault::EncoderJump => {
+                "the encoder jumped further in one cycle than the joint can move; check its \
+                 cable and shielding"
+            }
+            SensorFault::EncoderVsDrive => {
+                "the joint encoder and the drive's own position moved apart: one of them froze \
+                 or slipped; check the encoder and its coupling, then restart exod (it takes \
+                 their offset at start)"
+            }
+            SensorFault::PressureOutOfRange => {
+                "the valve's pressure feedback left its electrical range; check its wiring"
+            }
+            SensorFault::TorqueSaturated => {
+                "the joint torque sensor's converter was saturated; check the sensor and its \
+                 amplifier"
+            }
+            SensorFault::CuffSaturated => {
+                "the cuff force sensor's converter was saturated: pushed harder than it can \
+                 tell, or broken"
+            }
+            SensorFault::LoadCellSaturated => {
+                "a muscle's load cell was saturated: pulled harder than it can tell, or broken"
+            }
+            SensorFault::TorqueFrozen => {
+                "the joint torque sensor stood still while the drive's command moved; check the \
+                 sensor and its amplifier"
+            }
+        }
+    }
 }
 
 /// What a bus reported when it latched a [`StopCause::BusFault`].
@@ -202,7 +279,7 @@ impl StopCause {
         match self {
             StopCause::JointLimit { joint }
             | StopCause::VelocityLimit { joint }
-            | StopCause::SensorInvalid { joint }
+            | StopCause::SensorInvalid { joint, .. }
             | StopCause::FollowingError { joint } => Some(joint as usize),
             StopCause::Supervisor { joint, .. } | StopCause::LawFault { joint, .. }
                 if joint != u8::MAX =>
@@ -223,6 +300,14 @@ impl StopCause {
         }
     }
 
+    /// What was wrong with which sensor, for a sensor fault.
+    pub fn sensor_fault(self) -> Option<SensorFault> {
+        match self {
+            StopCause::SensorInvalid { sensor, .. } => Some(sensor),
+            _ => None,
+        }
+    }
+
     /// The control law behind a law fault, as its index in `exo_rig::LawKind::ALL`.
     pub fn law(self) -> Option<usize> {
         match self {
@@ -235,6 +320,36 @@ impl StopCause {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_sensor_fault_names_its_joint_and_what_was_wrong() {
+        let cause = StopCause::SensorInvalid {
+            joint: 3,
+            sensor: SensorFault::EncoderVsDrive,
+        };
+        assert_eq!(cause.name(), "sensor_invalid");
+        assert_eq!(cause.joint(), Some(3));
+        assert_eq!(cause.sensor_fault(), Some(SensorFault::EncoderVsDrive));
+        assert_eq!(StopCause::Overrun.sensor_fault(), None);
+        let all = [
+            SensorFault::NotFinite,
+            SensorFault::EncoderJump,
+            SensorFault::EncoderVsDrive,
+            SensorFault::PressureOutOfRange,
+            SensorFault::TorqueSaturated,
+            SensorFault::CuffSaturated,
+            SensorFault::LoadCellSaturated,
+            SensorFault::TorqueFrozen,
+        ];
+        let mut names: Vec<&str> = all.iter().map(|f| f.name()).collect();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), all.len(), "every name is its own");
+        assert!(
+            all.iter()
+                .all(|f| f.explanation().contains("check") || f.explanation().contains("broken"))
+        );
+    }
 
     #[test]
     fn a_law_fault_names_its_law_and_joint() {
