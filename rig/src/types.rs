@@ -1055,6 +1055,10 @@ pub struct SimDrive {
     pub load_friction_fraction: f64,
     /// Bandwidth of the drive's current loop (`bandwidth_hz`, [0, 10000], 0 = instant), Hz.
     pub bandwidth_hz: f64,
+    /// Torsional stiffness of the gear between the drive's position sensor and the link
+    /// (`gear_stiffness_nm_per_rad`, [0, 1e7], 0 = rigid), N m/rad: the drive's own position
+    /// leads the joint by the transmitted torque over it (the link itself stays rigid).
+    pub gear_stiffness_nm_per_rad: f64,
 }
 
 /// What the sensors get wrong; every field 0 means a perfect sensor.

@@ -325,7 +325,7 @@ fn drive_elbow() -> String {
 fn drive_joints_need_no_muscle_type_and_read_their_drive() {
     let text = format!(
         "{}\n[sim.joints.drive]\nripple_fraction = 0.02\nripple_per_rev = 1600\n\
-         bandwidth_hz = 2000\n",
+         bandwidth_hz = 2000\ngear_stiffness_nm_per_rad = 13000\n",
         drive_elbow()
     );
     let sim = parse_ok(&text, &[]).sim.expect("sim");
@@ -338,6 +338,7 @@ fn drive_joints_need_no_muscle_type_and_read_their_drive() {
             ripple_fraction: 0.02,
             ripple_per_rev: 1600.0,
             bandwidth_hz: 2000.0,
+            gear_stiffness_nm_per_rad: 13000.0,
             ..SimDrive::default()
         })
     );

@@ -272,6 +272,18 @@ impl Actuator {
         }
     }
 
+    /// Where a motor's own position sensor sees the joint when `transmitted_nm` passes the
+    /// gear, rad: ahead of the link by the gear's wind-up (none for a rigid gear, or a
+    /// muscle).
+    pub(crate) fn drive_position_rad(&self, q_rad: f64, transmitted_nm: f64) -> f64 {
+        match self {
+            Actuator::Motor(motor) if motor.params.gear_stiffness_nm_per_rad > 0.0 => {
+                q_rad + transmitted_nm / motor.params.gear_stiffness_nm_per_rad
+            }
+            _ => q_rad,
+        }
+    }
+
     /// Extra Coulomb friction the actuator adds to the joint now, N m (gear friction).
     pub(crate) fn coulomb_nm(&self) -> f64 {
         match self {

@@ -28,8 +28,9 @@ pub struct JointReading {
     /// Joint velocity, rad/s (true value, for tests; a controller estimates its own).
     pub dq_rad_s: f64,
     /// A torque drive's own position, its motor encoder seen through the gear, rad: the
-    /// true angle (the simulated gear is stiff and has no play), whatever the angle sensor
-    /// shows. Read by the bus only for a drive with `position_counts_per_rev`.
+    /// true angle plus the gear's wind-up (`[sim.joints.drive] gear_stiffness_nm_per_rad`),
+    /// whatever the angle sensor shows. Read by the bus only for a drive with
+    /// `position_counts_per_rev`.
     pub drive_q_rad: f64,
     /// Valve pressure feedback, Pa gauge: the muscle's pressure, or flexor minus extensor for
     /// an antagonistic pair, with noise; 0 for a torque drive.
@@ -393,10 +394,11 @@ impl Plant {
                 cuff,
             };
             let (q, dq) = (joint.q_rad, joint.dq_rad_s);
+            let transmitted_nm = joint.transmitted_torque_nm(q, dq);
             let truth = Truth {
                 q_rad: q,
                 pressure_pa: joint.actuator.pressure_pa(),
-                torque_nm: joint.transmitted_torque_nm(q, dq),
+                torque_nm: transmitted_nm,
                 muscle_forces_n: joint.actuator.muscle_forces_n(q),
                 cuff_force_n: joint
                     .human
@@ -413,7 +415,7 @@ impl Plant {
             *reading = JointReading {
                 q_rad,
                 dq_rad_s: dq,
-                drive_q_rad: q,
+                drive_q_rad: joint.actuator.drive_position_rad(q, transmitted_nm),
                 pressure_pa,
                 torque_nm,
                 muscle_force_n: muscle_forces_n,

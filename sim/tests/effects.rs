@@ -501,6 +501,7 @@ fn drive_ripple_shows_on_the_torque_sensor() {
         ripple_per_rev: 100.0,
         load_friction_fraction: 0.0,
         bandwidth_hz: 0.0,
+        gear_stiffness_nm_per_rad: 0.0,
     });
     let mut plant = Plant::new(&rig).unwrap();
     plant.set_joint_state(0, 0.4, 0.0);
@@ -512,6 +513,28 @@ fn drive_ripple_shows_on_the_torque_sensor() {
         "{}",
         reading(&plant).torque_nm
     );
+}
+
+#[test]
+fn the_drives_own_position_leads_the_joint_by_the_gears_wind_up() {
+    let mut rig = drive_elbow();
+    let mut plant_with = |stiffness: f64| {
+        sim_mut(&mut rig).joints[0].actuator = SimActuator::Drive(SimDrive {
+            gear_stiffness_nm_per_rad: stiffness,
+            ..SimDrive::default()
+        });
+        let mut plant = Plant::new(&rig).unwrap();
+        plant.set_joint_state(0, 0.4, 0.0);
+        plant.step(1e-6, &[2.0]);
+        reading(&plant)
+    };
+    // 2 N m through 1000 N m/rad: 2 mrad ahead of the link; a rigid gear shows the link.
+    let soft = plant_with(1000.0);
+    assert!((soft.torque_nm - 2.0).abs() < 1e-6, "{}", soft.torque_nm);
+    let expected = soft.q_rad + soft.torque_nm / 1000.0;
+    assert!((soft.drive_q_rad - expected).abs() < 1e-9, "{soft:?}");
+    let rigid = plant_with(0.0);
+    assert_eq!(rigid.drive_q_rad, rigid.q_rad);
 }
 
 #[test]

@@ -96,6 +96,7 @@ fn a_chain_with_every_effect_does_not_allocate() {
             ripple_per_rev: 50.0,
             load_friction_fraction: 0.05,
             bandwidth_hz: 300.0,
+            gear_stiffness_nm_per_rad: 0.0,
         });
     }
     sim.joints[3].payload = Some(exo_rig::SimPayload {

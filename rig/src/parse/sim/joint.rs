@@ -352,6 +352,13 @@ fn read_drive(issues: &mut Issues, mut t: Table) -> Option<SimDrive> {
         "Hz",
         0.0,
     );
+    let stiffness = t.opt_f64(
+        issues,
+        "gear_stiffness_nm_per_rad",
+        Range::closed(0.0, 1e7),
+        "N m/rad",
+        0.0,
+    );
     t.finish(issues);
     Some(SimDrive {
         ripple_fraction: ripple?,
@@ -359,6 +366,7 @@ fn read_drive(issues: &mut Issues, mut t: Table) -> Option<SimDrive> {
         ripple_per_rev: per_rev?,
         load_friction_fraction: load?,
         bandwidth_hz: bandwidth?,
+        gear_stiffness_nm_per_rad: stiffness?,
     })
 }
 
