@@ -678,3 +678,51 @@ fn a_tighter_supervisor_limit_catches_it_first_and_the_cause_says_so() {
     // 85 deg. (Where the arm is by the time this status is read is not asserted: the
     // injection keeps pushing the vented arm, and a loaded machine polls late.)
 }
+
+#[test]
+fn a_frozen_encoder_under_fuzzy_zero_force_stops_the_rig_and_status_names_it() {
+    // The 5-DOF arm: shoulder1's encoder freezes 1 s after exod starts. Under
+    // fuzzy-zero-force no reference can fall behind; the drive's own position still moves
+    // when the arm is pushed, and the two part by more than 2 deg.
+    let rig = System::start_on(
+        "upper-limb-5dof-torque.toml",
+        "frozen",
+        &["sim.joints[shoulder1].sensors.angle_freezes_at_s=1"],
+    );
+    rig.ok(&["mode", "fuzzy-zero-force"]);
+    rig.ok(&["enable"]);
+    assert_eq!(rig.status()["state"], "enabled");
+    // Past the freeze (the simulator runs in real time with exod), the arm still at rest.
+    std::thread::sleep(Duration::from_millis(1200));
+    assert_eq!(
+        rig.status()["state"],
+        "enabled",
+        "a frozen encoder at rest is no fault"
+    );
+    rig.ok(&[
+        "inject",
+        "--joint",
+        "shoulder1",
+        "--torque-nm",
+        "4",
+        "--duration-ms",
+        "3000",
+        "--ramp-ms",
+        "500",
+    ]);
+    rig.wait_for(Duration::from_secs(10), "a stop", |s| {
+        s.status()["state"] != "enabled"
+    });
+    let status = rig.status();
+    assert_eq!(status["stop_cause"], "sensor_invalid", "{status}");
+    assert_eq!(status["stop_sensor"], "encoder_vs_drive", "{status}");
+    assert_eq!(status["stop_joint"], "shoulder1");
+    let text = rig.ok(&["status"]);
+    assert!(
+        text.contains(
+            "sensor_invalid (detected by exod, joint shoulder1, sensor encoder_vs_drive): the \
+             joint encoder and the drive's own position moved apart"
+        ),
+        "{text}"
+    );
+}
