@@ -178,6 +178,8 @@ pub struct Cycle {
     stale_limit: u32,
     /// The bus's error in the latest stale cycle, if it gave one.
     last_bus_error: Option<BusError>,
+    /// The newest fresh process image had an implausible reading (`Devices::decode`).
+    sensor_fault_present: bool,
     bus_errors: u64,
     sample_overflows: u64,
     next_deadline_ns: Option<u64>,
@@ -279,6 +281,7 @@ impl Cycle {
                 _ => BUS_STALE_LIMIT,
             },
             last_bus_error: None,
+            sensor_fault_present: false,
             stop_cycle: None,
             bus_errors: 0,
             sample_overflows: 0,
@@ -366,7 +369,9 @@ impl Cycle {
 
         // 3. devices -> SI joint state, validated.
         if fresh {
-            match self.devices.decode(&self.input, &mut self.measured[..n]) {
+            let decoded = self.devices.decode(&self.input, &mut self.measured[..n]);
+            self.sensor_fault_present = decoded.is_err();
+            match decoded {
                 Ok(()) => self.update_state(),
                 Err(fault) => self.interlock.trip(
                     StopCause::SensorInvalid {
@@ -672,6 +677,10 @@ impl Cycle {
                 let cause = self.interlock.cause();
                 let supervisor = &self.link.supervisor;
                 let still_present = match cause {
+                    // A reading that is still implausible (an encoder still apart from its
+                    // drive, a converter still saturated) keeps the stop; the state the
+                    // check below sees is the last plausible one.
+                    StopCause::SensorInvalid { .. } if self.sensor_fault_present => true,
                     StopCause::JointLimit { joint }
                     | StopCause::VelocityLimit { joint }
                     | StopCause::SensorInvalid { joint, .. } => {

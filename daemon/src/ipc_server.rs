@@ -636,6 +636,13 @@ impl IpcServer {
                 ));
             }
         }
+        if let Some(sensor) = cause.sensor_fault() {
+            text.push_str(&format!(
+                ", sensor {}: {}",
+                sensor.name(),
+                sensor.explanation()
+            ));
+        }
         text.push_str(&format!(", detected by {}", cause.detected_by()));
         text
     }

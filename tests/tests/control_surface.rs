@@ -725,4 +725,12 @@ fn a_frozen_encoder_under_fuzzy_zero_force_stops_the_rig_and_status_names_it() {
         ),
         "{text}"
     );
+    // They stay apart: a reset is refused, and says why and what to do.
+    rig.refused(
+        &["reset"],
+        "the cause is still present (sensor_invalid on shoulder1",
+    );
+    rig.refused(&["reset"], "sensor encoder_vs_drive");
+    rig.refused(&["reset"], "then restart exod");
+    assert_eq!(rig.status()["state"], "stopped");
 }
