@@ -220,7 +220,27 @@ impl IpcServer {
             if self.publisher.send_copy(sample).is_ok() {
                 self.published += 1;
             }
+            let was_stopping = self
+                .latest
+                .is_some_and(|s| matches!(s.stop_state, StopState::Stopping | StopState::Stopped));
             self.latest = Some(sample);
+            if !was_stopping
+                && matches!(sample.stop_state, StopState::Stopping | StopState::Stopped)
+            {
+                self.log_stop(sample.stop_cause);
+            }
+        }
+    }
+
+    /// One journal line per stop, as it happens, with all that is known of its cause (the
+    /// real-time thread logs nothing).
+    fn log_stop(&self, cause: StopCause) {
+        let text = self.cause_text(cause);
+        match cause {
+            StopCause::Command | StopCause::Signal | StopCause::RunComplete => {
+                tracing::info!(cause = cause.name(), "stop: {text}");
+            }
+            _ => tracing::warn!(cause = cause.name(), "protective stop: {text}"),
         }
     }
 

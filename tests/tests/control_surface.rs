@@ -21,6 +21,8 @@ struct System {
     overrides: Vec<String>,
     exod: Child,
     supervisor: Option<Child>,
+    /// Holds exod's log (its stderr), `exod.log`.
+    log_dir: TempDir,
 }
 
 impl System {
@@ -47,13 +49,16 @@ impl System {
         for o in &all {
             exod.args(["--set", o]);
         }
-        let exod = exod.stderr(Stdio::null()).spawn().expect("exod starts");
+        let log_dir = TempDir::new(&name);
+        let log = std::fs::File::create(log_dir.path().join("exod.log")).expect("exod.log");
+        let exod = exod.stderr(log).spawn().expect("exod starts");
         let system = System {
             name,
             file,
             overrides: all,
             exod,
             supervisor: None,
+            log_dir,
         };
         system.wait_for(Duration::from_secs(20), "exod answers", |s| {
             s.exoctl(&["status", "--json"]).status.success()
@@ -115,6 +120,11 @@ impl System {
             stderr.contains(reason),
             "exoctl {args:?}: {stderr:?} lacks {reason:?}"
         );
+    }
+
+    /// What exod has logged so far.
+    fn exod_log(&self) -> String {
+        std::fs::read_to_string(self.log_dir.path().join("exod.log")).unwrap_or_default()
     }
 
     fn status(&self) -> Value {
@@ -724,6 +734,13 @@ fn a_frozen_encoder_under_fuzzy_zero_force_stops_the_rig_and_status_names_it() {
              joint encoder and the drive's own position moved apart"
         ),
         "{text}"
+    );
+    // exod's journal has the stop as it happened, with the sensor.
+    let log = rig.exod_log();
+    assert!(
+        log.contains("protective stop: sensor_invalid on shoulder1")
+            && log.contains("sensor encoder_vs_drive"),
+        "{log}"
     );
     // They stay apart: a reset is refused, and says why and what to do.
     rig.refused(
