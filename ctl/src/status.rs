@@ -159,7 +159,7 @@ fn sensor_fault_name<S: serde::Serializer>(
     fault: &Option<SensorFault>,
     serializer: S,
 ) -> Result<S::Ok, S::Error> {
-    serializer.serialize_some(&fault.map(SensorFault::name))
+    fault.map(SensorFault::name).serialize(serializer)
 }
 
 impl StatusReport {

@@ -228,17 +228,16 @@ fn integers_are_accepted_where_numbers_are_expected() {
     assert_eq!(rig.sim.expect("sim").valve.tau_s, 0.030);
 }
 
-#[test]
-fn torque_drive_actuator_and_socketcan_bus_load() {
-    let text = elbow_with(&[
-        (
-            "kind = \"virtual\"",
-            "kind = \"socketcan\"\ninterface = \"can0\"",
-        ),
+/// The shipped elbow with its valve replaced by a 40 N m torque drive with `extra_keys`
+/// (whole lines) in `[joints.actuator]`, and the other `edits`.
+fn drive_elbow(extra_keys: &str, edits: &[(&str, &str)]) -> String {
+    let actuator =
+        format!("kind = \"torque_drive\"\ntorque_max_nm = 40\ncounts_per_nm = 25.5\n{extra_keys}");
+    let mut all = vec![
         (
             "kind = \"pam_valve\"\npressure_max_mpa = 0.6              # VPPM-6L range\n\
              command_max_v = 10.0\n",
-            "kind = \"torque_drive\"\ntorque_max_nm = 40\ncounts_per_nm = 25.5\n",
+            actuator.as_str(),
         ),
         ("dac_full_scale_counts = 32767", ""),
         ("feedback_max_v = 10.0", ""),
@@ -248,7 +247,20 @@ fn torque_drive_actuator_and_socketcan_bus_load() {
         ("pulley_radius_mm = 20.0", ""),
         ("pam_length_mm = 200.0", ""),
         ("pam_precontraction = 0.02", ""),
-    ]);
+    ];
+    all.extend_from_slice(edits);
+    elbow_with(&all)
+}
+
+#[test]
+fn torque_drive_actuator_and_socketcan_bus_load() {
+    let text = drive_elbow(
+        "",
+        &[(
+            "kind = \"virtual\"",
+            "kind = \"socketcan\"\ninterface = \"can0\"",
+        )],
+    );
     let rig = parse_ok(&text, &[]);
     assert_eq!(
         rig.sim.as_ref().expect("sim").joints[0].actuator,
@@ -273,23 +285,7 @@ fn torque_drive_actuator_and_socketcan_bus_load() {
 
 #[test]
 fn a_drives_own_position_is_read_when_its_counts_are_given() {
-    let drive = |extra: &str| {
-        elbow_with(&[
-            (
-                "kind = \"pam_valve\"\npressure_max_mpa = 0.6              # VPPM-6L range\n\
-                 command_max_v = 10.0\n",
-                &format!(
-                    "kind = \"torque_drive\"\ntorque_max_nm = 40\ncounts_per_nm = 25.5\n{extra}"
-                ),
-            ),
-            ("dac_full_scale_counts = 32767", ""),
-            ("feedback_max_v = 10.0", ""),
-            ("adc_full_scale_counts = 32767", ""),
-            ("pulley_radius_mm = 20.0", ""),
-            ("pam_length_mm = 200.0", ""),
-            ("pam_precontraction = 0.02", ""),
-        ])
-    };
+    let drive = |extra: &str| drive_elbow(extra, &[]);
     let position_of = |rig: &exo_rig::Rig| match rig.joints[0].actuator {
         Actuator::TorqueDrive(drive) => drive.position,
         other => panic!("{other:?}"),

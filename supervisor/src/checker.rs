@@ -92,10 +92,8 @@ impl Finding {
         match self {
             Finding::NotFinite { joint, .. }
             | Finding::JointLimit { joint, .. }
-            | Finding::VelocityLimit { joint, .. }
-            | Finding::NotFollowing(
-                NotFollowing::Behind { joint, .. } | NotFollowing::Frozen { joint, .. },
-            ) => joint,
+            | Finding::VelocityLimit { joint, .. } => joint,
+            Finding::NotFollowing(how) => how.joint(),
             _ => u8::MAX,
         }
     }

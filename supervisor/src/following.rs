@@ -6,7 +6,9 @@
 //! further from the angle than `max_following_error_deg`, or the reference travelling a
 //! third of it while the angle reading does not change (a frozen encoder). A check in a
 //! second process still stops the rig when exod's own check, or the loop that runs it, does
-//! not.
+//! not. Its few lines of bookkeeping are written apart from exod's on purpose: only the
+//! rule's constant ([`FROZEN_TRAVEL_SHARE`]) is shared, so that a fault in one
+//! implementation does not blind both.
 
 use exo_ipc::{MAX_JOINTS, StateSample, StopState};
 use exo_rig::{FROZEN_TRAVEL_SHARE, LawKind};
@@ -28,6 +30,15 @@ pub enum NotFollowing {
         /// Path of the reference since the reading last changed, rad.
         travel_rad: f64,
     },
+}
+
+impl NotFollowing {
+    /// The joint index.
+    pub fn joint(self) -> u8 {
+        match self {
+            NotFollowing::Behind { joint, .. } | NotFollowing::Frozen { joint, .. } => joint,
+        }
+    }
 }
 
 /// Per-joint state of the check between samples.

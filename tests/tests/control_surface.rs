@@ -127,6 +127,32 @@ impl System {
         std::fs::read_to_string(self.log_dir.path().join("exod.log")).unwrap_or_default()
     }
 
+    /// Pushes `joint` like a person would (`exoctl inject`: `torque_nm`, built up over
+    /// `ramp_ms`, for `duration_ms`) until the rig stops; the stop status.
+    fn push_until_stopped(
+        &self,
+        joint: &str,
+        torque_nm: &str,
+        duration_ms: &str,
+        ramp_ms: &str,
+    ) -> Value {
+        self.ok(&[
+            "inject",
+            "--joint",
+            joint,
+            "--torque-nm",
+            torque_nm,
+            "--duration-ms",
+            duration_ms,
+            "--ramp-ms",
+            ramp_ms,
+        ]);
+        self.wait_for(Duration::from_secs(10), "a stop", |s| {
+            s.status()["state"] != "enabled"
+        });
+        self.status()
+    }
+
     fn status(&self) -> Value {
         serde_json::from_str(&self.ok(&["status", "--json"])).expect("status --json is JSON")
     }
@@ -634,21 +660,7 @@ fn push_past_the_limit(rig: &System) -> Value {
     rig.wait_for(Duration::from_secs(10), "the elbow holds 20 deg", |s| {
         (s.status()["joints"][0]["q_deg"].as_f64().unwrap() - 20.0).abs() < 2.0
     });
-    rig.ok(&[
-        "inject",
-        "--joint",
-        "elbow",
-        "--torque-nm",
-        "20",
-        "--duration-ms",
-        "5000",
-        "--ramp-ms",
-        "3000",
-    ]);
-    rig.wait_for(Duration::from_secs(10), "a stop", |s| {
-        s.status()["state"] != "enabled"
-    });
-    rig.status()
+    rig.push_until_stopped("elbow", "20", "5000", "3000")
 }
 
 /// The push takes the elbow 65 deg from its hold, past the 30 deg following limit: the limit
@@ -709,21 +721,7 @@ fn a_frozen_encoder_under_fuzzy_zero_force_stops_the_rig_and_status_names_it() {
         "enabled",
         "a frozen encoder at rest is no fault"
     );
-    rig.ok(&[
-        "inject",
-        "--joint",
-        "shoulder1",
-        "--torque-nm",
-        "4",
-        "--duration-ms",
-        "3000",
-        "--ramp-ms",
-        "500",
-    ]);
-    rig.wait_for(Duration::from_secs(10), "a stop", |s| {
-        s.status()["state"] != "enabled"
-    });
-    let status = rig.status();
+    let status = rig.push_until_stopped("shoulder1", "4", "3000", "500");
     assert_eq!(status["stop_cause"], "sensor_invalid", "{status}");
     assert_eq!(status["stop_sensor"], "encoder_vs_drive", "{status}");
     assert_eq!(status["stop_joint"], "shoulder1");
